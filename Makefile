@@ -1,0 +1,20 @@
+# The two commands of the README: `make demo` (the main job) and `make test`. Both set up .venv first.
+VENV ?= .venv
+export MUJOCO_GL ?= egl
+export HF_HUB_OFFLINE ?= 1
+
+.PHONY: setup demo test lint bench
+
+setup:
+	@scripts/bootstrap.sh
+
+demo: setup
+	$(VENV)/bin/rtot-sim-demo
+
+test: setup
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/pytest -q
+
+bench: setup
+	$(VENV)/bin/python benchmarks/sim_speed.py
+	$(VENV)/bin/python benchmarks/experts.py

@@ -1,0 +1,66 @@
+"""`--env.type=rtot_sim` for `lerobot-eval` (and `lerobot-train --env...` evaluation)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+from ..sim.features import ACTION_NAMES, STATE_NAMES
+from .registration import GYM_IDS, NAMESPACE, gym_id, register_envs
+
+
+@EnvConfig.register_subclass("rtot_sim")
+@dataclass
+class RtotSimEnvConfig(EnvConfig):
+    """One of the three tasks; `trial_split=paper|extended` evaluates on the fixed trial list, in order."""
+
+    task: str | None = "pen_in_box"
+    fps: int = 10
+    embodiment: str = "floating"
+    cameras: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])
+    image_size: int = 96
+    episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
+    trial_split: str | None = "paper"
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.task not in GYM_IDS:
+            raise ValueError(f"--env.task={self.task!r} is not a task of this package; choose one of {sorted(GYM_IDS)}")
+        self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
+                         "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(STATE_NAMES),))}
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        for cam in self.cameras:
+            self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL,
+                                                           shape=(self.image_size, self.image_size, 3))
+            self.features_map[f"pixels/{cam}"] = f"{OBS_IMAGES}.{cam}"
+
+    @property
+    def package_name(self) -> str:
+        return NAMESPACE
+
+    @property
+    def gym_id(self) -> str:
+        register_envs()
+        return gym_id(self.task)
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {"embodiment": self.embodiment, "cameras": tuple(self.cameras), "image_size": self.image_size,
+                "fps": self.fps, "max_episode_steps": self.episode_length, "trial_split": self.trial_split}
+
+    def create_envs(self, n_envs: int, use_async_envs: bool = False):
+        """Like the base class, but each sub-env takes its own slice of the trial list."""
+        import gymnasium as gym
+
+        def maker(i: int):
+            return lambda: gym.make(self.gym_id, disable_env_checker=True, trial_start=i, trial_stride=n_envs,
+                                    **self.gym_kwargs)
+
+        cls = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
+        kwargs = {"context": "forkserver"} if cls is gym.vector.AsyncVectorEnv else {}
+        vec = cls([maker(i) for i in range(n_envs)], autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **kwargs)
+        return {self.type: {0: vec}}

@@ -1,0 +1,74 @@
+"""The simulated tasks as gymnasium environments, in the observation layout `lerobot-eval` expects.
+
+Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
+the change of the task score, so an episode's summed reward is the paper's score (grams for rice) and
+`info["is_success"]` carries the task's success criterion.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ..sim import CAMERAS, SimWorld, trial_configs
+from ..sim.features import STATE_NAMES
+
+
+class RtotSimEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, task: str, embodiment: str = "floating", cameras: tuple[str, ...] | list[str] = CAMERAS,
+                 image_size: int = 96, fps: int = 10, max_episode_steps: int | None = None,
+                 trial_split: str | None = None, trial_start: int = 0, trial_stride: int = 1,
+                 render_mode: str = "rgb_array") -> None:
+        self.world = SimWorld(task, embodiment, tuple(cameras), image_size, fps)
+        self.max_episode_steps = max_episode_steps or self.world.max_ticks
+        self.trials = trial_configs(task, trial_split) if trial_split else None
+        self._trial, self._stride = trial_start, trial_stride
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": fps}
+        lim = self.world.robot.limits
+        high = np.array([lim.v_max] * 3 + [lim.w_max] * 3 + [1.0], np.float32)
+        self.action_space = gym.spaces.Box(np.r_[-high[:6], 0.0].astype(np.float32), high, dtype=np.float32)
+        img = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
+        self.observation_space = gym.spaces.Dict({
+            "pixels": gym.spaces.Dict({c: img for c in cameras}),
+            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (len(STATE_NAMES),), np.float32),
+        })
+        self._score = 0.0
+
+    def _obs(self) -> dict[str, Any]:
+        o = self.world.observe()
+        return {"pixels": o.images, "agent_pos": np.r_[o.pose, o.gripper].astype(np.float32)}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "config" in options:
+            config = options["config"]
+        elif self.trials is not None:  # the fixed evaluation list, in order (one slice of it per vector sub-env)
+            config = self.trials[self._trial % len(self.trials)]
+            self._trial += self._stride
+        else:
+            config = None
+        self.world.reset(config, seed=int(self.np_random.integers(2**31)) if config is None else None)
+        self._score = self.world.evaluate().score
+        return self._obs(), {"config": self.world.config}
+
+    def step(self, action):
+        applied = self.world.step(action)
+        result = self.world.evaluate()
+        reward, self._score = result.score - self._score, result.score
+        terminated = self.world.is_done()
+        truncated = self.world.tick >= self.max_episode_steps
+        info = {"is_success": result.success, "task_score": result.score, "applied_action": applied}
+        return self._obs(), float(reward), terminated, truncated, info
+
+    def render(self) -> np.ndarray:
+        images = self.world.cameras.render(self.world.data)
+        return images.get("scene_cam", next(iter(images.values())))
+
+    def close(self) -> None:
+        self.world.close()

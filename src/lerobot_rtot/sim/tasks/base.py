@@ -1,0 +1,99 @@
+"""What every simulated task provides: a scene, seeded initial conditions, a score, and a scripted expert."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ..embodiments import MotionLimits
+from ..mjcf import Fragment
+
+if TYPE_CHECKING:
+    from ..world import SimWorld
+
+TrialConfig = dict[str, float]
+
+
+@dataclass
+class TaskScore:
+    score: float  # the paper's figure: 0/1 for pen, 0..1 for trousers, grams for rice
+    success: bool
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+class Expert(abc.ABC):
+    """Scripted teleoperator: reads privileged state, outputs only a 6-D twist and a gripper command.
+
+    Experts decide their phase from the current state each tick, so one built mid-episode (e.g. to recover a
+    failing policy) picks up from wherever the robot and objects are.
+    """
+
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+
+    @abc.abstractmethod
+    def act(self) -> np.ndarray:
+        """(vx, vy, vz, wx, wy, wz, grip) for this tick."""
+
+    @property
+    @abc.abstractmethod
+    def finished(self) -> bool:
+        """One demonstration's worth of work is done (rice: one scoop cycle back at its start pose)."""
+
+    def servo(self, pos, quat, grip: float, kp: float = 4.0, kr: float = 3.0) -> np.ndarray:
+        """P-control of the tcp pose, expressed as the twist a teleoperator would send."""
+        from ..geometry import rotvec_between
+
+        robot = self.world.robot
+        v = kp * (np.asarray(pos, float) - robot.tcp_pos())
+        w = kr * rotvec_between(quat, robot.tcp_quat())
+        lim = robot.limits  # a teleop device saturates the same way
+        v = np.clip(v, -lim.v_max, lim.v_max)
+        if (wn := np.linalg.norm(w)) > lim.w_max:
+            w *= lim.w_max / wn
+        return np.concatenate([v, w, [grip]])
+
+
+class Task(abc.ABC):
+    name: ClassVar[str]
+    tool: ClassVar[str]
+    episode_s: ClassVar[float]  # evaluation horizon
+    option: ClassVar[str]  # the <option> element: integrator, solver and timestep suit the material
+    size: ClassVar[str] = ""
+
+    def limits(self) -> MotionLimits:
+        """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""
+        return MotionLimits()
+
+    @abc.abstractmethod
+    def fragment(self, grasp_body: str) -> Fragment:
+        """Objects and the scene camera; `grasp_body` is the robot body grasped objects attach to."""
+
+    @abc.abstractmethod
+    def sample_config(self, rng: np.random.Generator) -> TrialConfig: ...
+
+    @abc.abstractmethod
+    def reset(self, world: SimWorld, config: TrialConfig) -> None:
+        """Place objects and the robot for `config`, and clear the score monitors."""
+
+    def bind(self, world: SimWorld) -> None:
+        """Look up ids once the model is compiled."""
+
+    def before_step(self, world: SimWorld, grip: float) -> None:
+        """Hook run before the physics of a tick (the trousers attach cloth to a closing gripper here)."""
+
+    def after_step(self, world: SimWorld) -> None:
+        """Per-tick monitoring for criteria that depend on history (drops, stable grasps)."""
+
+    @abc.abstractmethod
+    def evaluate(self, world: SimWorld) -> TaskScore: ...
+
+    def is_done(self, world: SimWorld) -> bool:
+        """The trial's outcome can no longer change (a rollout may stop early)."""
+        return False
+
+    @abc.abstractmethod
+    def expert(self, world: SimWorld) -> Expert: ...
