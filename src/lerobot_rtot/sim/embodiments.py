@@ -217,6 +217,9 @@ class Panda(Embodiment):
     FINGER_OPEN = 0.04
     DAMPING = 1e-2  # DLS regulariser
     POSTURE_GAIN = 0.05
+    ARM_DAMPING = np.array([40.0] * 4 + [4.0] * 3)
+    FEEDBACK_S = 0.08  # time constant of the pose feedback, slower than the servos' lag
+    JOINT_SPEED = np.array([2.175] * 4 + [2.61] * 3)  # rad/s, Franka's joint velocity limits
 
     def fragment(self) -> Fragment:
         root = franka_assets()
@@ -255,19 +258,31 @@ class Panda(Embodiment):
         finger_dofs = [model.jnt_dofadr[model.joint(f"robot:panda0_finger_joint{i}").id] for i in (1, 2)]
         model.dof_armature[finger_dofs] = 0.05
         model.dof_damping[finger_dofs] = 20.0
+        # The kitchen model damps the arm ~2x critically (100 / 10 Ns/m): too sluggish to follow a teleoperator.
+        model.dof_damping[self.dadr] = self.ARM_DAMPING
+        # A position servo with damping settles at velocity kp * (ctrl - q) / damping: to move a joint at qdot,
+        # lead it by qdot * damping / kp.
+        self.servo_lead = model.dof_damping[self.dadr] / model.actuator_gainprm[self.arm_act, 0]
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
 
-    def _ik_step(self, pos, quat, q: np.ndarray) -> np.ndarray:
-        """Joint displacement that moves the tcp towards (pos, quat), with a light pull towards HOME."""
+    def _pose_error(self, pos, quat) -> np.ndarray:
+        d = self.data
+        return np.concatenate([pos - d.site_xpos[self.tcp_id], geo.rotvec_between(quat, self.tcp_quat())])
+
+    def _ik_step(self, twist: np.ndarray, q: np.ndarray, max_step: np.ndarray | float) -> np.ndarray:
+        """Joint displacement (each |dq_i| <= max_step_i) realising the tcp displacement `twist` (DLS), with a
+        light pull towards HOME in the null space."""
         m, d = self.model, self.data
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.tcp_id)
         jac = np.vstack([self._jacp[:, self.dadr], self._jacr[:, self.dadr]])
-        err = np.concatenate([pos - d.site_xpos[self.tcp_id], geo.rotvec_between(quat, self.tcp_quat())])
         jjt = jac @ jac.T + self.DAMPING**2 * np.eye(6)
-        dq = jac.T @ np.linalg.solve(jjt, err)
+        dq = jac.T @ np.linalg.solve(jjt, twist)
         null = np.eye(7) - jac.T @ np.linalg.solve(jjt, jac)
-        return dq + null @ (self.POSTURE_GAIN * (self.HOME - q))
+        dq = dq + null @ (self.POSTURE_GAIN * (self.HOME - q))
+        if (n := np.max(np.abs(dq) / max_step)) > 1.0:
+            dq /= n
+        return dq
 
     def place(self, tcp_pos, quat, grip: float = 0.0) -> None:
         m, d = self.model, self.data
@@ -276,7 +291,7 @@ class Panda(Embodiment):
             d.qpos[self.qadr] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            q = np.clip(q + self._ik_step(np.asarray(tcp_pos, float), quat, q), *self.qrange.T)
+            q = np.clip(q + self._ik_step(self._pose_error(np.asarray(tcp_pos, float), quat), q, 0.1), *self.qrange.T)
         d.qpos[self.qadr] = q
         d.qvel[self.dadr] = 0
         d.ctrl[self.arm_act] = q
@@ -296,9 +311,14 @@ class Panda(Embodiment):
     def _track(self, pos0, quat0, pos1, quat1, grip, n_sub) -> None:
         m, d = self.model, self.data
         self._set_grip(grip)
+        tick = n_sub * m.opt.timestep
+        feedforward = np.concatenate([pos1 - pos0, geo.rotvec_between(quat1, quat0)]) / tick
         for pos, quat, n in self._slices(pos0, quat0, pos1, quat1, n_sub):
             q = d.qpos[self.qadr]
-            d.ctrl[self.arm_act] = np.clip(q + self._ik_step(pos, quat, q), *self.qrange.T)
+            # the commanded velocity plus feedback on the pose error, slow enough for the servos' lag
+            twist = feedforward + self._pose_error(pos, quat) / self.FEEDBACK_S
+            qdot = self._ik_step(twist, q, self.JOINT_SPEED)
+            d.ctrl[self.arm_act] = np.clip(q + qdot * self.servo_lead, *self.qrange.T)
             mujoco.mj_step(m, d, n)
 
 

@@ -107,8 +107,9 @@ class SimWorld:
         if (wn := np.linalg.norm(w)) > lim.w_max:
             w = w * (lim.w_max / wn)
         grip = float(np.clip(a[6], 0.0, 1.0))
-        out = np.concatenate([v, w, [grip]])
-        if not np.allclose(out, a):
+        # float32, as datasets store it: a recorded command replays bit for bit
+        out = np.concatenate([v, w, [grip]]).astype(np.float32).astype(float)
+        if not np.allclose(out, a, rtol=1e-5, atol=1e-6):
             self._warn("clamped", f"command {np.round(a, 3).tolist()} clamped to the limits "
                                   f"(|v| <= {lim.v_max} m/s per axis, |w| <= {lim.w_max} rad/s, grip in [0, 1])")
         return out

@@ -99,7 +99,7 @@ class PenInBox(Task):
         inside, held = self.in_box(world), self.in_hand(world)
         moved = self.box_offset(world)
         ok = inside and not held and not self.dropped and moved < BOX_MOVE_TOL
-        return TaskScore(float(ok), ok, {"in_box": inside, "held": held, "dropped": self.dropped,
+        return TaskScore(float(ok), ok, {"in_box": inside, "held": held, "dropped": bool(self.dropped),
                                          "box_moved_m": round(moved, 4)})
 
     def is_done(self, world) -> bool:

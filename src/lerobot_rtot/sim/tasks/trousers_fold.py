@@ -176,13 +176,14 @@ class FoldExpert(Expert):
         self.task = task
         self.q = geo.yaw_down(np.pi / 2)  # fingers close along world x, across the leg
         self.phase, self.k, self.start = "above", 0, None
+        self.laid: set[int] = set()  # legs released over the waist: cloth relaxes a little, no second try
 
     def _leg(self) -> int | None:
         held = self.task.held_leg()
         if held is not None:
             return held
         for leg in range(2):
-            if not self.task.placed(self.world, leg):
+            if leg not in self.laid and not self.task.placed(self.world, leg):
                 return leg
         return None
 
@@ -199,7 +200,7 @@ class FoldExpert(Expert):
             self.phase = "home"
             return self.servo(np.r_[tcp[:2], 0.12] if tcp[2] < 0.1 else HOME, self.q, 0.0)
         hem = t.vpos(w, t.hems[leg]).mean(0)
-        goal = t.vpos(w, t.waists[leg]).mean(0) + [0, -0.02, 0.02]
+        goal = t.vpos(w, t.waists[leg]).mean(0) + [0, 0, 0.02]
         if t.held_leg() == leg and self.phase not in ("carry", "settle", "release"):
             self.phase, self.k, self.start = "carry", 0, tcp.copy()  # picked up mid-fold: carry on from here
         if self.phase in ("home", "up") and tcp[2] > 0.1:
@@ -237,5 +238,7 @@ class FoldExpert(Expert):
         if self.phase == "release":
             if self.k > 3:
                 self.phase, self.k = "up", 0
+                if t.hem_to_waist(w, leg) < PLACE_ZONE:
+                    self.laid.add(leg)
             return self.servo(tcp, self.q, 0.0, kp=5.0)
         return self.servo(np.r_[tcp[:2], 0.12], self.q, 0.0, kp=5.0)  # up

@@ -65,6 +65,11 @@ class SimExpert(Teleoperator):
             self._expert, self._trial = world.expert(), key
         return dict(zip(ACTION_NAMES, map(float, self._expert.act()), strict=True))
 
+    @property
+    def finished(self) -> bool:
+        """The expert has completed one demonstration's worth of the task."""
+        return self._expert is not None and self._expert.finished
+
     def send_feedback(self, feedback: dict[str, Any]) -> None:
         """The expert takes no feedback."""
 

@@ -1,0 +1,29 @@
+"""Episode-level facts RTOT keeps beside a LeRobotDataset: `meta/rtot_episodes.jsonl`, one JSON object per
+episode (`episode_index` plus free-form fields: trial configuration, score, source, round...).
+
+A sidecar rather than extra columns in LeRobot's own `meta/episodes` parquet, whose schema LeRobot owns;
+pandas reads it with `pd.read_json(path, lines=True)`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+FILENAME = "meta/rtot_episodes.jsonl"
+
+
+def append_episode_meta(root: Path, episode_index: int, **fields: Any) -> None:
+    path = Path(root) / FILENAME
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as f:
+        f.write(json.dumps({"episode_index": episode_index, **fields}, default=float) + "\n")
+
+
+def read_episode_meta(root: Path) -> dict[int, dict[str, Any]]:
+    path = Path(root) / FILENAME
+    if not path.exists():
+        return {}
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return {r["episode_index"]: r for r in rows}

@@ -1,0 +1,32 @@
+"""The per-frame columns RTOT adds to a LeRobotDataset (DESIGN.md, "Dataset schema").
+
+None starts with `observation` or `action`, so policies never see them as inputs or targets. Initial demos
+carry them too (operator in control, no context, no policy action), so every dataset of a project merges
+without feature surgery.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+INTERVENTION = "intervention"  # the name LeRobot's DAgger strategy writes
+CONTEXT = "takeover.context"
+POLICY_ACTION = "takeover.policy_action"
+OOD_DISTANCE = "takeover.ood_distance"
+
+
+def rtot_features(action_names: list[str]) -> dict[str, dict]:
+    return {
+        INTERVENTION: {"dtype": "bool", "shape": (1,), "names": None},
+        CONTEXT: {"dtype": "bool", "shape": (1,), "names": None},
+        POLICY_ACTION: {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
+        OOD_DISTANCE: {"dtype": "float32", "shape": (1,), "names": None},
+    }
+
+
+def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
+               policy_action: np.ndarray | None = None, ood_distance: float = float("nan")) -> dict[str, np.ndarray]:
+    """The RTOT columns of one frame; a missing policy action is NaN (the operator drove, no policy ran)."""
+    pa = np.full(n_actions, np.nan, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
+    return {INTERVENTION: np.array([intervention]), CONTEXT: np.array([context]), POLICY_ACTION: pa,
+            OOD_DISTANCE: np.array([ood_distance], np.float32)}

@@ -1,0 +1,65 @@
+"""The main job, as far as the project goes today: scripted demonstrations of every task recorded into
+LeRobotDatasets through the project's LeRobot robot, then replayed in the simulator to check they repeat.
+
+    rtot-sim-demo --episodes=3 --embodiment=floating --output_dir=outputs/demo
+"""
+
+import logging
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.configs import parser
+from lerobot.utils.utils import init_logging
+
+from ..robots.rtot_sim import RtotSimConfig
+from ..sim.demos import record_expert_demos, replay_demos
+from ..sim.media import save_strip
+from ..sim.tasks import TASKS
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class DemoConfig:
+    tasks: list[str] = field(default_factory=lambda: list(TASKS))
+    embodiment: str = "floating"
+    episodes: int = 3
+    image_size: int = 96
+    output_dir: Path = Path("outputs/demo")
+    overwrite: bool = True  # a re-run replaces the previous datasets
+
+
+def run_demo(cfg: DemoConfig) -> list[str]:
+    lines = [f"{'task':<14} {'episodes':>8} {'frames':>6} {'recorded':>9} {'replayed':>9} {'max |Δstate|':>12}  dataset"]
+    for task in cfg.tasks:
+        root = cfg.output_dir / "datasets" / f"{task}_{cfg.embodiment}"
+        if root.exists() and cfg.overwrite:
+            shutil.rmtree(root)
+        repo_id = f"local/rtot_demo_{task}"
+        robot = RtotSimConfig(id=f"demo_{task}", task=task, embodiment=cfg.embodiment, image_size=cfg.image_size)
+        recorded = record_expert_demos(robot, repo_id, root, cfg.episodes)
+        replayed = replay_demos(robot, repo_id, root, keep_frames_of=1)
+        strip = save_strip(cfg.output_dir / f"{task}_{cfg.embodiment}_replay.png", replayed[0].frames)
+        frames = sum(r.frames for r in recorded)
+        rec = sum(r.recorded_score for r in replayed) / len(replayed)
+        rep = sum(r.replayed_score for r in replayed) / len(replayed)
+        err = max(r.max_state_error for r in replayed)
+        lines.append(f"{task:<14} {len(recorded):>8} {frames:>6} {rec:>9.2f} {rep:>9.2f} {err:>12.2e}  {root}")
+        logger.info("%s: dataset %s, replay strip %s", task, root, strip)
+    return lines
+
+
+@parser.wrap()
+def demo_cli(cfg: DemoConfig) -> None:
+    lines = run_demo(cfg)
+    logger.info("mean task score per episode as recorded and as replayed (rice in grams):\n%s", "\n".join(lines))
+
+
+def main() -> None:
+    init_logging()
+    demo_cli()
+
+
+if __name__ == "__main__":
+    main()
