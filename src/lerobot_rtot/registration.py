@@ -1,6 +1,4 @@
-"""Registers this package's robot, teleoperator and env types with LeRobot, and its gymnasium ids."""
+"""Registers this package's robot, teleoperator and env types with LeRobot's config registries."""
 
 from . import robots, teleoperators  # noqa: F401
-from .envs import configs, register_envs  # noqa: F401
-
-register_envs()
+from .envs import configs  # noqa: F401

@@ -1,6 +1,6 @@
 """The simulated tasks as gymnasium environments, in the observation layout `lerobot-eval` expects.
 
-Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
+With `trial_split`, resets walk a fixed trial list (see `reset`). Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
 the change of the task score, so an episode's summed reward is the paper's score (grams for rice) and
 `info["is_success"]` carries the task's success criterion.
 """
@@ -48,9 +48,13 @@ class RtotSimEnv(gym.Env):
         options = options or {}
         if "config" in options:
             config = options["config"]
-        elif self.trials is not None:  # the fixed evaluation list, in order (one slice of it per vector sub-env)
-            config = self.trials[self._trial % len(self.trials)]
-            self._trial += self._stride
+        elif self.trials is not None:
+            # the fixed evaluation list: a seed s picks trial s mod N (lerobot-eval seeds episode k with seed + k,
+            # so episodes walk the list in order); unseeded resets go on through this sub-env's slice
+            if seed is not None:
+                self._trial = seed
+            index, self._trial = self._trial, self._trial + self._stride
+            config = self.trials[index % len(self.trials)]
         else:
             config = None
         self.world.reset(config, seed=int(self.np_random.integers(2**31)) if config is None else None)

@@ -142,7 +142,10 @@ class PenExpert(Expert):
                 return self.servo(tcp, robot.tcp_quat(), 0.0)
             self.grip = 0.0
             return self.servo(HOME, geo.yaw_down(0.0), 0.0)
-        if self.grip > 0 and t.in_hand(w):
+        if self.grip > 0 and self.timer <= 6:  # closing on the pen
+            return self.servo(tcp, robot.tcp_quat(), 1.0)
+        if t.in_hand(w):  # also when this expert took over from someone who was holding it
+            self.grip = 1.0
             q_box = geo.yaw_down(np.pi / 2)  # pen along the box's long side
             target = np.r_[BOX_CENTER - (pen[:2] - tcp[:2]), 0.16]  # the pen, not the hand, over the box
             if np.linalg.norm(target[:2] - tcp[:2]) > 0.015:
@@ -153,9 +156,7 @@ class PenExpert(Expert):
                 return self.servo(np.r_[target[:2], BOX_H + 0.03], q_box, 1.0)
             self.grip, self.timer = 0.0, 0  # release over the box
             return self.servo(tcp, robot.tcp_quat(), 0.0)
-        if self.grip > 0:  # closing, or a grasp that missed
-            if self.timer <= 6:
-                return self.servo(tcp, robot.tcp_quat(), 1.0)
+        if self.grip > 0:  # a grasp that missed, or a pen that slipped out
             self.grip, self.descending = 0.0, False
         q = self._grasp_quat()
         above = pen + [0, 0, 0.08]

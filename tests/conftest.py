@@ -1,0 +1,29 @@
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+import pytest  # noqa: E402
+
+from lerobot_rtot.sim import SimWorld, trial_configs  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def worlds():
+    """One world per (task, embodiment), built lazily and shared within a test module (models are costly)."""
+    made: dict[tuple[str, str, int], SimWorld] = {}
+
+    def get(task: str, embodiment: str = "floating", image_size: int = 64) -> SimWorld:
+        key = (task, embodiment, image_size)
+        if key not in made:
+            made[key] = SimWorld(task, embodiment, image_size=image_size)
+        return made[key]
+
+    yield get
+    for w in made.values():
+        w.close()
+
+
+@pytest.fixture
+def paper_trial():
+    return lambda task, i=0: trial_configs(task, "paper")[i]

@@ -1,0 +1,67 @@
+"""Scripted demonstrations through the LeRobot robot and teleop into a dataset, and their replay."""
+
+import numpy as np
+import pytest
+from lerobot.datasets import LeRobotDataset
+
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION
+from lerobot_rtot.scripts.demo import DemoConfig, run_demo
+from lerobot_rtot.sim.demos import record_expert_demos, replay_demos
+from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
+
+
+@pytest.fixture(scope="module")
+def pen_demos(tmp_path_factory):
+    root = tmp_path_factory.mktemp("demos") / "pen"
+    cfg = RtotSimConfig(id="t_pen", task="pen_in_box", image_size=64)
+    return cfg, root, record_expert_demos(cfg, "local/t_pen", root, episodes=3)
+
+
+def test_demos_hold_the_rtot_columns_and_end_with_the_expert(pen_demos):
+    cfg, root, recorded = pen_demos
+    ds = LeRobotDataset("local/t_pen", root=root)
+    assert ds.num_episodes == 3 and ds.num_frames == sum(r.frames for r in recorded)
+    assert all(r.score == 1.0 for r in recorded) and all(20 < r.frames < 120 for r in recorded)
+    item = ds[0]
+    assert bool(item[INTERVENTION]) and not bool(item[CONTEXT])  # an operator demo, no pre-takeover context
+    assert np.isnan(item[POLICY_ACTION].numpy()).all() and np.isnan(item[OOD_DISTANCE].numpy()).all()
+    meta = read_episode_meta(root)
+    assert [meta[i]["trial"]["seed"] for i in range(3)] == [1, 2, 3]  # consecutive training configurations
+
+
+def test_replay_repeats_the_recorded_episodes(pen_demos):
+    cfg, root, recorded = pen_demos
+    replayed = replay_demos(cfg, "local/t_pen", root, keep_frames_of=1)
+    assert [r.replayed_score for r in replayed] == [r.score for r in recorded]
+    assert max(r.max_state_error for r in replayed) < 1e-5  # float32-exact commands replay bit for bit
+    assert len(replayed[0].frames) == recorded[0].frames
+
+
+def test_demo_job_records_and_replays_every_task(tmp_path):
+    lines = run_demo(DemoConfig(episodes=1, image_size=64, output_dir=tmp_path))
+    assert len(lines) == 4  # header + one row per task
+    for task in ("pen_in_box", "trousers_fold", "rice_scoop"):
+        assert (tmp_path / f"{task}_floating_replay.png").stat().st_size > 0
+        row = next(line.split() for line in lines if line.startswith(task))
+        assert row[3] == row[4], f"{task}: replayed score differs from the recorded one"
+
+
+def test_robot_rejects_actions_without_its_keys():
+    robot = RtotSim(RtotSimConfig(id="t_keys", image_size=32))
+    robot.connect()
+    try:
+        with pytest.raises(ValueError, match="missing"):
+            robot.send_action({"ee.vx.vel": 0.0})
+        obs = robot.get_observation()
+        assert set(robot.observation_features) == set(obs)
+    finally:
+        robot.disconnect()
+
+
+def test_expert_teleop_needs_its_robot_connected():
+    teleop = SimExpert(SimExpertConfig(robot_id="nobody"))
+    teleop.connect()
+    with pytest.raises(RuntimeError, match="--teleop.robot_id"):
+        teleop.get_action()

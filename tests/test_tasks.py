@@ -1,0 +1,133 @@
+"""Each task's criteria: the expert succeeds, deliberate failures are scored as failures, experts resume mid-task."""
+
+import numpy as np
+import pytest
+
+from lerobot_rtot.sim.rollout import run_episode
+from lerobot_rtot.sim.tasks.pen_in_box import BOX_CENTER
+from lerobot_rtot.sim.tasks.rice_scoop import GRAINS, GRAIN_G
+
+
+def run_expert_for(world, ticks: int, expert=None):
+    expert = expert or world.expert()
+    for _ in range(ticks):
+        world.step(expert.act())
+    return expert
+
+
+@pytest.mark.parametrize("embodiment", ["floating", "panda"])
+def test_pen_expert_succeeds(worlds, paper_trial, embodiment):
+    r = run_episode(worlds("pen_in_box", embodiment), paper_trial("pen_in_box"))
+    assert r.score.success and r.score.score == 1.0, r.score.details
+
+
+def test_pen_dropped_outside_the_box_fails(worlds, paper_trial):
+    w = worlds("pen_in_box")
+    w.reset(paper_trial("pen_in_box", 1))
+    expert = w.expert()
+    while not (w.task.in_hand(w) and w.task.pen_pos(w)[2] > 0.05):  # carry it up, then let go over the table
+        w.step(expert.act())
+        assert w.tick < 150, "the expert never lifted the pen"
+    for _ in range(30):
+        w.step(np.zeros(7))
+    result = w.evaluate()
+    assert not result.success and result.details["dropped"] and not result.details["in_box"]
+    # picking it up again and delivering it does not undo the drop
+    run_expert_for(w, 120)
+    assert w.task.in_box(w) and not w.evaluate().success
+
+
+def test_pen_in_a_moved_box_fails(worlds, paper_trial):
+    w = worlds("pen_in_box")
+    r = run_episode(w, paper_trial("pen_in_box", 2))
+    assert r.score.success
+    box_q = w.model.jnt_qposadr[w.model.joint("box_free").id]
+    w.data.qpos[box_q:box_q + 2] = BOX_CENTER + [0.05, 0.0]  # someone shoved the box, pen and all
+    w.data.qpos[w.task.pen_q:w.task.pen_q + 2] += [0.05, 0.0]
+    w.step(np.zeros(7))
+    result = w.evaluate()
+    assert result.details["in_box"] and result.details["box_moved_m"] > 0.04 and not result.success
+
+
+def test_pen_expert_recovers_from_a_mid_task_state(worlds, paper_trial):
+    w = worlds("pen_in_box")
+    w.reset(paper_trial("pen_in_box", 3))
+    run_expert_for(w, 18)  # part way through the pick
+    run_expert_for(w, 150)  # a fresh expert, as the simulated operator would start one
+    assert w.evaluate().success
+
+
+@pytest.mark.parametrize("embodiment", ["floating", "panda"])
+def test_trousers_expert_folds_both_legs(worlds, paper_trial, embodiment):
+    r = run_episode(worlds("trousers_fold", embodiment), paper_trial("trousers_fold"))
+    assert r.score.score == 1.0, r.score.details
+    assert r.score.details["picked"] == [True, True] and r.score.details["placed"] == [True, True]
+
+
+def test_trousers_leg_released_mid_carry_is_not_folded(worlds, paper_trial):
+    w = worlds("trousers_fold")
+    w.reset(paper_trial("trousers_fold", 1))
+    expert = w.expert()
+    while not (expert.phase == "carry" and expert.k >= 10):
+        w.step(expert.act())
+        assert w.tick < 100
+    for _ in range(20):  # open the gripper half way through the arc
+        w.step(np.zeros(7))
+    result = w.evaluate()
+    assert result.details["picked"] == [False, False] and result.details["placed"] == [False, False]
+    assert result.score == 0.0 and not result.success
+
+
+def test_trousers_expert_resumes_after_the_first_leg(worlds, paper_trial):
+    w = worlds("trousers_fold")
+    w.reset(paper_trial("trousers_fold", 2))
+    first = w.expert()
+    while not w.task.placed(w, 0) or w.task.held_leg() is not None:
+        w.step(first.act())
+        assert w.tick < 200
+    second = w.expert()
+    for _ in range(w.max_ticks - w.tick):
+        w.step(second.act())
+        if second.finished:
+            break
+    assert w.evaluate().score == 1.0
+
+
+def test_rice_expert_scoops_tens_of_grams(worlds, paper_trial):
+    r = run_episode(worlds("rice_scoop"), paper_trial("rice_scoop"))
+    d = r.score.details
+    assert r.ticks == 450  # the full 45 s
+    assert r.score.score >= 40.0, d  # the paper's best policy: 49 g
+    assert d["grams_in_target"] + d["grams_in_source"] + d["grams_spilled"] == pytest.approx(GRAINS * GRAIN_G)
+
+
+def test_rice_poured_beside_the_bowl_is_spilled(worlds, paper_trial):
+    w = worlds("rice_scoop")
+    w.reset(paper_trial("rice_scoop", 1))
+    expert = w.expert()
+    elsewhere = [0.02, -0.2]  # on the table, away from both bowls
+    for k, (name, p, phi, ticks) in enumerate(expert.cycle):
+        if name in ("carry", "pour"):
+            expert.cycle[k] = (name, [*elsewhere, p[2]], phi, ticks)
+    while expert.cycles < 1:
+        w.step(expert.act())
+    for _ in range(10):
+        w.step(np.zeros(7))
+    d = w.evaluate().details
+    assert d["grams_spilled"] >= 5.0 and d["grams_in_target"] == 0.0
+
+
+@pytest.mark.parametrize("embodiment", ["floating", "panda"])
+def test_rice_expert_resumes_with_rice_on_board(worlds, paper_trial, embodiment):
+    w = worlds("rice_scoop", embodiment)
+    w.reset(paper_trial("rice_scoop", 2))
+    first = w.expert()
+    while first.cycle[first.i][0] != "lift":
+        w.step(first.act())
+    assert w.task.in_spoon(w) >= 5
+    second = w.expert()  # starts from the lift: carries and pours what is in the spoon
+    assert second.cycle[second.i][0] == "lift"
+    while second.cycles < 1:
+        w.step(second.act())
+    assert w.evaluate().score >= 3.0
+    assert np.linalg.norm(w.robot.tcp_pos() - w.task.start_pose()[0]) < 0.03  # cyclic: back at the start pose
