@@ -21,6 +21,14 @@ find_python() {
   exit 1
 }
 
+# torchcodec (LeRobot's video decoder) loads the system FFmpeg libraries; without them LeRobot falls back to
+# pyav after a long warning. Install them where we can (root on Debian), otherwise carry on with pyav.
+if ! ldconfig -p 2>/dev/null | grep -q libavutil && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+  echo "installing FFmpeg libraries for torchcodec"
+  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq ffmpeg; } >/dev/null 2>&1 \
+    || echo "warning: could not install ffmpeg; video decoding falls back to pyav" >&2
+fi
+
 if [ ! -x "$VENV/bin/python" ]; then
   py=$(find_python)
   echo "creating $VENV with $py"

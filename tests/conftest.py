@@ -3,9 +3,9 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
-import pytest  # noqa: E402
+import pytest
 
-from lerobot_rtot.sim import SimWorld, trial_configs  # noqa: E402
+from lerobot_rtot.sim import SimWorld, trial_configs
 
 
 @pytest.fixture(scope="module")

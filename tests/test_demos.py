@@ -20,7 +20,7 @@ def pen_demos(tmp_path_factory):
 
 
 def test_demos_hold_the_rtot_columns_and_end_with_the_expert(pen_demos):
-    cfg, root, recorded = pen_demos
+    _, root, recorded = pen_demos
     ds = LeRobotDataset("local/t_pen", root=root)
     assert ds.num_episodes == 3 and ds.num_frames == sum(r.frames for r in recorded)
     assert all(r.score == 1.0 for r in recorded) and all(20 < r.frames < 120 for r in recorded)
@@ -63,5 +63,5 @@ def test_robot_rejects_actions_without_its_keys():
 def test_expert_teleop_needs_its_robot_connected():
     teleop = SimExpert(SimExpertConfig(robot_id="nobody"))
     teleop.connect()
-    with pytest.raises(RuntimeError, match="--teleop.robot_id"):
+    with pytest.raises(RuntimeError, match=r"--teleop\.robot_id"):
         teleop.get_action()

@@ -5,7 +5,7 @@ import pytest
 
 from lerobot_rtot.sim.rollout import run_episode
 from lerobot_rtot.sim.tasks.pen_in_box import BOX_CENTER
-from lerobot_rtot.sim.tasks.rice_scoop import GRAINS, GRAIN_G
+from lerobot_rtot.sim.tasks.rice_scoop import GRAIN_G, GRAINS
 
 
 def run_expert_for(world, ticks: int, expert=None):

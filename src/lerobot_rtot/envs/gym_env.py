@@ -1,8 +1,9 @@
 """The simulated tasks as gymnasium environments, in the observation layout `lerobot-eval` expects.
 
-With `trial_split`, resets walk a fixed trial list (see `reset`). Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
+Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
 the change of the task score, so an episode's summed reward is the paper's score (grams for rice) and
-`info["is_success"]` carries the task's success criterion.
+`info["is_success"]` carries the task's success criterion. With `trial_split`, resets walk a fixed trial
+list (see `reset`).
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ class DemoConfig:
 
 
 def run_demo(cfg: DemoConfig) -> list[str]:
-    lines = [f"{'task':<14} {'episodes':>8} {'frames':>6} {'recorded':>9} {'replayed':>9} {'max |Δstate|':>12}  dataset"]
+    header = ("task", "episodes", "frames", "recorded", "replayed", "max |Δstate|")
+    lines = ["{:<14} {:>8} {:>6} {:>9} {:>9} {:>12}  dataset".format(*header)]
     for task in cfg.tasks:
         root = cfg.output_dir / "datasets" / f"{task}_{cfg.embodiment}"
         if root.exists() and cfg.overwrite:

@@ -41,7 +41,7 @@ class RiceScoop(Task):
     name = "rice_scoop"
     tool = SPOON
     episode_s = 45.0
-    option = ('<option timestep="0.004" integrator="implicitfast" cone="pyramidal" solver="CG"'
+    option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
 
@@ -64,7 +64,7 @@ class RiceScoop(Task):
             grains.append(
                 f'<body name="g{k}" pos="{BOWL_A[0] + x + jx:.4f} {BOWL_A[1] + y + jy:.4f} {z:.4f}"><freejoint/>'
                 f'<geom type="sphere" size="{GRAIN_R}" mass="{GRAIN_G / 1000}" rgba=".95 .93 .85 1" condim="3"'
-                f' friction="0.6 0.005 0.0002" solref="0.008 1"/></body>')
+                f' friction="0.6 0.005 0.0002" solref="0.01 1"/></body>')
         bowl_a = bowl_xml("bowl_a", ".3 .5 .7 1").replace("<body ", f'<body pos="{BOWL_A[0]} {BOWL_A[1]} 0" ', 1)
         return Fragment(worldbody=f"""
     <camera name="scene_cam" pos="0.01 -0.36 0.42" xyaxes="1 0 0 0 0.76 0.65" fovy="50"/>
