@@ -230,7 +230,7 @@ class Panda(Embodiment):
         assets = re.sub(r"<size[^>]*/>", "", assets)
         chain = _include_body((root / "chain.xml").read_text())
         tool = (f'<body name="panda_tool" pos="0 0 0.252" euler="0 0 -0.785398">'
-                f'{tool_xml(self.tool, "-0.075 0 -0.075")}</body>')
+                f'{tool_xml(self.tool, "-0.11 0 -0.11")}</body>')
         chain = re.sub(r"<site name='end_effector'[^>]*/>", tool, chain)
         # the real arm's controller compensates gravity; without it the position servos sag
         chain = chain.replace('<body name="panda0_', '<body gravcomp="1" name="panda0_')
