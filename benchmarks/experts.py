@@ -16,8 +16,8 @@ from tqdm import tqdm
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from lerobot_rtot.sim import SimWorld, trial_configs  # noqa: E402
-from lerobot_rtot.sim.rollout import run_episode  # noqa: E402
+from lerobot_rtot.sim import SimWorld, trial_configs
+from lerobot_rtot.sim.rollout import run_episode
 
 BAR = {"pen_in_box": ("success", 0.95), "trousers_fold": ("mean score", 0.9), "rice_scoop": ("mean grams", 49.2)}
 logger = logging.getLogger("experts")

@@ -14,7 +14,7 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe would otherwise render on every core
 
-from lerobot_rtot.sim import SimWorld, trial_configs  # noqa: E402
+from lerobot_rtot.sim import SimWorld, trial_configs
 
 BUDGET = {("pen_in_box", "floating"): 150, ("trousers_fold", "floating"): 25, ("rice_scoop", "floating"): 20,
           ("pen_in_box", "panda"): 30}

@@ -36,6 +36,14 @@ def test_lerobot_discovers_the_plugin_without_flags():
     assert out.stdout.split()[-3:] == ["True", "True", "True"], out.stderr[-2000:]
 
 
+def test_lerobot_teleoperate_drives_the_sim_robot(tmp_path):
+    p = run([str(BIN / "lerobot-teleoperate"), "--robot.type=rtot_sim", "--robot.id=tele", "--robot.image_size=32",
+             "--teleop.type=rtot_sim_expert", "--teleop.robot_id=tele", "--fps=10", "--teleop_time_s=1"],
+            cwd=tmp_path)
+    assert "RtotSim connected" in p.stderr
+    assert p.stdout.count("Teleop loop time") >= 8  # ~10 ticks of expert action sent to the robot in 1 s
+
+
 def test_gym_env_follows_the_api_and_sums_rewards_to_the_score():
     env = gym.make("lerobot_rtot/PenInBox-v0", image_size=64, trial_split="paper")
     check_env(env.unwrapped, skip_render_check=True)
