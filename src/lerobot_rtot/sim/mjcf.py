@@ -41,7 +41,8 @@ TABLE = Fragment(
     <texture name="sky" type="skybox" builtin="gradient" rgb1=".6 .7 .8" rgb2=".2 .2 .25" width="32" height="32"/>""",
     worldbody="""
     <light pos="0.3 -0.3 1.2" dir="-0.2 0.2 -1" castshadow="false" diffuse=".7 .7 .7"/>
-    <geom name="table" type="plane" size="1 1 0.02" material="table" friction="0.8 0.01 0.001"/>""",
+    <geom name="table" type="plane" size="1 1 0.02" material="table" friction="0.8 0.01 0.001"
+          contype="3" conaffinity="3"/>""",  # bit 2 too: objects on collision layer 2 (cloth) meet only the table
 )
 
 

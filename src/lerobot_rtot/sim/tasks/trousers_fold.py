@@ -2,7 +2,8 @@
 
 The trousers are a MuJoCo flex (a triangulated sheet: waist band plus two legs with a crotch gap). A closing
 gripper binds the cloth vertices between its fingers through pre-declared connect equalities (a friction
-pinch of a sheet lying flat is unreliable in MuJoCo); opening releases them.
+pinch of a sheet lying flat is unreliable in MuJoCo); opening releases them. The cloth collides with the table
+only: fingers closing on bound vertices would otherwise trap them and drag the hem back up on release.
 
 Score (paper IV-A), per leg: 0.25 for a pick (the leg's hem held without interruption until it reaches the
 place zone over the waist) and 0.25 for a place (the hem lies on the waist after release); maximum 1.0.
@@ -71,7 +72,7 @@ class TrousersFold(Task):
     <camera name="scene_cam" pos="0 -0.5 0.55" xyaxes="1 0 0 0 0.76 0.65" fovy="50"/>
     <flexcomp name="trousers" type="direct" dim="2" pos="{ORIGIN[0]} {ORIGIN[1]} {RADIUS + 0.001}"
               point="{point}" element="{elem}" radius="{RADIUS}" mass="0.25" rgba=".25 .35 .6 1">
-      <contact condim="3" solref="0.004 1" selfcollide="none" friction="0.8"/>
+      <contact condim="3" solref="0.004 1" selfcollide="none" friction="0.8" contype="2" conaffinity="2"/>
       <edge equality="true" solref="0.004 1"/>
     </flexcomp>""")
 
@@ -175,13 +176,15 @@ class FoldExpert(Expert):
         super().__init__(world)
         self.task = task
         self.q = geo.yaw_down(np.pi / 2)  # fingers close along world x, across the leg
-        self.phase, self.k, self.start = "above", 0, None
+        self.phase, self.k, self.start, self.current = "above", 0, None, None
         self.laid: set[int] = set()  # legs released over the waist: cloth relaxes a little, no second try
 
     def _leg(self) -> int | None:
         held = self.task.held_leg()
         if held is not None:
             return held
+        if self.phase in ("release", "up") and self.current is not None:
+            return self.current  # finish letting go of this leg before choosing the next
         for leg in range(2):
             if leg not in self.laid and not self.task.placed(self.world, leg):
                 return leg
@@ -195,16 +198,18 @@ class FoldExpert(Expert):
         w, t = self.world, self.task
         tcp = w.robot.tcp_pos()
         self.k += 1
+        if self.phase in ("home", "up") and tcp[2] > 0.1:  # clear of the cloth: on to the next leg
+            self.phase, self.k = "above", 0
         leg = self._leg()
         if leg is None:
             self.phase = "home"
             return self.servo(np.r_[tcp[:2], 0.12] if tcp[2] < 0.1 else HOME, self.q, 0.0)
+        self.current = leg
         hem = t.vpos(w, t.hems[leg]).mean(0)
-        goal = t.vpos(w, t.waists[leg]).mean(0) + [0, 0, 0.02]
+        # a little past the waist line: the cloth springs back by a centimetre or two once released
+        goal = t.vpos(w, t.waists[leg]).mean(0) + [0, 0.015, 0.02]
         if t.held_leg() == leg and self.phase not in ("carry", "settle", "release"):
             self.phase, self.k, self.start = "carry", 0, tcp.copy()  # picked up mid-fold: carry on from here
-        if self.phase in ("home", "up") and tcp[2] > 0.1:
-            self.phase, self.k = "above", 0
         if self.phase == "above":
             target = hem + [0, 0.01, 0.06]
             if np.linalg.norm(target - tcp) < 0.01:
@@ -235,8 +240,8 @@ class FoldExpert(Expert):
             if self.k > 5:
                 self.phase, self.k = "release", 0
             return self.servo(goal - [0, 0, 0.005], self.q, 1.0, kp=5.0)
-        if self.phase == "release":
-            if self.k > 3:
+        if self.phase == "release":  # open fully before rising, or the fingers drag the hem back up
+            if self.k > 3 and w.robot.gripper_closure() < 0.1:
                 self.phase, self.k = "up", 0
                 if t.hem_to_waist(w, leg) < PLACE_ZONE:
                     self.laid.add(leg)
