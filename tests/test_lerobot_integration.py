@@ -86,6 +86,13 @@ def test_lerobot_record_writes_a_dataset_that_loads(recorded):
     assert np.abs(actions[:, :3]).max() > 0.05  # the expert was really driving
 
 
+def test_lerobot_dataset_viz_saves_a_rerun_recording(recorded, tmp_path):
+    run([str(BIN / "lerobot-dataset-viz"), "--repo-id=local/pen_rec", f"--root={recorded}", "--episode-index=1",
+         "--save=1", f"--output-dir={tmp_path}", "--num-workers=0"], cwd=tmp_path)
+    rrd = list(tmp_path.glob("*.rrd"))
+    assert len(rrd) == 1 and rrd[0].stat().st_size > 10_000  # two camera streams and the scalars of 20 frames
+
+
 def test_lerobot_train_and_eval_run_on_the_sim(recorded, tmp_path):
     """A diffusion policy trained for two steps by `lerobot-train` is evaluated by `lerobot-eval` in the env."""
     out = tmp_path / "train"
