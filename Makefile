@@ -9,7 +9,7 @@ setup:
 	@scripts/bootstrap.sh
 
 demo: setup
-	$(VENV)/bin/rtot-sim-demo
+	$(VENV)/bin/rtot-sim-demo --config_path=configs/demo.yaml
 
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks
