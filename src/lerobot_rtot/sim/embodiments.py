@@ -270,9 +270,10 @@ class Panda(Embodiment):
         d = self.data
         return np.concatenate([pos - d.site_xpos[self.tcp_id], geo.rotvec_between(quat, self.tcp_quat())])
 
-    def _ik_step(self, twist: np.ndarray, q: np.ndarray, max_step: np.ndarray | float) -> np.ndarray:
-        """Joint displacement (each |dq_i| <= max_step_i) realising the tcp displacement `twist` (DLS), with a
-        light pull towards HOME in the null space."""
+    def _joint_motion(self, twist: np.ndarray, q: np.ndarray, max_step: np.ndarray | float) -> np.ndarray:
+        """Joint motion (each |dq_i| <= max_step_i) realising the tcp motion `twist` by damped least squares,
+        with a light pull towards HOME in the null space. Linear: displacements in, displacements out;
+        velocities in, velocities out."""
         m, d = self.model, self.data
         mujoco.mj_jacSite(m, d, self._jacp, self._jacr, self.tcp_id)
         jac = np.vstack([self._jacp[:, self.dadr], self._jacr[:, self.dadr]])
@@ -291,7 +292,10 @@ class Panda(Embodiment):
             d.qpos[self.qadr] = q
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
-            q = np.clip(q + self._ik_step(self._pose_error(np.asarray(tcp_pos, float), quat), q, 0.1), *self.qrange.T)
+            err = self._pose_error(np.asarray(tcp_pos, float), quat)
+            if np.abs(err).max() < 1e-6:
+                break
+            q = np.clip(q + self._joint_motion(err, q, 0.1), *self.qrange.T)
         d.qpos[self.qadr] = q
         d.qvel[self.dadr] = 0
         d.ctrl[self.arm_act] = q
@@ -317,7 +321,7 @@ class Panda(Embodiment):
             q = d.qpos[self.qadr]
             # the commanded velocity plus feedback on the pose error, slow enough for the servos' lag
             twist = feedforward + self._pose_error(pos, quat) / self.FEEDBACK_S
-            qdot = self._ik_step(twist, q, self.JOINT_SPEED)
+            qdot = self._joint_motion(twist, q, self.JOINT_SPEED)
             d.ctrl[self.arm_act] = np.clip(q + qdot * self.servo_lead, *self.qrange.T)
             mujoco.mj_step(m, d, n)
 
