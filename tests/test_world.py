@@ -122,3 +122,25 @@ def test_the_same_trial_replays_identically(worlds, paper_trial):
             w.step(a)
         ends.append(w.data.qpos.copy())
     np.testing.assert_array_equal(*ends)
+
+
+def test_env_walks_the_fixed_trial_list():
+    import gymnasium as gym
+
+    paper = trial_configs("rice_scoop", "paper")
+    env = gym.make("lerobot_rtot/RiceScoop-v0", image_size=32, trial_split="paper", trial_start=1, trial_stride=2)
+    assert env.reset()[1]["config"] == paper[1]  # unseeded: this sub-env's slice, 1, 3, 5, ...
+    assert env.reset()[1]["config"] == paper[3]
+    assert env.reset(seed=1004)[1]["config"] == paper[4]  # lerobot-eval's seed s -> trial s mod 10
+    assert env.reset()[1]["config"] == paper[6]
+    env.close()
+
+
+def test_env_config_rejects_unknown_tasks():
+    from lerobot_rtot.envs.configs import RtotSimEnvConfig
+
+    with pytest.raises(ValueError, match=r"--env\.task"):
+        RtotSimEnvConfig(task="PenInBox-v0")
+    cfg = RtotSimEnvConfig(task="trousers_fold", cameras=["scene_cam"], image_size=48)
+    assert cfg.features["pixels/scene_cam"].shape == (48, 48, 3)
+    assert cfg.features_map["pixels/scene_cam"] == "observation.images.scene_cam"
