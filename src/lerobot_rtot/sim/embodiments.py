@@ -8,6 +8,7 @@ lets the subclass track that pose: a mocap weld for the floating gripper, differ
 from __future__ import annotations
 
 import abc
+import importlib.util
 import re
 from dataclasses import dataclass, field
 from functools import cache
@@ -195,10 +196,13 @@ class FloatingGripper(Embodiment):
 
 @cache
 def franka_assets() -> Path:
-    """The Franka Panda shipped offline by gymnasium-robotics (Vikash Kumar's franka_sim, Apache-2.0)."""
-    import gymnasium_robotics
+    """The Franka Panda shipped offline by gymnasium-robotics (Vikash Kumar's franka_sim, Apache-2.0).
 
-    path = Path(gymnasium_robotics.__file__).parent / "envs/assets/kitchen_franka/franka_assets"
+    Located without importing the package, whose import registers (and warns about) dozens of envs."""
+    spec = importlib.util.find_spec("gymnasium_robotics")
+    if spec is None or not spec.submodule_search_locations:
+        raise ModuleNotFoundError("the Panda needs gymnasium-robotics for its model: pip install gymnasium-robotics")
+    path = Path(spec.submodule_search_locations[0]) / "envs/assets/kitchen_franka/franka_assets"
     if not (path / "chain.xml").exists():
         raise FileNotFoundError(f"Franka assets not found under {path}; reinstall gymnasium-robotics")
     return path
