@@ -1,0 +1,121 @@
+"""The record / takeover control loop, one tick at a time.
+
+Each tick reads the robot and the teleop (its action and trigger), then either the operator's command goes to
+the robot (trigger engaged: recorded) or the policy's (its frame goes to the context buffer), or, with no
+policy and no trigger, the robot holds still (an idle tick: not recorded). The trigger is read before anything
+is sent, so a press takes over in the same tick and a release hands back in the same tick, the policy's
+queues reset first so no chunk planned before the takeover is replayed.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from lerobot.robots.robot import Robot
+from lerobot.teleoperators.teleoperator import Teleoperator
+from lerobot.utils.feature_utils import build_dataset_frame
+from lerobot.utils.robot_utils import precise_sleep
+
+from .policy_runner import PolicyRunner
+from .recorder import TakeoverRecorder
+from .trigger import Edge, Trigger
+
+logger = logging.getLogger(__name__)
+
+
+class TeleopLost(RuntimeError):
+    """The teleoperator failed or disconnected; the unfinished episode was dropped, saved ones are intact."""
+
+
+def read_trigger(teleop: Teleoperator) -> bool:
+    if not hasattr(teleop, "get_trigger"):
+        raise TypeError(f"teleoperator {type(teleop).__name__} has no trigger (a get_trigger() method); use a "
+                        "teleoperator with one, e.g. --teleop.type=rtot_sim_operator in simulation")
+    return bool(teleop.get_trigger())
+
+
+def hold_action(action: dict[str, Any]) -> dict[str, Any]:
+    """Stand still: zero every velocity, keep every position (the gripper stays as it is)."""
+    return {k: (0.0 if k.endswith(".vel") else v) for k, v in action.items()}
+
+
+@dataclass
+class LoopStats:
+    ticks: int = 0
+    policy_ticks: int = 0
+    operator_ticks: int = 0
+    idle_ticks: int = 0
+    presses: int = 0
+    tick_s: list[float] = field(default_factory=list)
+    controller: list[str] = field(default_factory=list)  # per tick: "policy" | "operator" | "idle"
+
+
+def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, features: dict[str, dict], *,
+             fps: int, max_ticks: int, trigger: Trigger, policy: PolicyRunner | None = None,
+             takeover: bool = True, stop: Callable[[], bool] | None = None, realtime: bool = False,
+             on_tick: Callable[[dict[str, Any]], None] | None = None) -> LoopStats:
+    """Run one rollout (or one demo episode) for at most `max_ticks`; `stop()` ends it early.
+
+    With `takeover`, each release ends an episode (context + takeover); without, the ticks held across the
+    whole run form one trigger-gated demonstration, ended by the caller with `recorder.end()`.
+    """
+    stats = LoopStats()
+    action_names = features["action"]["names"]
+    last_sent: dict[str, Any] | None = None
+    for tick in range(max_ticks):
+        start = time.perf_counter()
+        t = tick / fps
+        obs = robot.get_observation()
+        frame = build_dataset_frame(features, obs, "observation")
+        try:
+            operator_action = teleop.get_action()
+            edge = trigger.update(read_trigger(teleop))
+        except Exception as e:
+            trigger.force_release()
+            recorder.drop(f"the teleoperator failed mid-episode ({e!r})")
+            raise TeleopLost(f"teleoperator {type(teleop).__name__} failed: {e!r}") from e
+        if edge is Edge.RELEASE:
+            if takeover:
+                recorder.end(reason="release")
+            if policy is not None:
+                policy.reset()
+        elif edge is Edge.PRESS:
+            stats.presses += 1
+        if trigger.engaged:
+            sent = robot.send_action(operator_action)
+            recorder.operator_frame({**frame, **build_dataset_frame(features, sent, "action")}, t)
+            stats.operator_ticks += 1
+            who = "operator"
+        elif policy is not None:
+            sent = robot.send_action(policy.act(frame))
+            action_frame = build_dataset_frame(features, sent, "action")
+            recorder.policy_frame({**frame, **action_frame}, action_frame["action"], t)
+            stats.policy_ticks += 1
+            who = "policy"
+        else:
+            sent = robot.send_action(hold_action(last_sent or operator_action))
+            stats.idle_ticks += 1
+            who = "idle"
+        last_sent = sent
+        stats.ticks += 1
+        stats.controller.append(who)
+        if on_tick is not None:
+            on_tick({"tick": tick, "t": t, "controller": who, "observation": obs,
+                     "action": np.array([sent[k] for k in action_names], np.float32),
+                     "buffer_fill": len(recorder.buffer) / max(1, recorder.buffer.capacity)})
+        stats.tick_s.append(time.perf_counter() - start)
+        if stop is not None and stop():
+            break
+        if realtime:
+            precise_sleep(max(0.0, 1.0 / fps - (time.perf_counter() - start)))
+    if takeover and trigger.engaged:  # the rollout ended under the operator's hand: keep the segment
+        recorder.end(reason="rollout_end")
+        trigger.force_release()
+        if policy is not None:
+            policy.reset()
+    return stats

@@ -1,0 +1,68 @@
+"""A LeRobot policy checkpoint as a controller: observation frame in, robot action out.
+
+Loading checks the checkpoint against the robot's dataset features first, so a mismatch fails before the
+robot moves, with the flag that fixes it.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.common.control_utils import predict_action
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies import get_policy_class, make_pre_post_processors
+from lerobot.policies.utils import make_robot_action
+
+logger = logging.getLogger(__name__)
+
+
+def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -> None:
+    """Raise if the policy's inputs or outputs are not what the robot's dataset features provide."""
+    problems = []
+    for key, feat in cfg.input_features.items():
+        if key not in ds_features:
+            problems.append(f"the policy reads {key!r}, which the robot does not provide "
+                            f"(it has {sorted(k for k in ds_features if k.startswith('observation'))})")
+        elif tuple(ds_features[key]["shape"]) != tuple(feat.shape) and not key.startswith("observation.images"):
+            problems.append(f"{key!r} has shape {tuple(ds_features[key]['shape'])} on the robot but "
+                            f"{tuple(feat.shape)} in the policy")
+        elif key.startswith("observation.images") and tuple(ds_features[key]["shape"]) != (
+                feat.shape[1], feat.shape[2], feat.shape[0]):
+            problems.append(f"camera {key!r} is {tuple(ds_features[key]['shape'][:2])} px on the robot but the "
+                            f"policy was trained on {tuple(feat.shape[1:])} (set the robot's image size)")
+    action = cfg.output_features.get("action")
+    if action is not None and tuple(action.shape) != tuple(ds_features["action"]["shape"]):
+        problems.append(f"the policy outputs {tuple(action.shape)} actions, the robot takes "
+                        f"{tuple(ds_features['action']['shape'])}")
+    if problems:
+        raise ValueError("the policy does not fit this robot: " + "; ".join(problems)
+                         + ". Pass a --policy.path trained on this robot's features, or match --robot.* to it.")
+
+
+class PolicyRunner:
+    def __init__(self, path: str | Path, ds_features: dict[str, dict], device: str = "cpu",
+                 task: str | None = None, robot_type: str | None = None) -> None:
+        cfg = PreTrainedConfig.from_pretrained(path)
+        check_policy_features(cfg, ds_features)
+        cfg.device = device
+        self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
+        self.policy.eval()
+        self.pre, self.post = make_pre_post_processors(
+            cfg, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}})
+        self.ds_features, self.device = ds_features, torch.device(device)
+        self.task, self.robot_type, self.path = task, robot_type, str(path)
+        self.use_amp = bool(getattr(cfg, "use_amp", False))
+
+    def act(self, obs_frame: dict[str, np.ndarray]) -> dict[str, float]:
+        action = predict_action(obs_frame, self.policy, self.device, self.pre, self.post, self.use_amp,
+                                task=self.task, robot_type=self.robot_type)
+        return make_robot_action(action, self.ds_features)
+
+    def reset(self) -> None:
+        """Forget observation history and queued actions: after a takeover no stale chunk is replayed."""
+        self.policy.reset()
+        self.pre.reset()
+        self.post.reset()

@@ -1,0 +1,113 @@
+"""Episode assembly: pre-takeover context from the ring buffer, then the operator's frames, as one episode.
+
+The recorder never holds the only copy of a saved episode: frames go into LeRobot's episode buffer as they
+arrive and an episode is written by `save_episode` when it ends. An episode that is cut short (shutdown, a
+teleop that disconnects) is dropped, never half-written, so every saved episode stays intact.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from lerobot.datasets import LeRobotDataset
+
+from ..episode_meta import append_episode_meta
+from ..schema import rtot_frame
+from .context_buffer import ContextBuffer
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class SavedEpisode:
+    index: int
+    context_frames: int
+    operator_frames: int
+    start_s: float  # rollout time of the first operator frame
+    stop_s: float  # rollout time just after the last operator frame
+
+
+@dataclass
+class RecorderStats:
+    saved: list[SavedEpisode] = field(default_factory=list)
+    discarded: int = 0  # shorter than the minimum
+    dropped: int = 0  # cut short by a shutdown or a lost teleop
+
+
+class TakeoverRecorder:
+    """Feeds a LeRobotDataset from a stream of ticks.
+
+    `policy_frame` buffers what the policy did (at most `context_s` seconds); the first `operator_frame` of a
+    segment writes that context, flagged `takeover.context`, then the operator's frames follow; `end` saves the
+    episode, or discards it if the operator drove fewer than `min_operator_s` seconds.
+    """
+
+    def __init__(self, dataset: LeRobotDataset, task: str, n_actions: int, context_s: float = 0.0,
+                 min_operator_s: float = 0.0, meta: dict[str, Any] | None = None) -> None:
+        self.dataset, self.task, self.n_actions = dataset, task, n_actions
+        self.buffer = ContextBuffer(context_s, dataset.fps)
+        self.min_frames = max(1, round(min_operator_s * dataset.fps))
+        self.meta = dict(meta or {})
+        self.stats = RecorderStats()
+        self._reset()
+
+    def _reset(self) -> None:
+        self.active, self.context_frames, self.operator_frames = False, 0, 0
+        self.start_s = self._last_t = 0.0
+
+    def policy_frame(self, frame: dict[str, np.ndarray], policy_action: np.ndarray, t: float,
+                     ood_distance: float = float("nan")) -> None:
+        extra = rtot_frame(self.n_actions, intervention=False, context=True, policy_action=policy_action,
+                           ood_distance=ood_distance)
+        self.buffer.append({**frame, **extra, "task": self.task})
+
+    def operator_frame(self, frame: dict[str, np.ndarray], t: float, ood_distance: float = float("nan")) -> None:
+        if not self.active:
+            context = self.buffer.drain()
+            for f in context:
+                self.dataset.add_frame(f)
+            self.active, self.context_frames, self.start_s = True, len(context), t
+        self.dataset.add_frame({**frame, **rtot_frame(self.n_actions, intervention=True, ood_distance=ood_distance),
+                                "task": self.task})
+        self.operator_frames += 1
+        self._last_t = t
+
+    def end(self, **fields: Any) -> SavedEpisode | None:
+        """Close the current segment: save it as an episode (with `fields` in its metadata) or discard it."""
+        if not self.active:
+            return None
+        if self.operator_frames < self.min_frames:
+            logger.info("takeover of %d ticks discarded: shorter than the minimum of %d (--takeover.min_s)",
+                        self.operator_frames, self.min_frames)
+            self.dataset.clear_episode_buffer()
+            self.stats.discarded += 1
+            self._reset()
+            return None
+        ep = SavedEpisode(self.dataset.num_episodes, self.context_frames, self.operator_frames, self.start_s,
+                          self._last_t + 1.0 / self.dataset.fps)
+        self.dataset.save_episode()
+        append_episode_meta(self.dataset.root, ep.index, **self.meta, context_frames=ep.context_frames,
+                            operator_frames=ep.operator_frames, takeover_start_s=ep.start_s,
+                            takeover_stop_s=ep.stop_s, **fields)
+        self.stats.saved.append(ep)
+        logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
+                    ep.operator_frames)
+        self._reset()
+        return ep
+
+    def drop(self, why: str) -> None:
+        """Abandon the current segment (nothing of it is written); saved episodes are untouched."""
+        if self.active:
+            logger.warning("unfinished episode of %d frames dropped: %s", self.context_frames + self.operator_frames,
+                           why)
+            self.dataset.clear_episode_buffer()
+            self.stats.dropped += 1
+            self._reset()
+        self.buffer.clear()
+
+    def new_rollout(self) -> None:
+        """A new trial starts: context from the previous one must not leak into the next takeover."""
+        self.buffer.clear()

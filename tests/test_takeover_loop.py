@@ -1,0 +1,215 @@
+"""Takeover loop with a mock robot, teleop and policy: exact frame accounting and safe failure."""
+
+from functools import cached_property
+
+import numpy as np
+import pytest
+from lerobot.datasets import LeRobotDataset
+from lerobot.robots.config import RobotConfig
+from lerobot.robots.robot import Robot
+from lerobot.utils.feature_utils import hw_to_dataset_features
+
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, rtot_features
+from lerobot_rtot.takeover.context_buffer import ContextBuffer
+from lerobot_rtot.takeover.loop import TeleopLost, run_loop
+from lerobot_rtot.takeover.recorder import TakeoverRecorder
+from lerobot_rtot.takeover.session import recording
+from lerobot_rtot.takeover.trigger import Edge, Trigger
+
+FPS = 10
+OPERATOR, POLICY = 1000.0, -1.0  # action values tell who commanded a frame, and at which tick
+
+
+class MockRobot(Robot):
+    """One position sensor counting ticks, one velocity actuator; keeps every command it receives."""
+
+    config_class = RobotConfig
+    name = "mock_rtot"
+
+    def __init__(self, fail_at: int | None = None):
+        self.sent: list[float] = []
+        self.fail_at = fail_at
+
+    @cached_property
+    def observation_features(self):
+        return {"tick.pos": float}
+
+    @cached_property
+    def action_features(self):
+        return {"x.vel": float}
+
+    is_connected = True
+    is_calibrated = True
+
+    def connect(self, calibrate=True): ...
+    def calibrate(self): ...
+    def configure(self): ...
+    def disconnect(self): ...
+
+    def get_observation(self):
+        if self.fail_at is not None and len(self.sent) == self.fail_at:
+            raise KeyboardInterrupt
+        return {"tick.pos": float(len(self.sent))}
+
+    def send_action(self, action):
+        self.sent.append(action["x.vel"])
+        return action
+
+
+class ScriptedTeleop:
+    """Trigger pattern given per tick; its action encodes the tick. Raises at `fail_at` if set."""
+
+    def __init__(self, pattern: list[bool], fail_at: int | None = None):
+        self.pattern, self.tick, self.fail_at = pattern, -1, fail_at
+
+    def get_action(self):
+        self.tick += 1
+        if self.tick == self.fail_at:
+            raise ConnectionError("teleop unplugged")
+        return {"x.vel": OPERATOR + self.tick}
+
+    def get_trigger(self):
+        return self.pattern[self.tick]
+
+
+class CountingPolicy:
+    def __init__(self, robot: MockRobot):
+        self.robot, self.resets, self.acts_since_reset = robot, 0, 0
+
+    def act(self, frame):
+        self.acts_since_reset += 1
+        return {"x.vel": POLICY * (len(self.robot.sent) + 1)}  # -(tick + 1)
+
+    def reset(self):
+        self.resets += 1
+        self.acts_since_reset = 0
+
+
+def make_dataset(tmp_path, robot):
+    features = {**hw_to_dataset_features(robot.observation_features, "observation"),
+                **hw_to_dataset_features(robot.action_features, "action"), **rtot_features(["x.vel"])}
+    return LeRobotDataset.create("local/mock", fps=FPS, features=features, root=tmp_path / "ds",
+                                 robot_type=robot.name, use_videos=False), features
+
+
+def pattern(*runs: tuple[bool, int]) -> list[bool]:
+    return [v for v, n in runs for _ in range(n)]
+
+
+def frames(root) -> dict[str, np.ndarray]:
+    ds = LeRobotDataset("local/mock", root=root)
+    cols = ds.hf_dataset.with_format("numpy")
+    out = {k: np.asarray(cols[k]).reshape(ds.num_frames, -1)
+           for k in ("observation.state", "action", INTERVENTION, CONTEXT, POLICY_ACTION)}
+    return {**out, "episode_index": np.asarray(cols["episode_index"])}
+
+
+def test_context_and_takeover_frames_are_exact(tmp_path):
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    policy = CountingPolicy(robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=2.0)
+    trig = pattern((False, 30), (True, 7), (False, 5), (True, 4), (False, 3))
+    with recording(ds, rec):
+        stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
+                         trigger=Trigger("hold"), policy=policy)
+    assert [e.context_frames for e in rec.stats.saved] == [20, 5]  # min(buffer of 2 s, policy ticks before)
+    assert [e.operator_frames for e in rec.stats.saved] == [7, 4]  # every tick held
+    f = frames(tmp_path / "ds")
+    ticks = f["observation.state"][:, 0].astype(int)
+    expected = [*range(10, 37), *range(37, 46)]  # ep 0: ticks 10..36, ep 1: ticks 37..45
+    assert ticks.tolist() == expected  # nothing lost or duplicated at either edge
+    ctx, op = f[CONTEXT][:, 0], f[INTERVENTION][:, 0]
+    assert (ctx == ~op).all() and ctx.sum() == 25 and op.sum() == 11
+    np.testing.assert_array_equal(f["action"][ctx, 0], f[POLICY_ACTION][ctx, 0])  # context: the policy's own actions
+    assert (f["action"][ctx, 0] == -(ticks[ctx] + 1)).all() and (f["action"][op, 0] == OPERATOR + ticks[op]).all()
+    assert np.isnan(f[POLICY_ACTION][op]).all()
+    # the robot got the operator's command on the press tick and the policy's on the release tick
+    assert robot.sent[30] == OPERATOR + 30 and robot.sent[29] == -30
+    assert robot.sent[37] == -38 and policy.resets == 2
+    assert stats.presses == 2 and stats.operator_ticks == 11 and stats.policy_ticks == len(trig) - 11
+    meta = read_episode_meta(tmp_path / "ds")
+    assert meta[0]["takeover_start_s"] == pytest.approx(3.0) and meta[0]["takeover_stop_s"] == pytest.approx(3.7)
+
+
+def test_policy_queues_reset_before_it_acts_again(tmp_path):
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    policy = CountingPolicy(robot)
+    seen = []
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
+    trig = pattern((False, 4), (True, 3), (False, 4))
+    with recording(ds, rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=policy, on_tick=lambda info: seen.append((info["controller"], policy.acts_since_reset)))
+    assert [c for c, _ in seen] == ["policy"] * 4 + ["operator"] * 3 + ["policy"] * 4
+    assert seen[7] == ("policy", 1)  # first policy tick after release acts on fresh queues
+
+
+def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1)
+    trig = pattern((False, 3), (True, 5), (False, 4), (True, 6), (False, 2))
+    with recording(ds, rec):
+        stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
+                         trigger=Trigger(), takeover=False)
+        rec.end(reason="episode_end")
+    f = frames(tmp_path / "ds")
+    assert f["observation.state"][:, 0].astype(int).tolist() == [*range(3, 8), *range(12, 18)]
+    assert f[INTERVENTION].all() and not f[CONTEXT].any() and len(set(f["episode_index"])) == 1
+    assert stats.idle_ticks == 9 and all(robot.sent[i] == 0.0 for i in range(3))  # idle: hold still, not recorded
+
+
+def test_toggle_trigger_and_short_presses(tmp_path):
+    t = Trigger("toggle")
+    edges = [t.update(p) for p in [False, True, True, False, False, True, False]]
+    assert edges == [None, Edge.PRESS, None, None, None, Edge.RELEASE, None]
+    with pytest.raises(ValueError, match="choose one of"):
+        Trigger("double_tap")
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0, min_operator_s=0.3)
+    trig = pattern((False, 5), (True, 2), (False, 5), (True, 3), (False, 1))
+    with recording(ds, rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot))
+    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.saved] == [3]
+    assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
+
+
+def test_teleop_failure_mid_takeover_keeps_saved_episodes(tmp_path):
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
+    trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
+    with pytest.raises(TeleopLost), recording(ds, rec):
+        run_loop(robot, ScriptedTeleop(trig, fail_at=28), rec, features, fps=FPS, max_ticks=len(trig),
+                 trigger=Trigger(), policy=CountingPolicy(robot))
+    loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
+    assert loaded.num_episodes == 1 and loaded.num_frames == 10 + 4 and rec.stats.dropped == 1
+
+
+def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
+    robot = MockRobot(fail_at=30)
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
+    trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
+    with pytest.raises(KeyboardInterrupt), recording(ds, rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot))
+    loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
+    assert loaded.num_episodes == 1 and loaded.num_frames == 5 + 4
+    assert loaded[0][INTERVENTION].item() is False  # the first frame is context
+
+
+def test_context_buffer_holds_its_bounds_over_long_rollouts():
+    buf = ContextBuffer(context_s=2.0, fps=10, max_memory_mb=1)
+    frame = {"img": np.zeros((32, 32, 3), np.uint8)}
+    for _ in range(2000):  # LeRobot's own buffer miscounts bytes here and ends up holding one frame
+        buf.append(dict(frame))
+    assert len(buf) == 20 and buf.estimated_bytes == 20 * frame["img"].nbytes
+    assert len(ContextBuffer(0.0, 10)) == 0
+    with pytest.raises(ValueError, match="context_s"):
+        ContextBuffer(-1.0, 10)
