@@ -91,6 +91,11 @@ class Task(abc.ABC):
     @abc.abstractmethod
     def evaluate(self, world: SimWorld) -> TaskScore: ...
 
+    @abc.abstractmethod
+    def progress(self, world: SimWorld) -> float:
+        """How far the trial has come, a number that only falls when something goes wrong (a drop, a spill):
+        the simulated operator watches it to decide when to take over and when it has recovered."""
+
     def is_done(self, world: SimWorld) -> bool:
         """The trial's outcome can no longer change (a rollout may stop early)."""
         return False

@@ -102,6 +102,13 @@ class PenInBox(Task):
         return TaskScore(float(ok), ok, {"in_box": inside, "held": held, "dropped": bool(self.dropped),
                                          "box_moved_m": round(moved, 4)})
 
+    def progress(self, world) -> float:
+        if self.in_box(world) and not self.in_hand(world):
+            return 3.0
+        if self.in_hand(world):
+            return 2.0 if self.pen_pos(world)[2] > 0.1 else 1.0
+        return -1.0 if self.dropped else 0.0
+
     def is_done(self, world) -> bool:
         settled = self.in_box(world) and not self.in_hand(world) and world.robot.tcp_pos()[2] > BOX_H + 0.08
         return settled or self.dropped or self.box_offset(world) >= BOX_MOVE_TOL

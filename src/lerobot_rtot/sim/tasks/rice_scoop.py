@@ -117,6 +117,10 @@ class RiceScoop(Task):
         return TaskScore(grams, grams > 0, {"grams_in_target": grams, "grams_in_source": a * GRAIN_G,
                                             "grams_spilled": (GRAINS - a - b) * GRAIN_G})
 
+    def progress(self, world) -> float:
+        d = self.evaluate(world).details
+        return d["grams_in_target"] - d["grams_spilled"]
+
     def expert(self, world) -> Expert:
         return ScoopExpert(world, self)
 

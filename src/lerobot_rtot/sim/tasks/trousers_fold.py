@@ -160,6 +160,10 @@ class TrousersFold(Task):
             "picked": list(self.picked), "placed": placed,
             "hem_to_waist_m": [round(self.hem_to_waist(world, leg), 4) for leg in range(2)]})
 
+    def progress(self, world) -> float:
+        held = self.held_leg()
+        return float(sum(2 if self.placed(world, leg) else int(held == leg) for leg in range(2)))
+
     def is_done(self, world) -> bool:
         return all(self.placed(world, leg) for leg in range(2)) and world.robot.tcp_pos()[2] > 0.1
 

@@ -58,12 +58,24 @@ class SimExpert(Teleoperator):
                                "first and pass the same --robot.id and --teleop.robot_id")
         return robot
 
-    def get_action(self) -> dict[str, Any]:
+    def _world(self):
         world = self._robot().world
         key = (id(world), world.config and tuple(sorted(world.config.items())))
         if self._expert is None or key != self._trial or world.tick == 0:
             self._expert, self._trial = world.expert(), key
+            self.on_new_trial(world)
+        return world
+
+    def on_new_trial(self, world) -> None:
+        """Hook: a new trial started (subclasses reset their own state)."""
+
+    def get_action(self) -> dict[str, Any]:
+        self._world()
         return dict(zip(ACTION_NAMES, map(float, self._expert.act()), strict=True))
+
+    def get_trigger(self) -> bool:
+        """A demonstrator holds the trigger until its demonstration is done, then lets go."""
+        return not self.finished
 
     @property
     def finished(self) -> bool:

@@ -1,0 +1,127 @@
+"""Record demonstrations by teleoperation, or, with `--takeover=true`, takeover demonstrations on a policy.
+
+    # initial demos: only ticks with the trigger held are recorded
+    rtot-record --robot.type=rtot_sim --robot.id=sim --teleop.type=rtot_sim_expert --teleop.robot_id=sim \
+        --dataset.repo_id=local/pen_demos --dataset.root=data/pen_demos --dataset.num_episodes=20
+    # takeovers: the policy drives, the operator takes over; context + correction = one episode
+    rtot-record --takeover=true --policy.path=outputs/train/pi_I/checkpoints/last/pretrained_model \
+        --robot.type=rtot_sim --robot.id=sim --teleop.type=rtot_sim_operator --teleop.robot_id=sim \
+        --dataset.repo_id=local/pen_takeovers --dataset.root=data/pen_takeovers --dataset.num_episodes=10
+"""
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot.configs import PreTrainedConfig, parser
+from lerobot.configs.dataset import DatasetRecordConfig
+from lerobot.datasets import LeRobotDataset
+from lerobot.robots import RobotConfig, make_robot_from_config
+from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
+from lerobot.utils.feature_utils import hw_to_dataset_features
+from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.utils import init_logging
+
+from ..schema import rtot_features
+from ..takeover.loop import run_loop
+from ..takeover.policy_runner import PolicyRunner, check_policy_features
+from ..takeover.recorder import TakeoverRecorder
+from ..takeover.session import recording
+from ..takeover.trigger import TRIGGER_MODES, Trigger
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class RtotRecordConfig:
+    robot: RobotConfig
+    teleop: TeleoperatorConfig
+    dataset: DatasetRecordConfig
+    policy: PreTrainedConfig | None = None
+    takeover: bool = False  # the policy drives and the operator takes over; needs --policy.path
+    context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
+    min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
+    trigger_mode: str = "hold"  # hold | toggle
+    round_name: str = ""  # stored with every episode (e.g. "a", "b")
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        policy_path = parser.get_path_arg("policy")
+        if policy_path:
+            self.policy = PreTrainedConfig.from_pretrained(policy_path,
+                                                           cli_overrides=parser.get_cli_overrides("policy") or [])
+            self.policy.pretrained_path = policy_path
+        if self.takeover and self.policy is None:
+            raise ValueError("--takeover=true needs the policy that drives: pass --policy.path=<checkpoint>/"
+                             "pretrained_model (or drop --takeover to record initial demonstrations)")
+        if not self.takeover and self.policy is not None:
+            raise ValueError("--policy.path is only used with --takeover=true; pass both, or neither")
+        if self.trigger_mode not in TRIGGER_MODES:
+            raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
+        if not self.dataset.repo_id:
+            raise ValueError("pass --dataset.repo_id (and --dataset.root for a local folder)")
+
+    @classmethod
+    def __get_path_fields__(cls) -> list[str]:
+        return ["policy"]
+
+
+def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
+    robot = make_robot_from_config(cfg.robot)
+    teleop = make_teleoperator_from_config(cfg.teleop)
+    features = {**hw_to_dataset_features(robot.observation_features, "observation", cfg.dataset.video),
+                **hw_to_dataset_features(robot.action_features, "action", cfg.dataset.video),
+                **rtot_features(list(robot.action_features))}
+    if cfg.policy is not None:  # before anything connects or moves
+        check_policy_features(cfg.policy, features)
+    root = Path(cfg.dataset.root) if cfg.dataset.root else None
+    dataset = LeRobotDataset.create(cfg.dataset.repo_id, fps=cfg.dataset.fps, features=features, root=root,
+                                    robot_type=robot.name, use_videos=cfg.dataset.video)
+    policy = None
+    if cfg.takeover:
+        policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
+    meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
+            "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
+    recorder = TakeoverRecorder(dataset, cfg.dataset.single_task, len(robot.action_features),
+                                context_s=cfg.context_s if cfg.takeover else 0.0,
+                                min_operator_s=cfg.min_takeover_s, meta=meta)
+    teleop.connect()
+    robot.connect()
+    ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
+    sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+    try:
+        with recording(dataset, recorder):
+            for rollout in range(cfg.dataset.num_episodes):
+                if rollout and hasattr(robot, "reset_episode"):
+                    robot.reset_episode()
+                    recorder.new_rollout()
+                if policy is not None:
+                    policy.reset()
+                logger.info("%s %d/%d", "rollout" if cfg.takeover else "episode", rollout + 1,
+                            cfg.dataset.num_episodes)
+                run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
+                         trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
+                         stop=sim_world.is_done if sim_world is not None else None, realtime=sim_world is None)
+                if not cfg.takeover:
+                    recorder.end(reason="episode_end")
+    finally:
+        for device in (robot, teleop):
+            if device.is_connected:
+                device.disconnect()
+    return dataset
+
+
+@parser.wrap()
+def rtot_record_cli(cfg: RtotRecordConfig) -> None:
+    ds = rtot_record(cfg)
+    logger.info("recorded %d episodes into %s", ds.num_episodes, ds.root)
+
+
+def main() -> None:
+    init_logging()
+    register_third_party_plugins()
+    rtot_record_cli()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,25 @@
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.teleoperators.config import TeleoperatorConfig
+
+
+@TeleoperatorConfig.register_subclass("rtot_sim_operator")
+@dataclass
+class SimOperatorConfig(TeleoperatorConfig):
+    """A simulated operator on standby beside a policy driving the `rtot_sim` robot with the same id."""
+
+    robot_id: str | None = None
+    reaction_s: float = 0.3  # from noticing trouble to pressing the trigger
+    patience_s: float = 6.0  # no task progress for this long: the policy is stuck
+    drift_s: float = 1.5  # the tool moving against the expert's direction for this long: drifting
+    drift_cos: float = -0.2  # "against": cosine between actual and expert tcp velocity below this
+    max_takeover_s: float = 12.0  # let go even if the expert has not made progress by then
+    settle_s: float = 0.5  # after progress, keep control this long before handing back
+    cooldown_s: float = 2.0  # after a release, give the policy at least this long
+
+    def __post_init__(self) -> None:
+        for name in ("reaction_s", "patience_s", "drift_s", "max_takeover_s", "settle_s", "cooldown_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")

@@ -1,0 +1,97 @@
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+from ..sim_expert import SimExpert
+from .config_sim_operator import SimOperatorConfig
+
+logger = logging.getLogger(__name__)
+
+
+class SimOperator(SimExpert):
+    """Watches the policy through privileged state and takes over the way a person would.
+
+    Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
+    for `patience_s` (stuck), or the tool moving against where the expert would move it for `drift_s`
+    (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state,
+    drives until the task has progressed past where it stood at the press (plus `settle_s`), or
+    `max_takeover_s` runs out; then the trigger is released.
+    """
+
+    config_class = SimOperatorConfig
+    name = "rtot_sim_operator"
+
+    def __init__(self, config: SimOperatorConfig) -> None:
+        super().__init__(config)
+        self.config = config
+        self.reason: str | None = None
+        self.engaged = False
+
+    def on_new_trial(self, world) -> None:
+        self.engaged, self.pending_at, self.released_at = False, None, -np.inf
+        self.best = self.task_progress(world)
+        self.best_at, self.against_since = 0.0, None
+        self.prev_tcp = world.robot.tcp_pos()
+        self.press_progress = self.recovered_at = self.pressed_at = None
+
+    def task_progress(self, world) -> float:
+        return world.task.progress(world)
+
+    def _watch(self, world, expert_action: np.ndarray) -> str | None:
+        """Why the policy needs help now, if it does."""
+        t, c = world.time_s, self.config
+        p = self.task_progress(world)
+        if p > self.best:
+            self.best, self.best_at = p, t
+        tcp = world.robot.tcp_pos()
+        v_real, self.prev_tcp = (tcp - self.prev_tcp) * world.fps, tcp
+        v_exp = expert_action[:3]
+        moving = np.linalg.norm(v_real) > 0.02 and np.linalg.norm(v_exp) > 0.02
+        against = moving and float(v_real @ v_exp) / (np.linalg.norm(v_real) * np.linalg.norm(v_exp)) < c.drift_cos
+        self.against_since = (self.against_since if self.against_since is not None else t) if against else None
+        if t - self.released_at < c.cooldown_s:
+            return None
+        if p < self.best:
+            return "setback"
+        if t - self.best_at > c.patience_s:
+            return "stuck"
+        if self.against_since is not None and t - self.against_since > c.drift_s:
+            return "drifting"
+        return None
+
+    def get_action(self) -> dict[str, Any]:
+        world = self._world()
+        action = self._expert.act()
+        if self._decide(world, action):  # just pressed: the rebuilt expert commands this very tick
+            action = self._expert.act()
+        return dict(zip(self.action_features, map(float, action), strict=True))
+
+    def _decide(self, world, expert_action: np.ndarray) -> bool:
+        """Update the trigger; True on the tick it is pressed."""
+        t, c = world.time_s, self.config
+        if not self.engaged:
+            why = self._watch(world, expert_action)
+            if self.pending_at is None and why is not None:
+                self.pending_at, self.reason = t + c.reaction_s, why
+            if self.pending_at is not None and t >= self.pending_at - 1e-9:
+                self.engaged, self.pending_at, self.pressed_at = True, None, t
+                self.press_progress, self.recovered_at = self.task_progress(world), None
+                self._expert = world.expert()  # the operator starts from the state the policy left
+                logger.info("simulated operator takes over at %.1f s (%s)", t, self.reason)
+                return True
+            return False
+        p = self.task_progress(world)
+        if self.recovered_at is None and p > self.press_progress:
+            self.recovered_at = t
+        done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s
+        if done or t - self.pressed_at >= c.max_takeover_s or self._expert.finished:
+            self.engaged, self.released_at = False, t
+            self.best, self.best_at, self.against_since = max(self.best, p), t, None
+            logger.info("simulated operator hands back at %.1f s", t)
+        return False
+
+    def get_trigger(self) -> bool:
+        return self.engaged

@@ -1,0 +1,104 @@
+"""`rtot-record` in simulation: trigger-gated demos, then takeovers by the simulated operator on a policy."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lerobot.configs.dataset import DatasetRecordConfig
+from lerobot.datasets import LeRobotDataset
+
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.robots.rtot_sim import RtotSimConfig
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
+from lerobot_rtot.scripts.record import RtotRecordConfig, rtot_record
+from lerobot_rtot.teleoperators.sim_expert import SimExpertConfig
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
+TASK = "Put the pen into the box."
+
+
+def cli(*args: str, cwd: Path, ok: bool = True) -> subprocess.CompletedProcess:
+    p = subprocess.run([str(BIN / args[0]), *args[1:]], cwd=cwd, env=ENV, capture_output=True, text=True,
+                       timeout=600)
+    assert (p.returncode == 0) == ok, f"{args[0]} rc={p.returncode}:\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}"
+    return p
+
+
+def sim_args(root: Path, repo: str, episodes: int, size: int = 64) -> list[str]:
+    return ["--robot.type=rtot_sim", "--robot.id=s", f"--robot.image_size={size}", "--teleop.robot_id=s",
+            f"--dataset.repo_id={repo}", f"--dataset.root={root}", f"--dataset.num_episodes={episodes}",
+            "--dataset.episode_time_s=15", "--dataset.fps=10", f"--dataset.single_task={TASK}",
+            "--dataset.push_to_hub=false"]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("rtot") / "demos"
+    cfg = RtotRecordConfig(robot=RtotSimConfig(id="s", image_size=64), teleop=SimExpertConfig(robot_id="s"),
+                           dataset=DatasetRecordConfig(repo_id="local/demos", root=str(root), num_episodes=3,
+                                                       episode_time_s=15, fps=10, single_task=TASK))
+    rtot_record(cfg)
+    return root
+
+
+@pytest.fixture(scope="module")
+def policy(demos) -> Path:
+    out = demos.parent / "train"
+    cli("lerobot-train", "--dataset.repo_id=local/demos", f"--dataset.root={demos}", "--policy.type=diffusion",
+        "--policy.device=cpu", "--policy.push_to_hub=false", "--policy.pretrained_backbone_weights=null",
+        "--policy.down_dims=[32,64]", "--policy.horizon=8", "--policy.n_action_steps=4", "--policy.crop_shape=null",
+        "--policy.num_inference_steps=2", "--steps=2", "--batch_size=2", "--num_workers=0", f"--output_dir={out}",
+        "--wandb.enable=false", "--env_eval_freq=0", "--save_freq=2", cwd=demos.parent)
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def test_trigger_gated_demos_hold_only_the_operators_ticks(demos):
+    ds = LeRobotDataset("local/demos", root=demos)
+    meta = read_episode_meta(demos)
+    assert ds.num_episodes == 3 and all(m["source"] == "teleop" for m in meta.values())
+    assert all(m["context_frames"] == 0 for m in meta.values())
+    # the expert lets go when the pen is in the box: the idle ticks after that are not in the episode
+    assert all(30 < m["operator_frames"] < 100 for m in meta.values())
+    assert ds.num_frames == sum(m["operator_frames"] for m in meta.values())
+    assert bool(ds[0][INTERVENTION]) and not bool(ds[0][CONTEXT])
+
+
+def test_takeovers_by_the_simulated_operator(demos, policy):
+    root = demos.parent / "takeovers"
+    cli("rtot-record", "--takeover=true", f"--policy.path={policy}", "--teleop.type=rtot_sim_operator",
+        "--context_s=2", "--round_name=a", *sim_args(root, "local/takeovers", 2), cwd=demos.parent)
+    ds = LeRobotDataset("local/takeovers", root=root)
+    meta = read_episode_meta(root)
+    assert ds.num_episodes >= 1 and len(meta) == ds.num_episodes
+    cols = ds.hf_dataset.with_format("numpy")
+    ep = np.asarray(cols["episode_index"])
+    ctx = np.asarray(cols[CONTEXT]).reshape(-1)
+    op = np.asarray(cols[INTERVENTION]).reshape(-1)
+    action = np.asarray(cols["action"]).reshape(len(ep), -1)
+    policy_action = np.asarray(cols[POLICY_ACTION]).reshape(len(ep), -1)
+    for i, m in meta.items():
+        rows = ep == i
+        assert m["source"] == "takeover" and m["round"] == "a" and m["policy"] == str(policy)
+        assert ctx[rows].sum() == m["context_frames"] <= 20 and op[rows].sum() == m["operator_frames"]
+        first_op = np.flatnonzero(op[rows])[0]
+        assert ctx[rows][:first_op].all() and not ctx[rows][first_op:].any()  # context first, then the operator
+    np.testing.assert_array_equal(action[ctx], policy_action[ctx])
+    assert np.isnan(policy_action[op]).all()
+
+
+def test_takeover_without_a_policy_says_what_to_pass():
+    with pytest.raises(ValueError, match=r"--policy\.path"):
+        RtotRecordConfig(robot=RtotSimConfig(), teleop=SimExpertConfig(), takeover=True,
+                         dataset=DatasetRecordConfig(repo_id="local/x"))
+
+
+def test_a_policy_for_other_features_fails_before_the_robot_moves(policy, tmp_path):
+    root = tmp_path / "never"
+    p = cli("rtot-record", "--takeover=true", f"--policy.path={policy}", "--teleop.type=rtot_sim_operator",
+            *sim_args(root, "local/never", 1, size=96), cwd=tmp_path, ok=False)
+    assert "does not fit this robot" in p.stderr and "(64, 64)" in p.stderr
+    assert not root.exists()  # nothing was created, nothing connected
