@@ -1,0 +1,32 @@
+from __future__ import annotations
+
+import ipaddress
+from dataclasses import dataclass
+
+from lerobot.teleoperators.config import TeleoperatorConfig
+
+
+@TeleoperatorConfig.register_subclass("rtot_network")
+@dataclass
+class NetworkBridgeConfig(TeleoperatorConfig):
+    """6-D velocity + trigger + gripper over UDP, from a VR controller or a phone (as Quest2ROS relays them)."""
+
+    host: str = "127.0.0.1"  # loopback by default; any other address needs a token
+    port: int = 5555
+    token: str | None = None  # shared secret every message must carry
+    stale_ms: float = 200.0  # no valid message for this long: zero velocity, trigger released
+    v_max: float = 0.25  # m/s per axis; larger commands are clamped
+    w_max: float = 1.5  # rad/s
+
+    def __post_init__(self) -> None:
+        try:
+            loopback = ipaddress.ip_address(self.host).is_loopback
+        except ValueError:
+            loopback = self.host == "localhost"
+        if not loopback and not self.token:
+            raise ValueError(f"--teleop.host={self.host} accepts messages from the network: also pass "
+                             "--teleop.token=<shared secret> (or bind to 127.0.0.1)")
+        if not 0 <= self.port < 65536:  # 0: any free port
+            raise ValueError(f"--teleop.port={self.port} is not a port number")
+        if self.stale_ms <= 0:
+            raise ValueError("--teleop.stale_ms must be > 0")
