@@ -12,7 +12,7 @@ demo: setup
 	$(VENV)/bin/rtot-sim-demo --config_path=configs/demo.yaml
 
 test: setup
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks examples
 	$(VENV)/bin/pytest -q
 
 bench: setup

@@ -86,3 +86,70 @@ def test_the_example_sender_holds_then_releases_the_trigger(bridge):
         assert wait_for(lambda: not bridge.get_trigger(), timeout=5.0)
     finally:
         p.wait(timeout=10)
+
+
+# --- keyboard and gamepad: the same twist-and-trigger contract, hardware replaced by injected events -------------
+
+class Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_keyboard_keys_count_as_held_while_they_repeat():
+    from lerobot_rtot.teleoperators.keyboard import KeyboardTwist, KeyboardTwistConfig
+
+    clock = Clock()
+    kb = KeyboardTwist(KeyboardTwistConfig(speed=0.1, repeat_timeout_s=0.6), clock=clock)
+    kb.on_key("space")
+    kb.on_key("w")
+    kb.on_key("u")
+    a = kb.get_action()
+    assert kb.get_trigger() and a["ee.vx.vel"] == 0.1 and a["ee.wz.vel"] == 0.5 and a["ee.vy.vel"] == 0.0
+    clock.t = 0.5
+    kb.on_key("space")  # auto-repeat keeps the trigger down
+    clock.t = 0.9
+    assert kb.get_trigger() and kb.get_action()["ee.vx.vel"] == 0.0  # 'w' stopped repeating: released
+    clock.t = 1.2
+    assert not kb.get_trigger()
+    kb.on_key("g")
+    kb.on_key("g")  # a repeat, not a second press
+    assert kb.get_action()["gripper.pos"] == 1.0
+    clock.t = 2.0
+    kb.on_key("g")
+    assert kb.get_action()["gripper.pos"] == 0.0
+
+
+class FakePad:
+    def __init__(self):
+        self.axes, self.buttons, self.fail = [0.0] * 6, [False] * 8, False
+
+    def read(self):
+        if self.fail:
+            raise ConnectionError("gamepad disconnected")
+        return list(self.axes), list(self.buttons)
+
+    def close(self):
+        pass
+
+
+def test_gamepad_sticks_drive_and_the_shoulder_is_the_deadman():
+    from lerobot_rtot.teleoperators.gamepad import GamepadTwist, GamepadTwistConfig
+
+    pad = FakePad()
+    gp = GamepadTwist(GamepadTwistConfig(v_max=0.2, deadzone=0.1), backend=pad)
+    pad.axes[1] = -1.0  # left stick fully up: +x
+    pad.axes[0] = 0.05  # inside the deadzone
+    pad.buttons[4] = True
+    a = gp.get_action()
+    assert gp.get_trigger() and a["ee.vx.vel"] == pytest.approx(0.2) and a["ee.vy.vel"] == 0.0
+    pad.buttons[4] = False
+    pad.buttons[0] = True
+    a = gp.get_action()
+    assert not gp.get_trigger() and a["gripper.pos"] == 1.0
+    assert gp.get_action()["gripper.pos"] == 1.0  # still held: no second toggle
+    pad.fail = True
+    with pytest.raises(ConnectionError):
+        gp.get_action()  # the takeover loop turns this into a dropped episode and a clean stop

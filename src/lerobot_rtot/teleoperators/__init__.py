@@ -1,7 +1,10 @@
-"""LeRobot teleoperators of this package."""
+"""LeRobot teleoperators of this package, each with a trigger (`get_trigger()`) for takeovers."""
 
+from .gamepad import GamepadTwist, GamepadTwistConfig
+from .keyboard import KeyboardTwist, KeyboardTwistConfig
 from .network import NetworkBridge, NetworkBridgeConfig
 from .sim_expert import SimExpert, SimExpertConfig
 from .sim_operator import SimOperator, SimOperatorConfig
 
-__all__ = ["NetworkBridge", "NetworkBridgeConfig", "SimExpert", "SimExpertConfig", "SimOperator", "SimOperatorConfig"]
+__all__ = ["GamepadTwist", "GamepadTwistConfig", "KeyboardTwist", "KeyboardTwistConfig", "NetworkBridge",
+           "NetworkBridgeConfig", "SimExpert", "SimExpertConfig", "SimOperator", "SimOperatorConfig"]

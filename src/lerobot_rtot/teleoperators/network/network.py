@@ -11,9 +11,8 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
-from lerobot.teleoperators.teleoperator import Teleoperator
 
-from ...sim.features import ACTION_NAMES
+from ..twist_teleop import TwistTeleoperator
 from .config_network import NetworkBridgeConfig
 
 logger = logging.getLogger(__name__)
@@ -46,7 +45,7 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
     return {"v": v, "w": w, "trigger": trigger, "gripper": min(max(gripper, 0.0), 1.0), "seq": seq}, None
 
 
-class NetworkBridge(Teleoperator):
+class NetworkBridge(TwistTeleoperator):
     """Receives `{"seq", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "token"?}` JSON datagrams.
 
     A receiver thread keeps the newest valid message (older sequence numbers are ignored); malformed,
@@ -68,14 +67,6 @@ class NetworkBridge(Teleoperator):
         self._latest: dict[str, Any] | None = None
         self._received_at = -math.inf
         self._gripper = 0.0
-
-    @property
-    def action_features(self) -> dict[str, type]:
-        return dict.fromkeys(ACTION_NAMES, float)
-
-    @property
-    def feedback_features(self) -> dict:
-        return {}
 
     @property
     def is_connected(self) -> bool:
@@ -115,16 +106,6 @@ class NetworkBridge(Teleoperator):
             fresh = time.monotonic() - self._received_at <= self.config.stale_ms / 1000
             return self._latest if fresh else None
 
-    @property
-    def is_calibrated(self) -> bool:
-        return True
-
-    def calibrate(self) -> None:
-        """Nothing to calibrate."""
-
-    def configure(self) -> None:
-        """Nothing to configure."""
-
     def get_action(self) -> dict[str, Any]:
         msg = self._fresh()
         if msg is None:
@@ -135,14 +116,11 @@ class NetworkBridge(Teleoperator):
             if (n := np.linalg.norm(w)) > self.config.w_max:
                 w = w * (self.config.w_max / n)
             self._gripper = msg["gripper"]
-        return dict(zip(ACTION_NAMES, map(float, (*v, *w, self._gripper)), strict=True))
+        return self.twist_action(v, w, self._gripper)
 
     def get_trigger(self) -> bool:
         msg = self._fresh()
         return bool(msg and msg["trigger"])
-
-    def send_feedback(self, feedback: dict[str, Any]) -> None:
-        """No feedback channel."""
 
     def disconnect(self) -> None:
         sock, self._sock = self._sock, None
