@@ -67,10 +67,18 @@ def test_trigger_gated_demos_hold_only_the_operators_ticks(demos):
     assert bool(ds[0][INTERVENTION]) and not bool(ds[0][CONTEXT])
 
 
-def test_takeovers_by_the_simulated_operator(demos, policy):
+@pytest.fixture(scope="module")
+def takeovers(demos, policy) -> Path:
     root = demos.parent / "takeovers"
     cli("rtot-record", "--takeover=true", f"--policy.path={policy}", "--teleop.type=rtot_sim_operator",
-        "--context_s=2", "--round_name=a", *sim_args(root, "local/takeovers", 2), cwd=demos.parent)
+        "--context_s=2", "--round_name=a", f"--display_save={demos.parent / 'live.rrd'}",
+        *sim_args(root, "local/takeovers", 2), cwd=demos.parent)
+    return root
+
+
+def test_takeovers_by_the_simulated_operator(takeovers, policy):
+    root = takeovers
+    assert (root.parent / "live.rrd").stat().st_size > 50_000  # live view: cameras per tick, actions, control
     ds = LeRobotDataset("local/takeovers", root=root)
     meta = read_episode_meta(root)
     assert ds.num_episodes >= 1 and len(meta) == ds.num_episodes
@@ -88,6 +96,12 @@ def test_takeovers_by_the_simulated_operator(demos, policy):
         assert ctx[rows][:first_op].all() and not ctx[rows][first_op:].any()  # context first, then the operator
     np.testing.assert_array_equal(action[ctx], policy_action[ctx])
     assert np.isnan(policy_action[op]).all()
+
+
+def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):
+    cli("lerobot-dataset-viz", "--repo-id=local/takeovers", f"--root={takeovers}", "--episode-index=0", "--save=1",
+        f"--output-dir={tmp_path}", "--num-workers=0", cwd=tmp_path)
+    assert next(tmp_path.glob("*.rrd")).stat().st_size > 10_000
 
 
 def test_takeover_without_a_policy_says_what_to_pass():

@@ -28,6 +28,7 @@ from ..takeover.policy_runner import PolicyRunner, check_policy_features
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
 from ..takeover.trigger import TRIGGER_MODES, Trigger
+from ..viz.live import LiveView
 
 logger = logging.getLogger(__name__)
 
@@ -44,6 +45,10 @@ class RtotRecordConfig:
     trigger_mode: str = "hold"  # hold | toggle
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
     device: str = "cpu"
+    display_data: bool = False  # live view in rerun
+    display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
+    display_port: int | None = None
+    display_save: Path | None = None  # write the live view to this .rrd file instead
 
     def __post_init__(self) -> None:
         policy_path = parser.get_path_arg("policy")
@@ -85,6 +90,10 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     recorder = TakeoverRecorder(dataset, cfg.dataset.single_task, len(robot.action_features),
                                 context_s=cfg.context_s if cfg.takeover else 0.0,
                                 min_operator_s=cfg.min_takeover_s, meta=meta)
+    view = None
+    if cfg.display_data or cfg.display_save:
+        view = LiveView(list(robot.action_features), save_to=cfg.display_save, ip=cfg.display_ip,
+                        port=cfg.display_port)
     teleop.connect()
     robot.connect()
     ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
@@ -101,13 +110,16 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
                             cfg.dataset.num_episodes)
                 run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
                          trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
-                         stop=sim_world.is_done if sim_world is not None else None, realtime=sim_world is None)
+                         stop=sim_world.is_done if sim_world is not None else None, realtime=sim_world is None,
+                         on_tick=view.log_tick if view is not None else None)
                 if not cfg.takeover:
                     recorder.end(reason="episode_end")
     finally:
         for device in (robot, teleop):
             if device.is_connected:
                 device.disconnect()
+        if view is not None:
+            view.close()
     return dataset
 
 
