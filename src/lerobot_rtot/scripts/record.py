@@ -20,6 +20,7 @@ from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
 from lerobot.utils.feature_utils import hw_to_dataset_features
 from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.keyboard_input import init_keyboard_listener
 from lerobot.utils.utils import init_logging
 
 from ..schema import rtot_features
@@ -28,6 +29,7 @@ from ..takeover.policy_runner import PolicyRunner, check_policy_features
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
 from ..takeover.trigger import TRIGGER_MODES, Trigger
+from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
 
 logger = logging.getLogger(__name__)
@@ -94,15 +96,24 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     if cfg.display_data or cfg.display_save:
         view = LiveView(list(robot.action_features), save_to=cfg.display_save, ip=cfg.display_ip,
                         port=cfg.display_port)
+    if isinstance(teleop, KeyboardTwist):  # one terminal, one listener: the teleop passes LeRobot's keys on
+        listener, events = None, teleop.session_events
+    else:  # LeRobot's keys: → ends a rollout, Esc stops recording
+        listener, events = init_keyboard_listener()
     teleop.connect()
     robot.connect()
     ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+
+    def stop() -> bool:
+        return events["exit_early"] or (sim_world is not None and sim_world.is_done())
     try:
         with recording(dataset, recorder):
-            for rollout in range(cfg.dataset.num_episodes):
-                if rollout and hasattr(robot, "reset_episode"):
-                    robot.reset_episode()
+            rollout, redo = 0, False
+            while rollout < cfg.dataset.num_episodes and not events["stop_recording"]:
+                events["exit_early"] = events["rerecord_episode"] = False
+                if (rollout or redo) and hasattr(robot, "reset_episode"):
+                    robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
                     recorder.new_rollout()
                 if policy is not None:
                     policy.reset()
@@ -110,16 +121,23 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
                             cfg.dataset.num_episodes)
                 run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
                          trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
-                         stop=sim_world.is_done if sim_world is not None else None, realtime=sim_world is None,
+                         stop=stop, realtime=sim_world is None,
                          on_tick=view.log_tick if view is not None else None)
+                redo = events["rerecord_episode"] and not cfg.takeover
+                if redo:
+                    recorder.drop("re-recording this episode (←)")
+                    continue
                 if not cfg.takeover:
                     recorder.end(reason="episode_end")
+                rollout += 1
     finally:
         for device in (robot, teleop):
             if device.is_connected:
                 device.disconnect()
         if view is not None:
             view.close()
+        if listener is not None:
+            listener.stop()
     return dataset
 
 

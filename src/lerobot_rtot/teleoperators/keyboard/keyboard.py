@@ -14,7 +14,8 @@ KEYMAP: dict[str, tuple[int, float]] = {
     "w": (0, 1.0), "s": (0, -1.0), "a": (1, 1.0), "d": (1, -1.0), "r": (2, 1.0), "f": (2, -1.0),
     "i": (3, 1.0), "k": (3, -1.0), "j": (4, 1.0), "l": (4, -1.0), "u": (5, 1.0), "o": (5, -1.0),
 }
-HELP = "hold space: take over · w/s a/d r/f: move x/y/z · i/k j/l u/o: turn about x/y/z · g: gripper"
+HELP = ("hold space: take over · w/s a/d r/f: move x/y/z · i/k j/l u/o: turn about x/y/z · g: gripper · "
+        "→ next · Esc stop")
 
 
 class KeyboardTwist(TwistTeleoperator):
@@ -28,9 +29,15 @@ class KeyboardTwist(TwistTeleoperator):
         self._gripper = 0.0
         self._listener = None
         self._connected = False
+        # LeRobot's session keys, as `init_keyboard_listener` would set them (→ next, ← redo, Esc stop)
+        self.session_events = {"exit_early": False, "rerecord_episode": False, "stop_recording": False}
 
     def on_key(self, name: str) -> None:
         """A key event (press or auto-repeat) from the listener."""
+        if name in ("right", "esc", "left"):
+            self.session_events["exit_early"] = True
+            self.session_events["stop_recording"] |= name == "esc"
+            self.session_events["rerecord_episode"] |= name == "left"
         if name == self.config.gripper_key and not self._held(name):
             self._gripper = 1.0 - self._gripper
         self._seen[name] = self.clock()
