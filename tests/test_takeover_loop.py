@@ -7,10 +7,9 @@ import pytest
 from lerobot.datasets import LeRobotDataset
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.robot import Robot
-from lerobot.utils.feature_utils import hw_to_dataset_features
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, rtot_features
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, robot_dataset_features
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
 from lerobot_rtot.takeover.loop import TeleopLost, run_loop
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
@@ -87,8 +86,7 @@ class CountingPolicy:
 
 
 def make_dataset(tmp_path, robot):
-    features = {**hw_to_dataset_features(robot.observation_features, "observation"),
-                **hw_to_dataset_features(robot.action_features, "action"), **rtot_features(["x.vel"])}
+    features = robot_dataset_features(robot)
     return LeRobotDataset.create("local/mock", fps=FPS, features=features, root=tmp_path / "ds",
                                  robot_type=robot.name, use_videos=False), features
 

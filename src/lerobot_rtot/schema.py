@@ -8,6 +8,8 @@ without feature surgery.
 from __future__ import annotations
 
 import numpy as np
+from lerobot.robots.robot import Robot
+from lerobot.utils.feature_utils import hw_to_dataset_features
 
 INTERVENTION = "intervention"  # the name LeRobot's DAgger strategy writes
 CONTEXT = "takeover.context"
@@ -30,3 +32,10 @@ def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
     pa = np.full(n_actions, np.nan, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
     return {INTERVENTION: np.array([intervention]), CONTEXT: np.array([context]), POLICY_ACTION: pa,
             OOD_DISTANCE: np.array([ood_distance], np.float32)}
+
+
+def robot_dataset_features(robot: Robot, use_videos: bool = True) -> dict[str, dict]:
+    """LeRobot's features for the robot's observations and actions, plus the RTOT columns."""
+    return {**hw_to_dataset_features(robot.observation_features, "observation", use_video=use_videos),
+            **hw_to_dataset_features(robot.action_features, "action", use_video=use_videos),
+            **rtot_features(list(robot.action_features))}

@@ -17,13 +17,13 @@ from lerobot.configs import PreTrainedConfig, parser
 from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.datasets import LeRobotDataset
 from lerobot.robots import RobotConfig, make_robot_from_config
+from lerobot.robots.robot import Robot
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
-from lerobot.utils.feature_utils import hw_to_dataset_features
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.keyboard_input import init_keyboard_listener
 from lerobot.utils.utils import init_logging
 
-from ..schema import rtot_features
+from ..schema import robot_dataset_features
 from ..takeover.loop import run_loop
 from ..takeover.policy_runner import PolicyRunner, check_policy_features
 from ..takeover.recorder import TakeoverRecorder
@@ -73,17 +73,27 @@ class RtotRecordConfig:
         return ["policy"]
 
 
+def create_dataset(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
+                   takeover: bool) -> LeRobotDataset:
+    """A new dataset whose writes never stall a control tick: images go to writer threads, and in takeover
+    mode videos are encoded while recording, so neither the context flush at a press nor saving the episode
+    at a release blocks the loop."""
+    return LeRobotDataset.create(
+        dcfg.repo_id, fps=dcfg.fps, features=features, root=Path(dcfg.root) if dcfg.root else None,
+        robot_type=robot.name, use_videos=dcfg.video,
+        image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
+        image_writer_processes=dcfg.num_image_writer_processes,
+        streaming_encoding=dcfg.streaming_encoding or (takeover and dcfg.video),
+        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads)
+
+
 def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     robot = make_robot_from_config(cfg.robot)
     teleop = make_teleoperator_from_config(cfg.teleop)
-    features = {**hw_to_dataset_features(robot.observation_features, "observation", cfg.dataset.video),
-                **hw_to_dataset_features(robot.action_features, "action", cfg.dataset.video),
-                **rtot_features(list(robot.action_features))}
+    features = robot_dataset_features(robot, cfg.dataset.video)
     if cfg.policy is not None:  # before anything connects or moves
         check_policy_features(cfg.policy, features)
-    root = Path(cfg.dataset.root) if cfg.dataset.root else None
-    dataset = LeRobotDataset.create(cfg.dataset.repo_id, fps=cfg.dataset.fps, features=features, root=root,
-                                    robot_type=robot.name, use_videos=cfg.dataset.video)
+    dataset = create_dataset(cfg.dataset, robot, features, takeover=cfg.takeover)
     policy = None
     if cfg.takeover:
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)

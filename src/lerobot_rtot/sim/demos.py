@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.datasets import LeRobotDataset
-from lerobot.utils.feature_utils import build_dataset_frame, hw_to_dataset_features
+from lerobot.utils.feature_utils import build_dataset_frame
 from tqdm import tqdm
 
 from ..episode_meta import append_episode_meta, read_episode_meta
 from ..robots.rtot_sim import RtotSim, RtotSimConfig
-from ..schema import rtot_features, rtot_frame
+from ..schema import robot_dataset_features, rtot_frame
 from ..teleoperators.sim_expert import SimExpert, SimExpertConfig
 from .features import ACTION_NAMES
 
@@ -26,12 +26,6 @@ logger = logging.getLogger(__name__)
 
 TASK_TEXT = {"pen_in_box": "Put the pen into the box.", "trousers_fold": "Fold both trouser legs over the waist.",
              "rice_scoop": "Scoop rice from the full bowl into the empty bowl."}
-
-
-def dataset_features(robot: RtotSim, use_videos: bool = True) -> dict[str, dict]:
-    return {**hw_to_dataset_features(robot.observation_features, "observation", use_video=use_videos),
-            **hw_to_dataset_features(robot.action_features, "action", use_video=use_videos),
-            **rtot_features(list(ACTION_NAMES))}
 
 
 @dataclass
@@ -49,7 +43,7 @@ def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, epis
     teleop = SimExpert(SimExpertConfig(robot_id=robot_cfg.id))
     robot.connect()
     teleop.connect()
-    dataset = LeRobotDataset.create(repo_id, fps=robot_cfg.fps, features=dataset_features(robot, use_videos),
+    dataset = LeRobotDataset.create(repo_id, fps=robot_cfg.fps, features=robot_dataset_features(robot, use_videos),
                                     root=root, robot_type=robot.name, use_videos=use_videos)
     text = TASK_TEXT[robot_cfg.task]
     out = []
