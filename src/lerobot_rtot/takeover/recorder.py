@@ -1,8 +1,8 @@
 """Episode assembly: pre-takeover context from the ring buffer, then the operator's frames, as one episode.
 
-The recorder never holds the only copy of a saved episode: frames go into LeRobot's episode buffer as they
-arrive and an episode is written by `save_episode` when it ends. An episode that is cut short (shutdown, a
-teleop that disconnects) is dropped, never half-written, so every saved episode stays intact.
+Frames go, through the `DatasetWriter` thread, into LeRobot's episode buffer as they arrive, and an episode is
+written by `save_episode` when it ends. An episode that is cut short (shutdown, a teleop that disconnects) is
+dropped, never half-written, so every saved episode stays intact.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from lerobot.datasets import LeRobotDataset
 from ..episode_meta import append_episode_meta
 from ..schema import rtot_frame
 from .context_buffer import ContextBuffer
+from .writer import DatasetWriter
 
 logger = logging.getLogger(__name__)
 
@@ -48,6 +49,8 @@ class TakeoverRecorder:
     def __init__(self, dataset: LeRobotDataset, task: str, n_actions: int, context_s: float = 0.0,
                  min_operator_s: float = 0.0, meta: dict[str, Any] | None = None) -> None:
         self.dataset, self.task, self.n_actions = dataset, task, n_actions
+        self.writer = DatasetWriter(dataset)
+        self.next_index = dataset.num_episodes
         self.buffer = ContextBuffer(context_s, dataset.fps)
         self.min_frames = max(1, round(min_operator_s * dataset.fps))
         self.meta = dict(meta or {})
@@ -68,10 +71,10 @@ class TakeoverRecorder:
         if not self.active:
             context = self.buffer.drain()
             for f in context:
-                self.dataset.add_frame(f)
+                self.writer.add_frame(f)
             self.active, self.context_frames, self.start_s = True, len(context), t
-        self.dataset.add_frame({**frame, **rtot_frame(self.n_actions, intervention=True, ood_distance=ood_distance),
-                                "task": self.task})
+        self.writer.add_frame({**frame, **rtot_frame(self.n_actions, intervention=True, ood_distance=ood_distance),
+                               "task": self.task})
         self.operator_frames += 1
         self._last_t = t
 
@@ -82,16 +85,16 @@ class TakeoverRecorder:
         if self.operator_frames < self.min_frames:
             logger.info("takeover of %d ticks discarded: shorter than the minimum of %d (--takeover.min_s)",
                         self.operator_frames, self.min_frames)
-            self.dataset.clear_episode_buffer()
+            self.writer.clear_episode()
             self.stats.discarded += 1
             self._reset()
             return None
-        ep = SavedEpisode(self.dataset.num_episodes, self.context_frames, self.operator_frames, self.start_s,
+        ep = SavedEpisode(self.next_index, self.context_frames, self.operator_frames, self.start_s,
                           self._last_t + 1.0 / self.dataset.fps)
-        self.dataset.save_episode()
-        append_episode_meta(self.dataset.root, ep.index, **self.meta, context_frames=ep.context_frames,
-                            operator_frames=ep.operator_frames, takeover_start_s=ep.start_s,
-                            takeover_stop_s=ep.stop_s, **fields)
+        meta = {**self.meta, "context_frames": ep.context_frames, "operator_frames": ep.operator_frames,
+                "takeover_start_s": ep.start_s, "takeover_stop_s": ep.stop_s, **fields}
+        self.writer.save_episode(then=lambda: append_episode_meta(self.dataset.root, ep.index, **meta))
+        self.next_index += 1
         self.stats.saved.append(ep)
         logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
                     ep.operator_frames)
@@ -103,7 +106,7 @@ class TakeoverRecorder:
         if self.active:
             logger.warning("unfinished episode of %d frames dropped: %s", self.context_frames + self.operator_frames,
                            why)
-            self.dataset.clear_episode_buffer()
+            self.writer.clear_episode()
             self.stats.dropped += 1
             self._reset()
         self.buffer.clear()

@@ -22,7 +22,10 @@ def recording(dataset: LeRobotDataset, recorder: TakeoverRecorder) -> Iterator[T
         recorder.drop(f"recording stopped by {type(e).__name__}")
         raise
     finally:
-        dataset.finalize()
+        try:
+            recorder.writer.close()  # every queued frame and episode reaches the dataset first
+        finally:
+            dataset.finalize()
         logger.info("dataset %s finalized: %d episodes (%d saved now, %d discarded as too short, %d dropped)",
                     dataset.root, dataset.num_episodes, len(recorder.stats.saved), recorder.stats.discarded,
                     recorder.stats.dropped)
