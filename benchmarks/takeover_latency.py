@@ -41,6 +41,8 @@ logger = logging.getLogger("takeover_latency")
 class SwitchingTeleop:
     """Holds the trigger on a scripted pattern; its command is "stand still"."""
 
+    feedback_features: dict = {}
+
     def __init__(self, pattern: list[bool], action: dict[str, float]):
         self.pattern, self.action, self.tick = pattern, action, -1
 

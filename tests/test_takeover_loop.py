@@ -59,6 +59,8 @@ class MockRobot(Robot):
 class ScriptedTeleop:
     """Trigger pattern given per tick; its action encodes the tick. Raises at `fail_at` if set."""
 
+    feedback_features: dict = {}
+
     def __init__(self, pattern: list[bool], fail_at: int | None = None):
         self.pattern, self.tick, self.fail_at = pattern, -1, fail_at
 
@@ -211,3 +213,51 @@ def test_context_buffer_holds_its_bounds_over_long_rollouts():
     assert len(ContextBuffer(0.0, 10)) == 0
     with pytest.raises(ValueError, match="context_s"):
         ContextBuffer(-1.0, 10)
+
+
+class LeaderArm(ScriptedTeleop):
+    """An actuated position leader (like an SO-101 leader): feedback moves it, torque can be released."""
+
+    feedback_features = {"x.vel": float}
+
+    def __init__(self, pattern):
+        super().__init__(pattern)
+        self.pose, self.torque, self.log = 5.0, True, []
+
+    def get_action(self):
+        self.tick += 1
+        return {"x.vel": self.pose}
+
+    def send_feedback(self, feedback):
+        self.pose = feedback["x.vel"]
+
+    def enable_torque(self):
+        self.torque = True
+        self.log.append(("torque", True, self.tick))
+
+    def disable_torque(self):
+        self.torque = False
+        self.log.append(("torque", False, self.tick))
+
+    def get_trigger(self):
+        return self.pattern[min(self.tick, len(self.pattern) - 1)]
+
+
+def test_a_position_leader_is_brought_to_the_follower_before_it_takes_over(tmp_path):
+    class Follower(MockRobot):
+        @cached_property
+        def observation_features(self):
+            return {"tick.pos": float, "x.vel": float}
+
+        def get_observation(self):
+            return {"tick.pos": float(len(self.sent)), "x.vel": 2.0}  # the follower sits at 2.0
+
+    robot = Follower()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1)
+    leader = LeaderArm(pattern((False, 3), (True, 3), (False, 2)))
+    with recording(ds, rec):
+        run_loop(robot, leader, rec, features, fps=100, max_ticks=8, trigger=Trigger(), policy=CountingPolicy(robot),
+                 handover_s=0.05)
+    assert robot.sent[3] == pytest.approx(2.0)  # the first operator command is the follower's own pose: no jump
+    assert [entry[:2] for entry in leader.log] == [("torque", True), ("torque", False), ("torque", True)]

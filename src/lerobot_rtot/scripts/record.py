@@ -45,6 +45,7 @@ class RtotRecordConfig:
     context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
     min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
     trigger_mode: str = "hold"  # hold | toggle
+    handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
     device: str = "cpu"
     display_data: bool = False  # live view in rerun
@@ -132,7 +133,7 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
                 run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
                          trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
                          stop=stop, realtime=sim_world is None,
-                         on_tick=view.log_tick if view is not None else None)
+                         on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s)
                 redo = events["rerecord_episode"] and not cfg.takeover
                 if redo:
                     recorder.drop("re-recording this episode (←)")

@@ -5,6 +5,10 @@ the robot (trigger engaged: recorded) or the policy's (its frame goes to the con
 policy and no trigger, the robot holds still (an idle tick: not recorded). The trigger is read before anything
 is sent, so a press takes over in the same tick and a release hands back in the same tick, the policy's
 queues reset first so no chunk planned before the takeover is replayed.
+
+Velocity teleops need no handover. An absolute-position leader arm (an SO-101 leader: feedback features plus
+torque control) is first driven to the follower's pose at a press, as LeRobot's DAgger does, so taking over
+does not jump; its torque is released for the operator and re-enabled at the release.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from lerobot.common.control_utils import teleop_smooth_move_to, teleop_supports_feedback
 from lerobot.robots.robot import Robot
 from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.feature_utils import build_dataset_frame
@@ -58,7 +63,7 @@ class LoopStats:
 def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, features: dict[str, dict], *,
              fps: int, max_ticks: int, trigger: Trigger, policy: PolicyRunner | None = None,
              takeover: bool = True, stop: Callable[[], bool] | None = None, realtime: bool = False,
-             on_tick: Callable[[dict[str, Any]], None] | None = None) -> LoopStats:
+             on_tick: Callable[[dict[str, Any]], None] | None = None, handover_s: float = 2.0) -> LoopStats:
     """Run one rollout (or one demo episode) for at most `max_ticks`; `stop()` ends it early.
 
     With `takeover`, each release ends an episode (context + takeover); without, the ticks held across the
@@ -79,13 +84,21 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             trigger.force_release()
             recorder.drop(f"the teleoperator failed mid-episode ({e!r})")
             raise TeleopLost(f"teleoperator {type(teleop).__name__} failed: {e!r}") from e
+        actuated = edge is not None and teleop_supports_feedback(teleop)
         if edge is Edge.RELEASE:
             if takeover:
                 recorder.end(reason="release")
             if policy is not None:
                 policy.reset()
+            if actuated:
+                teleop.enable_torque()  # the leader holds still until the next takeover
         elif edge is Edge.PRESS:
             stats.presses += 1
+            if actuated and handover_s > 0:
+                follower = {k: obs[k] for k in teleop.feedback_features if k in obs}
+                teleop_smooth_move_to(teleop, follower, duration_s=handover_s, fps=fps)
+                teleop.disable_torque()
+                operator_action = teleop.get_action()  # now the leader's pose is the follower's
         if trigger.engaged:
             sent = robot.send_action(operator_action)
             recorder.operator_frame({**frame, **build_dataset_frame(features, sent, "action")}, t)
