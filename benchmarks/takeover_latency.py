@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -27,7 +28,7 @@ from lerobot.utils.feature_utils import build_dataset_frame
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
 from lerobot_rtot.scripts.demo import train_smoke_policy
-from lerobot_rtot.scripts.record import create_dataset
+from lerobot_rtot.scripts.record import dataset_writer
 from lerobot_rtot.sim.demos import record_expert_demos
 from lerobot_rtot.takeover.loop import hold_action, run_loop
 from lerobot_rtot.takeover.policy_runner import PolicyRunner
@@ -80,7 +81,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--switches", type=int, default=1000)
     ap.add_argument("--context-s", type=float, default=2.0)
+    ap.add_argument("--encoder-threads", type=int, default=1, help="video encoder threads (None: all cores)")
+    ap.add_argument("--torch-threads", type=int, default=None, help="intra-op threads for inference")
     args = ap.parse_args()
+    if args.torch_threads:
+        torch.set_num_threads(args.torch_threads)
     work = Path(tempfile.mkdtemp(prefix="rtot_latency_"))
     robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=64)
     record_expert_demos(robot_cfg, "local/bench_demos", work / "demos", episodes=2)
@@ -93,11 +98,12 @@ def main() -> None:
     pattern = switching_pattern(args.switches, np.random.default_rng(0))
     teleop = SwitchingTeleop(pattern, hold_action({k: 0.0 for k in robot.action_features}))
     policy = CallLog(runner, lambda: teleop.tick)
-    dataset = create_dataset(DatasetRecordConfig(repo_id="local/bench", root=str(work / "takeovers"), fps=10),
+    writer = dataset_writer(DatasetRecordConfig(repo_id="local/bench", root=str(work / "takeovers"), fps=10,
+                                                 encoder_threads=args.encoder_threads),
                              robot, features, takeover=True)
-    recorder = TakeoverRecorder(dataset, "bench", len(features["action"]["names"]), context_s=args.context_s)
+    recorder = TakeoverRecorder(writer, "bench", len(features["action"]["names"]), context_s=args.context_s)
     t0 = time.perf_counter()
-    with recording(dataset, recorder):
+    with recording(recorder):
         stats = run_loop(robot, teleop, recorder, features, fps=10, max_ticks=len(pattern), trigger=Trigger(),
                          policy=policy)
     loop_s = time.perf_counter() - t0

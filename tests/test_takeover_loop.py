@@ -15,6 +15,7 @@ from lerobot_rtot.takeover.loop import TeleopLost, run_loop
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Edge, Trigger
+from lerobot_rtot.takeover.writer import DatasetWriter
 
 FPS = 10
 OPERATOR, POLICY = 1000.0, -1.0  # action values tell who commanded a frame, and at which tick
@@ -89,8 +90,8 @@ class CountingPolicy:
 
 def make_dataset(tmp_path, robot):
     features = robot_dataset_features(robot)
-    return LeRobotDataset.create("local/mock", fps=FPS, features=features, root=tmp_path / "ds",
-                                 robot_type=robot.name, use_videos=False), features
+    return DatasetWriter(dict(repo_id="local/mock", fps=FPS, features=features, root=tmp_path / "ds",
+                              robot_type=robot.name, use_videos=False)), features
 
 
 def pattern(*runs: tuple[bool, int]) -> list[bool]:
@@ -111,7 +112,7 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     policy = CountingPolicy(robot)
     rec = TakeoverRecorder(ds, "t", 1, context_s=2.0)
     trig = pattern((False, 30), (True, 7), (False, 5), (True, 4), (False, 3))
-    with recording(ds, rec):
+    with recording(rec):
         stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
                          trigger=Trigger("hold"), policy=policy)
     assert [e.context_frames for e in rec.stats.saved] == [20, 5]  # min(buffer of 2 s, policy ticks before)
@@ -140,7 +141,7 @@ def test_policy_queues_reset_before_it_acts_again(tmp_path):
     seen = []
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
     trig = pattern((False, 4), (True, 3), (False, 4))
-    with recording(ds, rec):
+    with recording(rec):
         run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
                  policy=policy, on_tick=lambda info: seen.append((info["controller"], policy.acts_since_reset)))
     assert [c for c, _ in seen] == ["policy"] * 4 + ["operator"] * 3 + ["policy"] * 4
@@ -152,7 +153,7 @@ def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1)
     trig = pattern((False, 3), (True, 5), (False, 4), (True, 6), (False, 2))
-    with recording(ds, rec):
+    with recording(rec):
         stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
                          trigger=Trigger(), takeover=False)
         rec.end(reason="episode_end")
@@ -172,7 +173,7 @@ def test_toggle_trigger_and_short_presses(tmp_path):
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0, min_operator_s=0.3)
     trig = pattern((False, 5), (True, 2), (False, 5), (True, 3), (False, 1))
-    with recording(ds, rec):
+    with recording(rec):
         run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
                  policy=CountingPolicy(robot))
     assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.saved] == [3]
@@ -184,7 +185,7 @@ def test_teleop_failure_mid_takeover_keeps_saved_episodes(tmp_path):
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
     trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
-    with pytest.raises(TeleopLost), recording(ds, rec):
+    with pytest.raises(TeleopLost), recording(rec):
         run_loop(robot, ScriptedTeleop(trig, fail_at=28), rec, features, fps=FPS, max_ticks=len(trig),
                  trigger=Trigger(), policy=CountingPolicy(robot))
     loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
@@ -196,7 +197,7 @@ def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
     trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
-    with pytest.raises(KeyboardInterrupt), recording(ds, rec):
+    with pytest.raises(KeyboardInterrupt), recording(rec):
         run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
                  policy=CountingPolicy(robot))
     loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
@@ -256,7 +257,7 @@ def test_a_position_leader_is_brought_to_the_follower_before_it_takes_over(tmp_p
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1)
     leader = LeaderArm(pattern((False, 3), (True, 3), (False, 2)))
-    with recording(ds, rec):
+    with recording(rec):
         run_loop(robot, leader, rec, features, fps=100, max_ticks=8, trigger=Trigger(), policy=CountingPolicy(robot),
                  handover_s=0.05)
     assert robot.sent[3] == pytest.approx(2.0)  # the first operator command is the follower's own pose: no jump

@@ -19,6 +19,7 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.robots.robot import Robot
 from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
+from lerobot.utils.constants import HF_LEROBOT_HOME
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.keyboard_input import init_keyboard_listener
 from lerobot.utils.utils import init_logging
@@ -29,6 +30,7 @@ from ..takeover.policy_runner import PolicyRunner, check_policy_features
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
 from ..takeover.trigger import TRIGGER_MODES, Trigger
+from ..takeover.writer import DatasetWriter
 from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
 
@@ -74,18 +76,18 @@ class RtotRecordConfig:
         return ["policy"]
 
 
-def create_dataset(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
-                   takeover: bool) -> LeRobotDataset:
-    """A new dataset whose writes never stall a control tick: images go to writer threads, and in takeover
-    mode videos are encoded while recording, so neither the context flush at a press nor saving the episode
-    at a release blocks the loop."""
-    return LeRobotDataset.create(
-        dcfg.repo_id, fps=dcfg.fps, features=features, root=Path(dcfg.root) if dcfg.root else None,
-        robot_type=robot.name, use_videos=dcfg.video,
+def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
+                   takeover: bool) -> DatasetWriter:
+    """The writer process for a new dataset. Images go to writer threads there, and in takeover mode videos
+    are encoded while recording, so closing an episode does not wait for a whole video."""
+    root = Path(dcfg.root) if dcfg.root else HF_LEROBOT_HOME / dcfg.repo_id
+    return DatasetWriter(dict(
+        repo_id=dcfg.repo_id, fps=dcfg.fps, features=features, root=root, robot_type=robot.name,
+        use_videos=dcfg.video,
         image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
         image_writer_processes=dcfg.num_image_writer_processes,
         streaming_encoding=dcfg.streaming_encoding or (takeover and dcfg.video),
-        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads)
+        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads))
 
 
 def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
@@ -94,13 +96,13 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     features = robot_dataset_features(robot, cfg.dataset.video)
     if cfg.policy is not None:  # before anything connects or moves
         check_policy_features(cfg.policy, features)
-    dataset = create_dataset(cfg.dataset, robot, features, takeover=cfg.takeover)
+    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
     policy = None
     if cfg.takeover:
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
             "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
-    recorder = TakeoverRecorder(dataset, cfg.dataset.single_task, len(robot.action_features),
+    recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
                                 context_s=cfg.context_s if cfg.takeover else 0.0,
                                 min_operator_s=cfg.min_takeover_s, meta=meta)
     view = None
@@ -119,7 +121,7 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     def stop() -> bool:
         return events["exit_early"] or (sim_world is not None and sim_world.is_done())
     try:
-        with recording(dataset, recorder):
+        with recording(recorder):
             rollout, redo = 0, False
             while rollout < cfg.dataset.num_episodes and not events["stop_recording"]:
                 events["exit_early"] = events["rerecord_episode"] = False
@@ -149,7 +151,7 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
             view.close()
         if listener is not None:
             listener.stop()
-    return dataset
+    return LeRobotDataset(cfg.dataset.repo_id, root=writer.root)
 
 
 @parser.wrap()

@@ -1,6 +1,6 @@
 """Episode assembly: pre-takeover context from the ring buffer, then the operator's frames, as one episode.
 
-Frames go, through the `DatasetWriter` thread, into LeRobot's episode buffer as they arrive, and an episode is
+Frames go, through the `DatasetWriter` process, into LeRobot's episode buffer as they arrive, and an episode is
 written by `save_episode` when it ends. An episode that is cut short (shutdown, a teleop that disconnects) is
 dropped, never half-written, so every saved episode stays intact.
 """
@@ -12,9 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from lerobot.datasets import LeRobotDataset
 
-from ..episode_meta import append_episode_meta
 from ..schema import rtot_frame
 from .context_buffer import ContextBuffer
 from .writer import DatasetWriter
@@ -46,13 +44,12 @@ class TakeoverRecorder:
     episode, or discards it if the operator drove fewer than `min_operator_s` seconds.
     """
 
-    def __init__(self, dataset: LeRobotDataset, task: str, n_actions: int, context_s: float = 0.0,
+    def __init__(self, writer: DatasetWriter, task: str, n_actions: int, context_s: float = 0.0,
                  min_operator_s: float = 0.0, meta: dict[str, Any] | None = None) -> None:
-        self.dataset, self.task, self.n_actions = dataset, task, n_actions
-        self.writer = DatasetWriter(dataset)
-        self.next_index = dataset.num_episodes
-        self.buffer = ContextBuffer(context_s, dataset.fps)
-        self.min_frames = max(1, round(min_operator_s * dataset.fps))
+        self.writer, self.task, self.n_actions = writer, task, n_actions
+        self.next_index = writer.num_episodes
+        self.buffer = ContextBuffer(context_s, writer.fps)
+        self.min_frames = max(1, round(min_operator_s * writer.fps))
         self.meta = dict(meta or {})
         self.stats = RecorderStats()
         self._reset()
@@ -90,10 +87,10 @@ class TakeoverRecorder:
             self._reset()
             return None
         ep = SavedEpisode(self.next_index, self.context_frames, self.operator_frames, self.start_s,
-                          self._last_t + 1.0 / self.dataset.fps)
-        meta = {**self.meta, "context_frames": ep.context_frames, "operator_frames": ep.operator_frames,
-                "takeover_start_s": ep.start_s, "takeover_stop_s": ep.stop_s, **fields}
-        self.writer.save_episode(then=lambda: append_episode_meta(self.dataset.root, ep.index, **meta))
+                          self._last_t + 1.0 / self.writer.fps)
+        self.writer.save_episode(episode_index=ep.index, **self.meta, context_frames=ep.context_frames,
+                                 operator_frames=ep.operator_frames, takeover_start_s=ep.start_s,
+                                 takeover_stop_s=ep.stop_s, **fields)
         self.next_index += 1
         self.stats.saved.append(ep)
         logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,

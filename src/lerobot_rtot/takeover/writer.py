@@ -1,70 +1,125 @@
-"""A thread that owns the dataset while recording, so writes never stall the control loop.
+"""A process that owns the dataset while recording, so writes never stall the control loop.
 
-The loop enqueues frames and episode boundaries; one worker applies them in order (LeRobotDataset is not
-thread-safe, and here only the worker touches it). Flushing the context buffer at a press and encoding the
-episode at a release then cost the control tick a queue append. An error in the worker is raised in the
-loop at its next call, and `close` waits for every queued write before the dataset is finalized.
+The loop sends frames and episode boundaries through a queue; the writer process creates the LeRobotDataset,
+applies them in order, and finalizes it at `close`. In a thread the same work (episode statistics, parquet,
+video) contends for the GIL and, on a 2-core machine, stretched the tick that saved an episode to ~150 ms;
+in its own process the press that flushes the context buffer and the release that saves the episode cost
+the control tick a queue put. The writer ignores Ctrl-C (the terminal sends it to the whole process group):
+the recording session decides what an interrupt means and then closes the writer, which finalizes; if the
+recording process dies outright, the writer finalizes what it has and exits.
 """
 
 from __future__ import annotations
 
 import logging
+import multiprocessing as mp
+import os
 import queue
-import threading
-from collections.abc import Callable
+import signal
+from pathlib import Path
 from typing import Any
 
-from lerobot.datasets import LeRobotDataset
+from ..episode_meta import append_episode_meta
 
 logger = logging.getLogger(__name__)
 
-_STOP = object()
+
+def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    from lerobot.datasets import LeRobotDataset
+
+    try:
+        ds = LeRobotDataset.create(**create_kwargs)
+    except BaseException as e:
+        results.put(("error", f"creating the dataset failed: {e!r}"))
+        return
+    results.put(("ready", ds.num_episodes))
+    error = None
+    while True:
+        try:
+            kind, payload = jobs.get(timeout=1.0)
+        except queue.Empty:
+            if os.getppid() == parent:
+                continue
+            kind, payload = "close", None  # the recorder died: keep what was saved, finalized
+        if kind == "close":
+            try:
+                ds.finalize()
+            except BaseException as e:
+                error = error or f"finalizing failed: {e!r}"
+            results.put(("closed", error))
+            return
+        if error is not None:
+            continue  # after a failure nothing more is written; saved episodes stay as they are
+        try:
+            if kind == "add":
+                ds.add_frame(payload)
+            elif kind == "save":
+                ds.save_episode()
+                append_episode_meta(ds.root, **payload)
+            elif kind == "clear":
+                ds.clear_episode_buffer()
+        except BaseException as e:
+            error = f"{kind} failed: {e!r}"
+            results.put(("error", error))
 
 
 class DatasetWriter:
-    def __init__(self, dataset: LeRobotDataset) -> None:
-        self.dataset = dataset
-        self._jobs: queue.Queue = queue.Queue()
-        self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._work, name="rtot-dataset-writer", daemon=True)
-        self._thread.start()
+    """Creates `LeRobotDataset.create(**create_kwargs)` in a writer process and feeds it."""
 
-    def _work(self) -> None:
-        while (job := self._jobs.get()) is not _STOP:
-            if self._error is None:
-                try:
-                    job()
-                except BaseException as e:  # kept for the loop to raise; later jobs are skipped
-                    self._error = e
-                    logger.exception("dataset write failed")
+    def __init__(self, create_kwargs: dict[str, Any], start_timeout_s: float = 300.0) -> None:
+        ctx = mp.get_context("spawn")  # a forked child would inherit the renderer's GL context
+        self.fps = int(create_kwargs["fps"])
+        self.root = Path(create_kwargs["root"])
+        self._jobs, self._results = ctx.Queue(), ctx.Queue()
+        # not a daemon: LeRobot may encode videos in child processes of its own; if this process dies, the
+        # writer notices, finalizes the dataset and exits
+        self._proc = ctx.Process(target=_serve, args=(create_kwargs, self._jobs, self._results),
+                                 name="rtot-dataset-writer")
+        self._proc.start()
+        kind, value = self._results.get(timeout=start_timeout_s)
+        if kind != "ready":
+            self._proc.join()
+            raise RuntimeError(value)
+        self.num_episodes = value
+        self._error: str | None = None
 
-    def _submit(self, job: Callable[[], Any]) -> None:
+    def _put(self, kind: str, payload: Any = None) -> None:
+        try:
+            while True:
+                kind_, value = self._results.get_nowait()
+                if kind_ == "error":
+                    self._error = value
+        except queue.Empty:
+            pass
         if self._error is not None:
-            raise RuntimeError("writing the dataset failed; recording stopped") from self._error
-        self._jobs.put(job)
+            raise RuntimeError(f"writing the dataset failed ({self._error}); recording stopped, saved episodes "
+                               "are intact")
+        self._jobs.put((kind, payload))
 
     def add_frame(self, frame: dict) -> None:
-        self._submit(lambda: self.dataset.add_frame(frame))
+        self._put("add", frame)
 
-    def save_episode(self, then: Callable[[], None] | None = None) -> None:
-        """Save the buffered episode; `then` runs after it is on disk (e.g. to write its metadata)."""
-        def job() -> None:
-            self.dataset.save_episode()
-            if then is not None:
-                then()
-        self._submit(job)
+    def save_episode(self, **meta: Any) -> None:
+        """Save the buffered episode and then append `meta` (with its `episode_index`) beside it."""
+        self._put("save", meta)
 
     def clear_episode(self) -> None:
-        self._submit(self.dataset.clear_episode_buffer)
+        self._put("clear")
 
     def close(self) -> None:
-        """Wait for every queued write; re-raise a write error."""
-        if self._thread.is_alive():
-            self._jobs.put(_STOP)
-            self._thread.join()
-        if self._error is not None:
-            raise RuntimeError("writing the dataset failed") from self._error
-
-    @property
-    def fps(self) -> int:
-        return self.dataset.fps
+        """Write everything queued, finalize the dataset, stop the process; re-raise a write error."""
+        if not self._proc.is_alive():
+            if self._proc.exitcode:
+                raise RuntimeError(f"the dataset writer process died (exit code {self._proc.exitcode})")
+            return
+        self._jobs.put(("close", None))
+        while True:
+            kind, value = self._results.get()
+            if kind == "closed":
+                break
+            self._error = value
+        self._proc.join()
+        if value or self._error:
+            raise RuntimeError(f"writing the dataset failed: {value or self._error}")
