@@ -2,14 +2,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from lerobot.teleoperators.teleoperator import Teleoperator
-
 from ...robots.rtot_sim import LIVE_ROBOTS
-from ...sim.features import ACTION_NAMES
+from ..twist_teleop import TwistTeleoperator
 from .config_sim_expert import SimExpertConfig
 
 
-class SimExpert(Teleoperator):
+class SimExpert(TwistTeleoperator):
     """Drives the simulated robot with its task's scripted expert (privileged state, teleop-style commands).
 
     The expert is rebuilt whenever the robot starts a new trial, and experts pick up from any state, so this
@@ -27,29 +25,11 @@ class SimExpert(Teleoperator):
         self._trial = None
 
     @property
-    def action_features(self) -> dict[str, type]:
-        return dict.fromkeys(ACTION_NAMES, float)
-
-    @property
-    def feedback_features(self) -> dict:
-        return {}
-
-    @property
     def is_connected(self) -> bool:
         return self._connected
 
     def connect(self, calibrate: bool = True) -> None:
         self._connected = True
-
-    @property
-    def is_calibrated(self) -> bool:
-        return True
-
-    def calibrate(self) -> None:
-        """Nothing to calibrate."""
-
-    def configure(self) -> None:
-        """Nothing to configure."""
 
     def _robot(self):
         robot = LIVE_ROBOTS.get(self.config.robot_id)
@@ -71,7 +51,8 @@ class SimExpert(Teleoperator):
 
     def get_action(self) -> dict[str, Any]:
         self._world()
-        return dict(zip(ACTION_NAMES, map(float, self._expert.act()), strict=True))
+        a = self._expert.act()
+        return self.twist_action(a[:3], a[3:6], a[6])
 
     def get_trigger(self) -> bool:
         """A demonstrator holds the trigger until its demonstration is done, then lets go."""
@@ -81,9 +62,6 @@ class SimExpert(Teleoperator):
     def finished(self) -> bool:
         """The expert has completed one demonstration's worth of the task."""
         return self._expert is not None and self._expert.finished
-
-    def send_feedback(self, feedback: dict[str, Any]) -> None:
-        """The expert takes no feedback."""
 
     def disconnect(self) -> None:
         self._connected = False

@@ -67,7 +67,7 @@ class SimOperator(SimExpert):
         action = self._expert.act()
         if self._decide(world, action):  # just pressed: the rebuilt expert commands this very tick
             action = self._expert.act()
-        return dict(zip(self.action_features, map(float, action), strict=True))
+        return self.twist_action(action[:3], action[3:6], action[6])
 
     def _decide(self, world, expert_action: np.ndarray) -> bool:
         """Update the trigger; True on the tick it is pressed."""
