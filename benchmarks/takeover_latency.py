@@ -59,11 +59,14 @@ class CallLog:
     """Wraps the policy runner and notes the tick of every policy command."""
 
     def __init__(self, runner: PolicyRunner, clock):
-        self.runner, self.clock, self.calls = runner, clock, []
+        self.runner, self.clock, self.calls, self.durations = runner, clock, [], []
 
     def act(self, frame):
         self.calls.append(self.clock())
-        return self.runner.act(frame)
+        start = time.perf_counter()
+        action = self.runner.act(frame)
+        self.durations.append(time.perf_counter() - start)
+        return action
 
     def reset(self):
         self.runner.reset()
@@ -133,6 +136,8 @@ def main() -> None:
     plain = np.array(plain) * 1000
     flush = tick[presses]
     release = tick[releases]
+    act_ms = dict(zip(policy.calls, np.array(policy.durations) * 1000, strict=True))
+    release_act = np.array([act_ms[r] for r in releases])  # fresh inference after the queues were reset
     median = np.median(tick)
     rows = [
         ("switches (press + release)", f"{switches}", f">= {args.switches}"),
@@ -147,6 +152,8 @@ def main() -> None:
          f"ratio {flush.max() / median:.2f} <= 1.5"),
         ("worst release tick (episode saved) vs median, ms", f"{release.max():.2f} vs {median:.2f}",
          f"ratio {release.max() / median:.2f} (no budget)"),
+        ("  of which policy inference: median | max, ms", f"{np.median(release_act):.2f} | {release_act.max():.2f}",
+         "a new chunk after the reset"),
     ]
     logging.getLogger().setLevel(logging.INFO)  # libraries above may have raised it
     logger.info("\n%d ticks (%d policy, %d operator) in %.0f s; %d episodes, %d context frames each at most\n%s",
