@@ -4,9 +4,10 @@ Over >= N scripted trigger switches: policy commands sent on a tick the trigger 
 from release until the policy commands again (must be 1), the loop's tick time beside a plain autonomous
 LeRobot-style tick measured in the same run (observation -> predict_action -> send_action: what DAgger's
 AUTONOMOUS phase does; budget: within 10 %), and the worst tick while the context buffer is flushed into the
-dataset at a press, beside the median tick (budget 1.5x).
+dataset at a press, beside the median tick (budget 1.5x). Unpaced by default (the sim runs flat out, so the
+dataset writer has no idle time to use); `--fps` paces both loops like a real robot.
 
-    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 1000]
+    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 1000] [--fps 30]
 """
 
 import argparse
@@ -85,6 +86,7 @@ def main() -> None:
     ap.add_argument("--switches", type=int, default=1000)
     ap.add_argument("--context-s", type=float, default=2.0)
     ap.add_argument("--encoder-threads", type=int, default=1, help="video encoder threads (None: all cores)")
+    ap.add_argument("--fps", type=int, default=0, help="pace the loop at this rate like a real robot (0: unpaced)")
     ap.add_argument("--torch-threads", type=int, default=None, help="intra-op threads for inference")
     args = ap.parse_args()
     if args.torch_threads:
@@ -107,8 +109,8 @@ def main() -> None:
     recorder = TakeoverRecorder(writer, "bench", len(features["action"]["names"]), context_s=args.context_s)
     t0 = time.perf_counter()
     with recording(recorder):
-        stats = run_loop(robot, teleop, recorder, features, fps=10, max_ticks=len(pattern), trigger=Trigger(),
-                         policy=policy)
+        stats = run_loop(robot, teleop, recorder, features, fps=args.fps or 10, max_ticks=len(pattern),
+                         trigger=Trigger(), policy=policy, realtime=args.fps > 0)
     loop_s = time.perf_counter() - t0
 
     # switching: no policy command on a held tick; after a release the policy commands on the very next tick
@@ -128,6 +130,8 @@ def main() -> None:
         frame = build_dataset_frame(features, robot.get_observation(), "observation")
         robot.send_action(runner.act(frame))
         plain.append(time.perf_counter() - start)
+        if args.fps:
+            time.sleep(max(0.0, 1.0 / args.fps - plain[-1]))
     robot.disconnect()
 
     tick = np.array(stats.tick_s) * 1000

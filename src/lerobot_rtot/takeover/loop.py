@@ -4,7 +4,8 @@ Each tick reads the robot and the teleop (its action and trigger), then either t
 the robot (trigger engaged: recorded) or the policy's (its frame goes to the context buffer), or, with no
 policy and no trigger, the robot holds still (an idle tick: not recorded). The trigger is read before anything
 is sent, so a press takes over in the same tick and a release hands back in the same tick, the policy's
-queues reset first so no chunk planned before the takeover is replayed.
+queues reset first so no chunk planned before the takeover is replayed; the finished episode is handed to the
+writer only after that first policy command.
 
 Velocity teleops need no handover. An absolute-position leader arm (an SO-101 leader: feedback features plus
 torque control) is first driven to the follower's pose at a press, as LeRobot's DAgger does, so taking over
@@ -86,8 +87,6 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             raise TeleopLost(f"teleoperator {type(teleop).__name__} failed: {e!r}") from e
         actuated = edge is not None and teleop_supports_feedback(teleop)
         if edge is Edge.RELEASE:
-            if takeover:
-                recorder.end(reason="release")
             if policy is not None:
                 policy.reset()
             if actuated:
@@ -114,6 +113,8 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             sent = robot.send_action(hold_action(last_sent or operator_action))
             stats.idle_ticks += 1
             who = "idle"
+        if edge is Edge.RELEASE and takeover:
+            recorder.end(reason="release")  # after the policy's first command: the save must not delay it
         last_sent = sent
         stats.ticks += 1
         stats.controller.append(who)
