@@ -26,7 +26,7 @@ from lerobot.utils.utils import init_logging
 
 from ..schema import robot_dataset_features
 from ..takeover.loop import run_loop
-from ..takeover.policy_runner import PolicyRunner, check_policy_features
+from ..takeover.policy_runner import PolicyRunner
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
 from ..takeover.trigger import TRIGGER_MODES, Trigger
@@ -94,12 +94,10 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     robot = make_robot_from_config(cfg.robot)
     teleop = make_teleoperator_from_config(cfg.teleop)
     features = robot_dataset_features(robot, cfg.dataset.video)
-    if cfg.policy is not None:  # before anything connects or moves
-        check_policy_features(cfg.policy, features)
-    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
     policy = None
-    if cfg.takeover:
+    if cfg.takeover:  # loading checks the policy against the robot's features, before anything is created
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
+    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
             "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
     recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),

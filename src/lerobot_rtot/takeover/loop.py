@@ -14,7 +14,6 @@ does not jump; its torque is released for the operator and re-enabled at the rel
 
 from __future__ import annotations
 
-import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -30,8 +29,6 @@ from lerobot.utils.robot_utils import precise_sleep
 from .policy_runner import PolicyRunner
 from .recorder import TakeoverRecorder
 from .trigger import Edge, Trigger
-
-logger = logging.getLogger(__name__)
 
 
 class TeleopLost(RuntimeError):
@@ -106,7 +103,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         elif policy is not None:
             sent = robot.send_action(policy.act(frame))
             action_frame = build_dataset_frame(features, sent, "action")
-            recorder.policy_frame({**frame, **action_frame}, action_frame["action"], t)
+            recorder.policy_frame({**frame, **action_frame}, action_frame["action"])
             stats.policy_ticks += 1
             who = "policy"
         else:

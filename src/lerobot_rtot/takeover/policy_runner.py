@@ -6,7 +6,6 @@ robot moves, with the flag that fixes it.
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,6 @@ from lerobot.common.control_utils import predict_action
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.policies.utils import make_robot_action
-
-logger = logging.getLogger(__name__)
 
 
 def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -> None:
@@ -53,7 +50,7 @@ class PolicyRunner:
         self.pre, self.post = make_pre_post_processors(
             cfg, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}})
         self.ds_features, self.device = ds_features, torch.device(device)
-        self.task, self.robot_type, self.path = task, robot_type, str(path)
+        self.task, self.robot_type = task, robot_type
         self.use_amp = bool(getattr(cfg, "use_amp", False))
 
     def act(self, obs_frame: dict[str, np.ndarray]) -> dict[str, float]:

@@ -58,7 +58,7 @@ class TakeoverRecorder:
         self.active, self.context_frames, self.operator_frames = False, 0, 0
         self.start_s = self._last_t = 0.0
 
-    def policy_frame(self, frame: dict[str, np.ndarray], policy_action: np.ndarray, t: float,
+    def policy_frame(self, frame: dict[str, np.ndarray], policy_action: np.ndarray,
                      ood_distance: float = float("nan")) -> None:
         extra = rtot_frame(self.n_actions, intervention=False, context=True, policy_action=policy_action,
                            ood_distance=ood_distance)

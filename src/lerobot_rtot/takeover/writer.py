@@ -11,7 +11,6 @@ recording process dies outright, the writer finalizes what it has and exits.
 
 from __future__ import annotations
 
-import logging
 import multiprocessing as mp
 import os
 import queue
@@ -20,8 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from ..episode_meta import append_episode_meta
-
-logger = logging.getLogger(__name__)
 
 
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:

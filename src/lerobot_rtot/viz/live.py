@@ -6,15 +6,12 @@ of takeovers), the context-buffer fill, and the OOD distance once a detector pro
 
 from __future__ import annotations
 
-import logging
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
-
-logger = logging.getLogger(__name__)
 
 
 class LiveView:
