@@ -1,13 +1,15 @@
-"""Takeover switching and loop overhead, on the simulated robot with a small trained diffusion policy.
+"""Takeover switching and loop cost, beside LeRobot's own `dagger` rollout strategy on the same robot and policy.
 
-Over >= N scripted trigger switches: policy commands sent on a tick the trigger was held (must be 0), ticks
-from release until the policy commands again (must be 1), the loop's tick time beside a plain autonomous
-LeRobot-style tick measured in the same run (observation -> predict_action -> send_action: what DAgger's
-AUTONOMOUS phase does; budget: within 10 %), and the worst tick while the context buffer is flushed into the
-dataset at a press, beside the median tick (budget 1.5x). Unpaced by default (the sim runs flat out, so the
-dataset writer has no idle time to use); `--fps` paces both loops like a real robot.
+Both loops run the simulated robot with a small trained diffusion policy, the sim expert as the teleop, and
+the same scripted trigger pattern (>= N press/release switches), each recording its corrections into its own
+LeRobotDataset with streaming encoding. The RTOT loop reads the trigger itself; DAgger gets the same pattern as
+its two key events (pause, then correct; correct, then resume), injected on the tick before, as if typed.
+Reported: policy commands sent on a held tick (must be 0), ticks from release until the policy commands
+again (must be 1), tick time median and p99 of each loop on its policy ticks and over all ticks (budget:
+within 10 % of DAgger), and the worst tick that flushed the context buffer into the dataset beside the
+median (budget 1.5x). A tick is timed from reading the robot to the next read, less any pacing sleep.
 
-    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 1000] [--fps 30]
+    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 1000] [--fps 0]
 """
 
 import argparse
@@ -16,43 +18,76 @@ import logging
 import os
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from threading import Event
 
 import numpy as np
-import torch
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import lerobot.rollout.strategies.dagger as dagger_module
+from lerobot.configs import PreTrainedConfig
 from lerobot.configs.dataset import DatasetRecordConfig
-from lerobot.utils.feature_utils import build_dataset_frame
+from lerobot.rollout import DAggerStrategyConfig, RolloutConfig, build_rollout_context
+from lerobot.rollout.strategies import DAggerStrategy
+from lerobot.rollout.strategies.dagger import DAggerPhase
 
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
 from lerobot_rtot.scripts.demo import train_smoke_policy
 from lerobot_rtot.scripts.record import dataset_writer
 from lerobot_rtot.sim.demos import record_expert_demos
-from lerobot_rtot.takeover.loop import hold_action, run_loop
+from lerobot_rtot.takeover.loop import run_loop
 from lerobot_rtot.takeover.policy_runner import PolicyRunner
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Trigger
+from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
 
 logger = logging.getLogger("takeover_latency")
 
 
-class SwitchingTeleop:
-    """Holds the trigger on a scripted pattern; its command is "stand still"."""
+@dataclass
+class Ticks:
+    """Per-tick start times, pacing sleeps and who was in control."""
 
-    feedback_features: dict = {}
+    starts: list[float] = field(default_factory=list)
+    sleeps: list[float] = field(default_factory=list)
+    controller: list[str] = field(default_factory=list)
 
-    def __init__(self, pattern: list[bool], action: dict[str, float]):
-        self.pattern, self.action, self.tick = pattern, action, -1
+    def ms(self) -> np.ndarray:
+        """Each tick's cost: from one robot read to the next, less the sleep between them."""
+        gaps = np.diff(self.starts)
+        slept = np.array(self.sleeps[: len(gaps)] + [0.0] * (len(gaps) - len(self.sleeps)))
+        return (gaps - slept) * 1000
+
+
+def timed_reads(robot, ticks: Ticks, on_read=None) -> None:
+    """Time every `get_observation` of `robot` (an instance patch: the benchmark's only instrument)."""
+    read = robot.get_observation
+
+    def get_observation():
+        ticks.starts.append(time.perf_counter())
+        if on_read is not None:
+            on_read(len(ticks.starts) - 1)
+        return read()
+
+    robot.get_observation = get_observation
+
+
+class ScriptedTrigger(SimExpert):
+    """The sim expert's commands with the trigger held on a scripted pattern."""
+
+    def __init__(self, config: SimExpertConfig, pattern: list[bool]):
+        super().__init__(config)
+        self.pattern, self.tick = pattern, -1
 
     def get_action(self):
         self.tick += 1
-        return dict(self.action)
+        return super().get_action()
 
-    def get_trigger(self):
+    def get_trigger(self) -> bool:
         return self.pattern[self.tick]
 
 
@@ -60,24 +95,98 @@ class CallLog:
     """Wraps the policy runner and notes the tick of every policy command."""
 
     def __init__(self, runner: PolicyRunner, clock):
-        self.runner, self.clock, self.calls, self.durations = runner, clock, [], []
+        self.runner, self.clock, self.calls = runner, clock, []
 
     def act(self, frame):
         self.calls.append(self.clock())
-        start = time.perf_counter()
-        action = self.runner.act(frame)
-        self.durations.append(time.perf_counter() - start)
-        return action
+        return self.runner.act(frame)
 
     def reset(self):
         self.runner.reset()
 
 
 def switching_pattern(switches: int, rng: np.random.Generator) -> list[bool]:
-    out: list[bool] = []
+    """Presses of 3-7 ticks (DAgger records one tick less; a one-frame episode breaks its metadata)."""
+    out: list[bool] = [False] * 8
     while sum(a != b for a, b in itertools.pairwise(out)) < switches:
-        out += [False] * int(rng.integers(3, 9)) + [True] * int(rng.integers(2, 7))
-    return [*out, False, False]
+        out += [True] * int(rng.integers(3, 8)) + [False] * int(rng.integers(3, 9))
+    return out
+
+
+def edges(pattern: list[bool]) -> tuple[list[int], list[int]]:
+    """Press ticks (first held) and release ticks (first not held)."""
+    presses = [t for t in range(1, len(pattern)) if pattern[t] and not pattern[t - 1]]
+    releases = [t for t in range(1, len(pattern)) if pattern[t - 1] and not pattern[t]]
+    return presses, releases
+
+
+def run_rtot(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: DatasetRecordConfig,
+             context_s: float, fps: int) -> tuple[Ticks, list[int], int]:
+    robot = RtotSim(robot_cfg)
+    robot.connect()
+    features = robot_dataset_features(robot)
+    teleop = ScriptedTrigger(SimExpertConfig(robot_id=robot_cfg.id), pattern)
+    teleop.connect()
+    policy = CallLog(PolicyRunner(ckpt, features, task=dcfg.single_task, robot_type=robot.name), lambda: teleop.tick)
+    ticks = Ticks()
+    timed_reads(robot, ticks)
+    recorder = TakeoverRecorder(dataset_writer(dcfg, robot, features, takeover=True), dcfg.single_task,
+                                len(features["action"]["names"]), context_s=context_s)
+    with recording(recorder):
+        stats = run_loop(robot, teleop, recorder, features, fps=fps or dcfg.fps, max_ticks=len(pattern),
+                         trigger=Trigger(), policy=policy, realtime=fps > 0)
+    ticks.controller = stats.controller
+    ticks.sleeps = [max(0.0, 1.0 / fps - s) for s in stats.tick_s] if fps else []
+    robot.disconnect()
+    return ticks, policy.calls, len(recorder.stats.saved)
+
+
+def run_dagger(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: DatasetRecordConfig,
+               fps: int) -> tuple[Ticks, int]:
+    """LeRobot's DAgger strategy (corrections only, no smooth handover: a velocity teleop needs none)."""
+    policy = PreTrainedConfig.from_pretrained(ckpt)
+    policy.pretrained_path = ckpt
+    cfg = RolloutConfig(robot=robot_cfg, teleop=SimExpertConfig(robot_id=robot_cfg.id), policy=policy,
+                        strategy=DAggerStrategyConfig(num_episodes=len(pattern), smooth_handover=False,
+                                                      input_device="pedal"),  # no evdev here: no listener
+                        dataset=dcfg, fps=fps or 1000, duration=0, device="cpu", play_sounds=False,
+                        return_to_initial_position=False)
+    presses, releases = edges(pattern)
+    # the same trigger as key events: the tick of each edge and the next one
+    keys = {t: "pause_resume" for t in presses} | {t + 1: "correction" for t in presses}
+    keys |= {t: "correction" for t in releases} | {t + 1: "pause_resume" for t in releases}
+    strategy = DAggerStrategy(cfg.strategy)
+    ticks = Ticks()
+    ctx = build_rollout_context(cfg, Event())
+
+    def on_read(tick: int) -> None:
+        ticks.controller.append(strategy._events.phase.value)
+        if tick + 1 in keys:
+            strategy._events.request_transition(keys[tick + 1])
+        if tick + 1 >= len(pattern):
+            strategy._events.stop_recording.set()
+
+    timed_reads(ctx.hardware.robot_wrapper, ticks, on_read)
+    sleep = dagger_module.precise_sleep
+
+    def timed_sleep(seconds: float) -> None:
+        ticks.sleeps.append(seconds if fps else 0.0)  # unpaced: its 1 ms interval is the only sleep
+        sleep(seconds)
+
+    dagger_module.precise_sleep = timed_sleep
+    logging.getLogger(dagger_module.__name__).setLevel(logging.ERROR)  # "slower than target FPS", each tick
+    try:
+        strategy.setup(ctx)
+        strategy.run(ctx)
+    finally:
+        strategy.teardown(ctx)
+        dagger_module.precise_sleep = sleep
+    return ticks, ctx.data.dataset.meta.total_episodes
+
+
+def row(name: str, ours: np.ndarray, theirs: np.ndarray, stat, budget: str) -> tuple[str, str, str]:
+    a, b = stat(ours), stat(theirs)
+    return name, f"{a:.2f} | {b:.2f}", f"ratio {a / b:.3f} {budget}"
 
 
 def main() -> None:
@@ -85,85 +194,57 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--switches", type=int, default=1000)
     ap.add_argument("--context-s", type=float, default=2.0)
-    ap.add_argument("--encoder-threads", type=int, default=1, help="video encoder threads (None: all cores)")
-    ap.add_argument("--fps", type=int, default=0, help="pace the loop at this rate like a real robot (0: unpaced)")
-    ap.add_argument("--torch-threads", type=int, default=None, help="intra-op threads for inference")
+    ap.add_argument("--fps", type=int, default=0, help="pace both loops at this rate like a real robot (0: unpaced)")
     args = ap.parse_args()
-    if args.torch_threads:
-        torch.set_num_threads(args.torch_threads)
     work = Path(tempfile.mkdtemp(prefix="rtot_latency_"))
     robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=64)
     record_expert_demos(robot_cfg, "local/bench_demos", work / "demos", episodes=2)
     ckpt = train_smoke_policy(work / "demos", "local/bench_demos", work / "train", steps=2)
-
-    robot = RtotSim(robot_cfg)
-    robot.connect()
-    features = robot_dataset_features(robot)
-    runner = PolicyRunner(ckpt, features, task="bench", robot_type=robot.name)
     pattern = switching_pattern(args.switches, np.random.default_rng(0))
-    teleop = SwitchingTeleop(pattern, hold_action({k: 0.0 for k in robot.action_features}))
-    policy = CallLog(runner, lambda: teleop.tick)
-    writer = dataset_writer(DatasetRecordConfig(repo_id="local/bench", root=str(work / "takeovers"), fps=10,
-                                                 encoder_threads=args.encoder_threads),
-                             robot, features, takeover=True)
-    recorder = TakeoverRecorder(writer, "bench", len(features["action"]["names"]), context_s=args.context_s)
+    presses, releases = edges(pattern)
+
+    def dataset(name: str) -> DatasetRecordConfig:
+        return DatasetRecordConfig(repo_id=f"local/rollout_{name}", root=str(work / name), fps=robot_cfg.fps,
+                                   single_task="bench", streaming_encoding=True, encoder_threads=1,
+                                   push_to_hub=False)
+
     t0 = time.perf_counter()
-    with recording(recorder):
-        stats = run_loop(robot, teleop, recorder, features, fps=args.fps or 10, max_ticks=len(pattern),
-                         trigger=Trigger(), policy=policy, realtime=args.fps > 0)
-    loop_s = time.perf_counter() - t0
+    ours, calls, saved = run_rtot(robot_cfg, ckpt, pattern, dataset("rtot"), args.context_s, args.fps)
+    t1 = time.perf_counter()
+    theirs, dagger_saved = run_dagger(robot_cfg, ckpt, pattern, dataset("dagger"), args.fps)
+    t2 = time.perf_counter()
 
-    # switching: no policy command on a held tick; after a release the policy commands on the very next tick
     held = np.array(pattern)
-    calls = np.array(policy.calls)
-    after_press = int(held[calls].sum())
-    releases = [t for t in range(1, len(pattern)) if held[t - 1] and not held[t]]
+    calls = np.array(calls)
     resume = [int(calls[calls >= r].min()) - (r - 1) for r in releases]
-    presses = [t for t in range(1, len(pattern)) if held[t] and not held[t - 1]]
-    switches = len(presses) + len(releases)
-
-    # the plain autonomous tick, same robot and policy, same number of ticks, measured right after
-    runner.reset()
-    plain = []
-    for _ in range(stats.policy_ticks):
-        start = time.perf_counter()
-        frame = build_dataset_frame(features, robot.get_observation(), "observation")
-        robot.send_action(runner.act(frame))
-        plain.append(time.perf_counter() - start)
-        if args.fps:
-            time.sleep(max(0.0, 1.0 / args.fps - plain[-1]))
-    robot.disconnect()
-
-    tick = np.array(stats.tick_s) * 1000
-    ctrl = np.array(stats.controller)
-    loop_policy = tick[ctrl == "policy"]
-    plain = np.array(plain) * 1000
-    flush = tick[presses]
-    release = tick[releases]
-    act_ms = dict(zip(policy.calls, np.array(policy.durations) * 1000, strict=True))
-    release_act = np.array([act_ms[r] for r in releases])  # fresh inference after the queues were reset
-    median = np.median(tick)
+    ours_ms, theirs_ms = ours.ms(), theirs.ms()
+    n = min(len(ours_ms), len(theirs_ms))
+    ours_ms, theirs_ms = ours_ms[:n], theirs_ms[:n]
+    ours_policy = ours_ms[np.array(ours.controller[:n]) == "policy"]
+    theirs_policy = theirs_ms[np.array(theirs.controller[:n]) == DAggerPhase.AUTONOMOUS.value]
+    flush = ours_ms[[p for p in presses if p < n]]
+    median = np.median(ours_ms)
+    dagger_saves = theirs_ms[[r for r in releases if r < n]]  # DAgger saves the correction on this tick
+    p99 = lambda x: np.percentile(x, 99)  # noqa: E731
     rows = [
-        ("switches (press + release)", f"{switches}", f">= {args.switches}"),
-        ("policy commands on held ticks", f"{after_press}", "0"),
-        ("ticks from release to policy command", f"{min(resume)}..{max(resume)}", "1"),
-        ("policy tick median, ms: loop | plain", f"{np.median(loop_policy):.2f} | {np.median(plain):.2f}",
-         f"ratio {np.median(loop_policy) / np.median(plain):.3f} <= 1.10"),
-        ("policy tick p99, ms: loop | plain",
-         f"{np.percentile(loop_policy, 99):.2f} | {np.percentile(plain, 99):.2f}",
-         f"ratio {np.percentile(loop_policy, 99) / np.percentile(plain, 99):.3f} <= 1.10"),
+        ("switches (press + release)", f"{len(presses) + len(releases)}", f">= {args.switches}"),
+        ("policy commands on held ticks", f"{int(held[calls].sum())}", "0"),
+        ("ticks from release to policy command", f"{min(resume)}..{max(resume)}", "1 (DAgger: 2, two key events)"),
+        ("episodes saved: rtot | dagger", f"{saved} | {dagger_saved}", f"{len(releases)} takeovers"),
+        row("policy tick median, ms: rtot | dagger", ours_policy, theirs_policy, np.median, "<= 1.10"),
+        row("policy tick p99, ms: rtot | dagger", ours_policy, theirs_policy, p99, "<= 1.10"),
+        row("any tick median, ms: rtot | dagger", ours_ms, theirs_ms, np.median, "<= 1.10"),
+        row("any tick p99, ms: rtot | dagger", ours_ms, theirs_ms, p99, "<= 1.10"),
+        row("worst tick, ms: rtot | dagger", ours_ms, theirs_ms, np.max, "(no budget)"),
         ("worst flush (press) tick vs median, ms", f"{flush.max():.2f} vs {median:.2f}",
          f"ratio {flush.max() / median:.2f} <= 1.5"),
-        ("worst release tick (episode saved) vs median, ms", f"{release.max():.2f} vs {median:.2f}",
-         f"ratio {release.max() / median:.2f} (no budget)"),
-        ("  of which policy inference: median | max, ms", f"{np.median(release_act):.2f} | {release_act.max():.2f}",
-         "a new chunk after the reset"),
+        ("dagger: worst save tick vs its median, ms", f"{dagger_saves.max():.2f} vs {np.median(theirs_ms):.2f}",
+         f"ratio {dagger_saves.max() / np.median(theirs_ms):.2f} (reference)"),
     ]
     logging.getLogger().setLevel(logging.INFO)  # libraries above may have raised it
-    logger.info("\n%d ticks (%d policy, %d operator) in %.0f s; %d episodes, %d context frames each at most\n%s",
-                stats.ticks, stats.policy_ticks, stats.operator_ticks, loop_s, len(recorder.stats.saved),
-                recorder.buffer.capacity,
-                "\n".join(f"{name:<50} {value:>22}   {ref}" for name, value, ref in rows))
+    logger.info("\n%d ticks each, %s; rtot %.0f s, dagger %.0f s; context buffer %.1f s\n%s",
+                n, f"paced at {args.fps} Hz" if args.fps else "unpaced", t1 - t0, t2 - t1, args.context_s,
+                "\n".join(f"{name:<46} {value:>20}   {ref}" for name, value, ref in rows))
 
 
 if __name__ == "__main__":

@@ -180,6 +180,20 @@ def test_toggle_trigger_and_short_presses(tmp_path):
     assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
 
 
+def test_one_frame_episodes_are_never_saved(tmp_path):
+    """A one-tick press with no context would be a one-frame episode, which LeRobot's streaming video
+    encoder cannot write statistics for; it is discarded like a too-short takeover."""
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1)
+    trig = pattern((False, 2), (True, 1), (False, 3), (True, 2), (False, 1))
+    with recording(rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot))
+    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.saved] == [2]
+    assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
+
+
 def test_teleop_failure_mid_takeover_keeps_saved_episodes(tmp_path):
     robot = MockRobot()
     ds, features = make_dataset(tmp_path, robot)

@@ -6,6 +6,7 @@ robot moves, with the flag that fixes it.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,8 @@ class PolicyRunner:
         cfg = PreTrainedConfig.from_pretrained(path)
         check_policy_features(cfg, ds_features)
         cfg.device = device
+        if torch.device(device).type == "cpu":  # leave a core to the dataset writer: torch's intra-op threads
+            torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))  # stall whenever one is taken from them
         self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
         self.policy.eval()
         self.pre, self.post = make_pre_post_processors(

@@ -36,6 +36,11 @@ class RecorderStats:
     dropped: int = 0  # cut short by a shutdown or a lost teleop
 
 
+# LeRobot 0.6.1's streaming encoder computes no image statistics for a one-frame video, and the episode
+# metadata then fails to write (for every later episode too): a one-frame episode is never saved.
+MIN_EPISODE_FRAMES = 2
+
+
 class TakeoverRecorder:
     """Feeds a LeRobotDataset from a stream of ticks.
 
@@ -79,9 +84,10 @@ class TakeoverRecorder:
         """Close the current segment: save it as an episode (with `fields` in its metadata) or discard it."""
         if not self.active:
             return None
-        if self.operator_frames < self.min_frames:
-            logger.info("takeover of %d ticks discarded: shorter than the minimum of %d (--takeover.min_s)",
-                        self.operator_frames, self.min_frames)
+        if self.operator_frames < self.min_frames or self.context_frames + self.operator_frames < MIN_EPISODE_FRAMES:
+            logger.info("takeover of %d ticks (+ %d context) discarded: shorter than the minimum of %d ticks "
+                        "(--min_takeover_s) or %d frames", self.operator_frames, self.context_frames,
+                        self.min_frames, MIN_EPISODE_FRAMES)
             self.writer.clear_episode()
             self.stats.discarded += 1
             self._reset()

@@ -20,9 +20,14 @@ from typing import Any
 
 from ..episode_meta import append_episode_meta
 
+# The control loop comes first: on a machine with few cores the writer (and the video encoders it starts,
+# which inherit this) works in the loop's idle time instead of stretching its inference ticks.
+WRITER_NICENESS = 10
+
 
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(WRITER_NICENESS)
     parent = os.getppid()
     from lerobot.datasets import LeRobotDataset
 
