@@ -27,3 +27,11 @@ def read_episode_meta(root: Path) -> dict[int, dict[str, Any]]:
         return {}
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return {r["episode_index"]: r for r in rows}
+
+
+def write_episode_meta(root: Path, rows: list[dict[str, Any]]) -> None:
+    """Replace the sidecar with `rows` (each with its `episode_index`); no rows, no file."""
+    path = Path(root) / FILENAME
+    path.unlink(missing_ok=True)
+    for row in rows:
+        append_episode_meta(root, **row)

@@ -1,0 +1,93 @@
+"""D_I ∪ D_T^a ∪ … as one dataset, through LeRobot's `aggregate_datasets`, keeping where each episode came from.
+
+Before anything is written, the sources are checked against each other and a mismatch is named (fps, robot
+type, cameras, action or state spaces). Sources recorded without the RTOT columns (plain `lerobot-record`,
+LeRobot's DAgger) get them filled in a scratch copy, so they merge as they are. The merged dataset's
+`meta/rtot_episodes.jsonl` keeps each episode's facts (source, round, policy, trial) plus its `origin`: the
+source dataset and episode index it was copied from (the first origin, across merges of merges).
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_datasets
+
+from ..episode_meta import read_episode_meta, write_episode_meta
+from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, rtot_features
+from .staging import DatasetRef, staged
+
+logger = logging.getLogger(__name__)
+
+
+def _spaces(meta: LeRobotDatasetMetadata) -> dict[str, object]:
+    """What must agree for episodes to be training data of one policy, each with the fix if it does not."""
+    f = meta.features
+    cams = {k: tuple(v["shape"]) for k, v in f.items() if v["dtype"] in ("video", "image")}
+    named = {k: (tuple(v["shape"]), tuple(v.get("names") or ())) for k, v in f.items()
+             if k.startswith(("action", "observation.")) and k not in cams}
+    return {"fps": meta.fps, "robot type": meta.robot_type, "cameras": cams, "action and state spaces": named}
+
+
+def check_mergeable(sources: list[DatasetRef]) -> list[LeRobotDatasetMetadata]:
+    """Raise, naming the first mismatch, if the sources cannot form one training dataset."""
+    if len(sources) < 2:
+        raise ValueError("merge needs at least two datasets")
+    metas = [LeRobotDatasetMetadata(s.repo_id, root=s.path) for s in sources]
+    ref = _spaces(metas[0])
+    for src, meta in zip(sources[1:], metas[1:], strict=True):
+        for what, value in _spaces(meta).items():
+            if value != ref[what]:
+                raise ValueError(f"cannot merge {src.repo_id} with {sources[0].repo_id}: {what} differ "
+                                 f"({value} vs {ref[what]}); record both with the same robot, cameras and fps, "
+                                 "or convert one first (lerobot-edit-dataset)")
+    return metas
+
+
+def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: Path) -> DatasetRef:
+    """`src`, or a scratch copy with the RTOT columns it lacks: an operator drove every frame it did not mark
+    as the policy's (LeRobot's `intervention`), nothing was a context frame, no OOD distance was measured."""
+    missing = {k: v for k, v in rtot_features(meta.features["action"]["names"]).items() if k not in meta.features}
+    if not missing:
+        return src
+    ds = src.load()
+    cols = ds.hf_dataset.with_format("numpy")
+    n = ds.num_frames
+    action = np.asarray(cols["action"], np.float32).reshape(n, -1)
+    operator = (np.asarray(cols[INTERVENTION]).reshape(n, 1).astype(bool) if INTERVENTION in meta.features
+                else np.ones((n, 1), bool))
+    values = {INTERVENTION: operator, CONTEXT: np.zeros((n, 1), bool),
+              POLICY_ACTION: np.where(operator, np.float32(np.nan), action),
+              OOD_DISTANCE: np.full((n, 1), np.nan, np.float32)}
+    logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))
+    out = DatasetRef(src.repo_id, scratch / f"{len(list(scratch.iterdir()))}")
+    add_features(ds, {k: (values[k], ft) for k, ft in missing.items()}, output_dir=out.path, repo_id=src.repo_id)
+    return out
+
+
+def merged_episode_meta(sources: list[DatasetRef], counts: list[int]) -> list[dict]:
+    rows, offset = [], 0
+    for src, n in zip(sources, counts, strict=True):
+        meta = read_episode_meta(src.path)
+        for e in range(n):
+            row = dict(meta.get(e, {}))
+            row.setdefault("origin", {"repo_id": src.repo_id, "root": str(src.path), "episode_index": e})
+            rows.append({**row, "episode_index": offset + e})
+        offset += n
+    return rows
+
+
+def merge(sources: list[DatasetRef], dst: DatasetRef, overwrite: bool = False) -> DatasetRef:
+    """Merge `sources` in order into `dst` (episodes renumbered consecutively); all or nothing."""
+    metas = check_mergeable(sources)
+    with staged(dst.path, overwrite) as tmp, tempfile.TemporaryDirectory(dir=dst.path.parent,
+                                                                          prefix=".merge-scratch-") as scratch:
+        ready = [_with_rtot_columns(s, m, Path(scratch)) for s, m in zip(sources, metas, strict=True)]
+        aggregate_datasets([r.repo_id for r in ready], dst.repo_id, roots=[r.path for r in ready], aggr_root=tmp)
+        write_episode_meta(tmp, merged_episode_meta(sources, [m.total_episodes for m in metas]))
+    logger.info("%s: %d episodes from %s", dst.path, sum(m.total_episodes for m in metas),
+                ", ".join(s.repo_id for s in sources))
+    return dst

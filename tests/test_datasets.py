@@ -1,0 +1,140 @@
+"""Subset, merge, local hub and info on real LeRobotDatasets: frame-exact content, origins, refusals."""
+
+import importlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lerobot.datasets import LeRobotDataset
+
+from lerobot_rtot.datasets import DatasetRef, dataset_info, merge, push_local, subset
+from lerobot_rtot.episode_meta import append_episode_meta, read_episode_meta
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, rtot_features, rtot_frame
+
+FPS, CAM = 10, "observation.images.cam"
+
+
+def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool = True, fps: int = FPS,
+         action_names=("x.vel",), source: str = "teleop") -> DatasetRef:
+    """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number."""
+    feats = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["tag.pos", "ep.pos", "i.pos"]},
+             "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
+             CAM: {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+    if rtot:
+        feats |= rtot_features(list(action_names))
+    ds = LeRobotDataset.create(f"local/d{tag}", fps=fps, features=feats, root=root, robot_type="mock",
+                               use_videos=True)
+    for e, n in enumerate(lengths):
+        for i in range(n):
+            frame = {"observation.state": np.array([tag, e, i], np.float32), "task": "t",
+                     "action": np.full(len(action_names), 10 * tag + i, np.float32),
+                     CAM: np.full((64, 64, 3), (40 * tag + 8 * i) % 256, np.uint8)}
+            if rtot:
+                ctx = i < context
+                frame |= rtot_frame(len(action_names), intervention=not ctx, context=ctx,
+                                    policy_action=frame["action"] if ctx else None)
+            ds.add_frame(frame)
+        ds.save_episode()
+        if rtot:
+            append_episode_meta(root, e, source=source, round="a" if source == "takeover" else None)
+    ds.finalize()
+    return DatasetRef(f"local/d{tag}", root)
+
+
+def columns(ref: DatasetRef) -> dict[str, np.ndarray]:
+    ds = ref.load()
+    cols = ds.hf_dataset.with_format("numpy")
+    n = ds.num_frames
+    return {k: np.asarray(cols[k]).reshape(n, -1) for k in ds.hf_dataset.column_names
+            if k not in ("task_index",)} | {"n": n}
+
+
+@pytest.fixture(scope="module")
+def sources(tmp_path_factory):
+    base = tmp_path_factory.mktemp("ds")
+    return base, [make(base / "initial", 1, [4, 5, 3]), make(base / "takeovers", 2, [6, 4], context=2,
+                                                               source="takeover"),
+                  make(base / "plain", 3, [3, 3], rtot=False)]
+
+
+def test_merge_keeps_every_frame_once_with_its_origin(sources):
+    base, srcs = sources
+    out = merge(srcs, DatasetRef("local/merged", base / "merged"))
+    m = columns(out)
+    state = m["observation.state"].astype(int)
+    expected = [(t, e, i) for t, lengths in ((1, [4, 5, 3]), (2, [6, 4]), (3, [3, 3]))
+                for e, n in enumerate(lengths) for i in range(n)]
+    assert [tuple(s) for s in state] == expected  # every source frame once, in order
+    np.testing.assert_array_equal(m["action"][:, 0], 10 * state[:, 0] + state[:, 2])  # columns stay aligned
+    assert np.array_equal(np.unique(m["episode_index"]), np.arange(7))
+    # RTOT columns: the plain dataset got operator frames with no policy action; context frames kept
+    assert m[CONTEXT].sum() == 4 and (state[m[CONTEXT][:, 0], 2] < 2).all()
+    assert m[INTERVENTION][state[:, 0] == 3].all() and np.isnan(m[POLICY_ACTION][state[:, 0] == 3]).all()
+    meta = read_episode_meta(out.path)
+    assert [meta[e]["origin"]["repo_id"] for e in range(7)] == ["local/d1"] * 3 + ["local/d2"] * 2 + ["local/d3"] * 2
+    assert [meta[e]["origin"]["episode_index"] for e in range(7)] == [0, 1, 2, 0, 1, 0, 1]
+    assert meta[3]["source"] == "takeover" and meta[3]["round"] == "a"
+    # videos decode to the right frame: merged frame k shows its source frame's number
+    ds = out.load()
+    for k in (0, 13, len(state) - 1):
+        t, _, i = state[k]
+        assert abs(float(ds[k][CAM].mean()) * 255 - (40 * t + 8 * i) % 256) < 6
+    info = {r.source: r for r in dataset_info(out)}
+    assert info["all"].episodes == 7 and info["all"].takeovers == 2 and info["all"].context_frames == 4
+    assert info["local/d2 [takeover, round a]"].seconds == pytest.approx(1.0)
+    assert not list(base.glob(".*"))  # no scratch or partial folders left
+
+
+def test_subsets_of_first_n_and_a_list(sources):
+    base, srcs = sources
+    first = columns(subset(srcs[0], DatasetRef("local/first2", base / "first2"), first=2))
+    assert [tuple(s) for s in first["observation.state"].astype(int)] == [(1, 0, i) for i in range(4)] + [
+        (1, 1, i) for i in range(5)]
+    picked = subset(srcs[1], DatasetRef("local/picked", base / "picked"), episodes=[1])
+    cols = columns(picked)
+    assert cols["n"] == 4 and (cols["observation.state"][:, 1] == 1).all() and (cols["episode_index"] == 0).all()
+    assert read_episode_meta(picked.path)[0]["source"] == "takeover"
+    with pytest.raises(ValueError, match="episodes 0..2"):
+        subset(srcs[0], DatasetRef("local/x", base / "x"), first=4)
+    assert not (base / "x").exists()
+
+
+def test_bad_merges_are_refused_before_anything_is_written(sources, tmp_path):
+    base, srcs = sources
+    other_fps = make(tmp_path / "fps", 4, [3], fps=30)
+    other_actions = make(tmp_path / "act", 5, [3], action_names=("x.vel", "y.vel"))
+    for bad, what in ((other_fps, "fps differ"), (other_actions, "action and state spaces differ")):
+        with pytest.raises(ValueError, match=what):
+            merge([srcs[0], bad], DatasetRef("local/bad", tmp_path / "bad"))
+        assert not (tmp_path / "bad").exists()
+    with pytest.raises(FileExistsError, match="overwrite"):
+        merge(srcs[:2], DatasetRef("local/d1", srcs[0].path))
+
+
+def test_an_interrupted_merge_leaves_nothing_at_the_destination(sources, tmp_path, monkeypatch):
+    _, srcs = sources
+    merge_module = importlib.import_module("lerobot_rtot.datasets.merge")  # the package exports merge()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(merge_module, "write_episode_meta", interrupted)  # the very last step of a merge
+    with pytest.raises(KeyboardInterrupt):
+        merge(srcs[:2], DatasetRef("local/m", tmp_path / "m"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_push_to_a_local_hub_and_load_from_it(sources, tmp_path):
+    _, srcs = sources
+    pushed = push_local(srcs[1], str(tmp_path / "hub"), repo_id="me/takeovers_a")
+    assert pushed.path == tmp_path / "hub" / "me" / "takeovers_a"
+    assert LeRobotDataset("me/takeovers_a", root=pushed.path).num_episodes == 2
+    env = {**os.environ, "HF_LEROBOT_HOME": str(tmp_path / "hub"), "HF_HUB_OFFLINE": "1"}
+    code = "from lerobot.datasets import LeRobotDataset; print(LeRobotDataset('me/takeovers_a').num_frames)"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split()[-1] == "10"
+    with pytest.raises(FileExistsError):
+        push_local(srcs[1], str(tmp_path / "hub"), repo_id="me/takeovers_a")
