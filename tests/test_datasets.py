@@ -138,3 +138,20 @@ def test_push_to_a_local_hub_and_load_from_it(sources, tmp_path):
     assert out.stdout.split()[-1] == "10"
     with pytest.raises(FileExistsError):
         push_local(srcs[1], str(tmp_path / "hub"), repo_id="me/takeovers_a")
+
+
+def test_cli_merges_and_summarizes(sources, tmp_path):
+    _, srcs = sources
+    env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+    cli = [str(Path(sys.executable).parent / "rtot-dataset")]
+    subprocess.run([*cli, "--operation.type=merge", f"--operation.repo_ids=[{srcs[0].repo_id}, {srcs[1].repo_id}]",
+                    f"--operation.roots=[{srcs[0].path}, {srcs[1].path}]", "--new_repo_id=local/cli",
+                    f"--new_root={tmp_path / 'cli'}"], env=env, check=True, capture_output=True)
+    out = subprocess.run([*cli, "--repo_id=local/cli", f"--root={tmp_path / 'cli'}", "--operation.type=info"],
+                         env=env, check=True, capture_output=True, text=True)
+    table = (out.stdout + out.stderr).splitlines()
+    row = next(line for line in table if "local/d2 [takeover, round a]" in line).split()
+    assert row[-5:] == ["2", "1.0", "0.50", "2", "40.0%"]  # episodes, s, mean s, takeovers, context share
+    bad = subprocess.run([*cli, "--operation.type=merge", "--operation.repo_ids=[a]", "--new_repo_id=local/x"],
+                         env=env, capture_output=True, text=True)
+    assert bad.returncode != 0 and "at least two" in bad.stderr
