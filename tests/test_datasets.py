@@ -11,45 +11,9 @@ import pytest
 from lerobot.datasets import LeRobotDataset
 
 from lerobot_rtot.datasets import DatasetRef, dataset_info, merge, push_local, subset
-from lerobot_rtot.episode_meta import append_episode_meta, read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, rtot_features, rtot_frame
-
-FPS, CAM = 10, "observation.images.cam"
-
-
-def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool = True, fps: int = FPS,
-         action_names=("x.vel",), source: str = "teleop") -> DatasetRef:
-    """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number."""
-    feats = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["tag.pos", "ep.pos", "i.pos"]},
-             "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
-             CAM: {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
-    if rtot:
-        feats |= rtot_features(list(action_names))
-    ds = LeRobotDataset.create(f"local/d{tag}", fps=fps, features=feats, root=root, robot_type="mock",
-                               use_videos=True)
-    for e, n in enumerate(lengths):
-        for i in range(n):
-            frame = {"observation.state": np.array([tag, e, i], np.float32), "task": "t",
-                     "action": np.full(len(action_names), 10 * tag + i, np.float32),
-                     CAM: np.full((64, 64, 3), (40 * tag + 8 * i) % 256, np.uint8)}
-            if rtot:
-                ctx = i < context
-                frame |= rtot_frame(len(action_names), intervention=not ctx, context=ctx,
-                                    policy_action=frame["action"] if ctx else None)
-            ds.add_frame(frame)
-        ds.save_episode()
-        if rtot:
-            append_episode_meta(root, e, source=source, round="a" if source == "takeover" else None)
-    ds.finalize()
-    return DatasetRef(f"local/d{tag}", root)
-
-
-def columns(ref: DatasetRef) -> dict[str, np.ndarray]:
-    ds = ref.load()
-    cols = ds.hf_dataset.with_format("numpy")
-    n = ds.num_frames
-    return {k: np.asarray(cols[k]).reshape(n, -1) for k in ds.hf_dataset.column_names
-            if k not in ("task_index",)} | {"n": n}
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
+from synthetic import CAM, columns, make
 
 
 @pytest.fixture(scope="module")
@@ -97,13 +61,13 @@ def test_subsets_of_first_n_and_a_list(sources):
     cols = columns(picked)
     assert cols["n"] == 4 and (cols["observation.state"][:, 1] == 1).all() and (cols["episode_index"] == 0).all()
     assert read_episode_meta(picked.path)[0]["source"] == "takeover"
-    with pytest.raises(ValueError, match="episodes 0..2"):
+    with pytest.raises(ValueError, match=r"episodes 0\.\.2"):
         subset(srcs[0], DatasetRef("local/x", base / "x"), first=4)
     assert not (base / "x").exists()
 
 
 def test_bad_merges_are_refused_before_anything_is_written(sources, tmp_path):
-    base, srcs = sources
+    _, srcs = sources
     other_fps = make(tmp_path / "fps", 4, [3], fps=30)
     other_actions = make(tmp_path / "act", 5, [3], action_names=("x.vel", "y.vel"))
     for bad, what in ((other_fps, "fps differ"), (other_actions, "action and state spaces differ")):

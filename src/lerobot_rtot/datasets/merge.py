@@ -18,6 +18,7 @@ from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_dat
 
 from ..episode_meta import read_episode_meta, write_episode_meta
 from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, rtot_features
+from .nan_floats import restore_nans
 from .staging import DatasetRef, staged
 
 logger = logging.getLogger(__name__)
@@ -65,6 +66,7 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: P
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))
     out = DatasetRef(src.repo_id, scratch / f"{len(list(scratch.iterdir()))}")
     add_features(ds, {k: (values[k], ft) for k, ft in missing.items()}, output_dir=out.path, repo_id=src.repo_id)
+    restore_nans(out.path)
     return out
 
 
@@ -87,6 +89,7 @@ def merge(sources: list[DatasetRef], dst: DatasetRef, overwrite: bool = False) -
                                                                           prefix=".merge-scratch-") as scratch:
         ready = [_with_rtot_columns(s, m, Path(scratch)) for s, m in zip(sources, metas, strict=True)]
         aggregate_datasets([r.repo_id for r in ready], dst.repo_id, roots=[r.path for r in ready], aggr_root=tmp)
+        restore_nans(tmp)
         write_episode_meta(tmp, merged_episode_meta(sources, [m.total_episodes for m in metas]))
     logger.info("%s: %d episodes from %s", dst.path, sum(m.total_episodes for m in metas),
                 ", ".join(s.repo_id for s in sources))

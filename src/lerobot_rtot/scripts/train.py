@@ -1,0 +1,101 @@
+"""`lerobot-train` on takeover data: context frames' actions masked from the loss, optionally balanced.
+
+Every `lerobot-train` flag works as it does there (it is LeRobot's training loop, given this project's view of
+the dataset); added flags:
+
+    --context=mask|include   context frames' actions as targets? (default mask; include = the paper's reading)
+    --takeover_share=0.5     draw this share of samples from takeover episodes (IWR's balance; default: natural)
+    --camera=ee_cam          train on this camera only (the paper uses one), default: every camera
+
+    rtot-train --config_path=configs/train/cpu.yaml --dataset.repo_id=local/d_it_a --dataset.root=data/d_it_a \
+        --camera=ee_cam --output_dir=outputs/train/pi_it_a
+    accelerate launch --multi_gpu --num_processes=2 -m lerobot_rtot.scripts.train ...   # multi-GPU, same flags
+"""
+
+import contextlib
+import logging
+from collections.abc import Iterator
+from dataclasses import dataclass
+from unittest import mock
+
+import lerobot.scripts.lerobot_train as lerobot_train
+from lerobot.configs import parser
+from lerobot.configs.train import TrainPipelineConfig
+from lerobot.configs.types import FeatureType
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.utils.feature_utils import dataset_to_policy_features
+from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.utils import init_logging
+
+from ..training import TakeoverTrainingData
+
+logger = logging.getLogger(__name__)
+CONTEXT_MODES = ("mask", "include")
+
+
+@dataclass
+class RtotTrainConfig(TrainPipelineConfig):
+    context: str = "mask"
+    takeover_share: float | None = None
+    camera: str | None = None
+
+    def validate(self) -> None:
+        super().validate()
+        if self.context not in CONTEXT_MODES:
+            raise ValueError(f"--context={self.context!r}: choose one of {CONTEXT_MODES}")
+
+
+def select_camera(cfg: RtotTrainConfig) -> None:
+    """Give the policy the state and one camera as inputs (it would otherwise take every camera)."""
+    meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root)
+    features = dataset_to_policy_features(meta.features)
+    key = f"observation.images.{cfg.camera}"
+    if key not in features:
+        raise ValueError(f"--camera={cfg.camera}: the dataset has "
+                         f"{[k.removeprefix('observation.images.') for k in meta.camera_keys]}")
+    cfg.policy.input_features = {k: f for k, f in features.items() if f.type is not FeatureType.ACTION and (
+        f.type is not FeatureType.VISUAL or k == key)}
+
+
+@contextlib.contextmanager
+def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
+    """While LeRobot trains, its training split is seen through `TakeoverTrainingData`."""
+    make = lerobot_train.make_train_eval_datasets
+
+    def make_wrapped(train_cfg):
+        train, evaluation = make(train_cfg)
+        policy = train_cfg.policy
+        view = TakeoverTrainingData(train, policy.action_delta_indices, mask_context=cfg.context == "mask",
+                                    takeover_share=cfg.takeover_share,
+                                    drop_n_last_frames=getattr(policy, "drop_n_last_frames", 0),
+                                    seed=cfg.seed or 0)
+        return view, evaluation
+
+    with mock.patch.object(lerobot_train, "make_train_eval_datasets", make_wrapped):
+        yield
+
+
+def rtot_train(cfg: RtotTrainConfig) -> None:
+    if cfg.policy is not None and cfg.context == "mask" and hasattr(cfg.policy, "do_mask_loss_for_padding"):
+        cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
+    if cfg.camera and cfg.policy is not None:
+        select_camera(cfg)
+    logger.info("training with context frames' actions %s%s", "masked" if cfg.context == "mask" else "included",
+                f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "")
+    with takeover_view(cfg):
+        lerobot_train.train.__wrapped__(cfg)  # LeRobot's loop itself (its wrapper would re-parse the CLI)
+
+
+@parser.wrap()
+def rtot_train_cli(cfg: RtotTrainConfig) -> None:
+    rtot_train(cfg)
+
+
+def main() -> None:
+    init_logging()
+    register_third_party_plugins()
+    rtot_train_cli()
+
+
+if __name__ == "__main__":
+    main()

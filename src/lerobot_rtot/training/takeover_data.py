@@ -1,0 +1,76 @@
+"""A LeRobotDataset as training data for a policy retrained on takeovers.
+
+Context frames' actions are what the failing policy did, so by default they are no target: their steps of
+each sample's action chunk are marked in `action_is_pad`, the mask LeRobot's policies already apply to the
+action loss (copy-padding at episode ends; diffusion with `do_mask_loss_for_padding`). Their observations
+still condition the chunks that follow. Optionally, samples are drawn so that a set share comes from
+takeover episodes (IWR's balance); with LeRobot 0.6.1's diffusion policy, whose `forward` has no per-sample
+`reduction`, drawing is how a weight reaches its loss (in expectation, the same).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from lerobot.datasets import LeRobotDataset
+from torch.utils.data import Dataset
+
+from ..episode_meta import read_episode_meta
+from ..schema import CONTEXT
+
+
+class TakeoverTrainingData(Dataset):
+    """Wraps `base`; everything but the items (meta, episodes, num_frames, ...) is the base dataset's."""
+
+    def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
+                 takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0) -> None:
+        self._base = base
+        cols = base.hf_dataset.select_columns(["index", "episode_index", CONTEXT]).with_format("numpy")
+        index = np.asarray(cols["index"]).astype(np.int64)
+        episode = np.asarray(cols["episode_index"]).astype(np.int64)
+        context = np.asarray(cols[CONTEXT]).reshape(-1).astype(bool)
+        eps = base.meta.episodes
+        start, stop = np.asarray(eps["dataset_from_index"]), np.asarray(eps["dataset_to_index"])
+        self._context = np.zeros(int(stop.max()), bool)  # by absolute frame index
+        self._context[index] = context
+        self._start, self._stop = start, stop
+        self._deltas = np.asarray(action_deltas if action_deltas is not None else [0], np.int64)
+        self._mask = mask_context
+        self._order = None
+        if takeover_share is not None:
+            self._order = self._draw(index, episode, context, takeover_share, drop_n_last_frames, seed)
+
+    def _draw(self, index, episode, context, share, drop_n, seed) -> np.ndarray:
+        if not 0.0 < share < 1.0:
+            raise ValueError(f"takeover_share must be in (0, 1), got {share}")
+        sources = read_episode_meta(self._base.root)
+        takeover_eps = {e for e in np.unique(episode[context])} | {
+            e for e, m in sources.items() if m.get("source") == "takeover"}
+        is_takeover = np.isin(episode, list(takeover_eps))
+        usable = index < self._stop[episode] - drop_n  # what LeRobot's sampler would draw from
+        groups = [np.flatnonzero(usable & is_takeover), np.flatnonzero(usable & ~is_takeover)]
+        if not all(len(g) for g in groups):
+            raise ValueError("takeover_share needs both takeover and initial episodes in the dataset; merge "
+                             "them first (rtot-dataset --operation.type=merge)")
+        rng = np.random.default_rng(seed)
+        n = len(index)
+        from_takeovers = rng.random(n) < share
+        return np.where(from_takeovers, rng.choice(groups[0], n), rng.choice(groups[1], n))
+
+    def __len__(self) -> int:
+        return len(self._base)
+
+    def __getitem__(self, idx: int) -> dict[str, Any]:
+        item = self._base[int(self._order[idx]) if self._order is not None else idx]
+        if self._mask and "action_is_pad" in item:
+            i, e = int(item["index"]), int(item["episode_index"])
+            window = np.clip(i + self._deltas, self._start[e], self._stop[e] - 1)
+            item["action_is_pad"] = item["action_is_pad"] | torch.from_numpy(self._context[window])
+        return item
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):  # also keeps unpickling (DataLoader workers) from recursing here
+            raise AttributeError(name)
+        return getattr(self._base, name)

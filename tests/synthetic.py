@@ -1,0 +1,47 @@
+"""Small real LeRobotDatasets whose frames say where they came from (dataset tag, episode, frame)."""
+
+from pathlib import Path
+
+import numpy as np
+from lerobot.datasets import LeRobotDataset
+
+from lerobot_rtot.datasets import DatasetRef
+from lerobot_rtot.episode_meta import append_episode_meta
+from lerobot_rtot.schema import rtot_features, rtot_frame
+
+FPS, CAM = 10, "observation.images.cam"
+
+
+def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool = True, fps: int = FPS,
+         action_names=("x.vel",), source: str = "teleop") -> DatasetRef:
+    """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number."""
+    feats = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["tag.pos", "ep.pos", "i.pos"]},
+             "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
+             CAM: {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+    if rtot:
+        feats |= rtot_features(list(action_names))
+    ds = LeRobotDataset.create(f"local/d{tag}", fps=fps, features=feats, root=root, robot_type="mock",
+                               use_videos=True)
+    for e, n in enumerate(lengths):
+        for i in range(n):
+            frame = {"observation.state": np.array([tag, e, i], np.float32), "task": "t",
+                     "action": np.full(len(action_names), 10 * tag + i, np.float32),
+                     CAM: np.full((64, 64, 3), (40 * tag + 8 * i) % 256, np.uint8)}
+            if rtot:
+                ctx = i < context
+                frame |= rtot_frame(len(action_names), intervention=not ctx, context=ctx,
+                                    policy_action=frame["action"] if ctx else None)
+            ds.add_frame(frame)
+        ds.save_episode()
+        if rtot:
+            append_episode_meta(root, e, source=source, round="a" if source == "takeover" else None)
+    ds.finalize()
+    return DatasetRef(f"local/d{tag}", root)
+
+
+def columns(ref: DatasetRef) -> dict[str, np.ndarray]:
+    ds = ref.load()
+    cols = ds.hf_dataset.with_format("numpy")
+    n = ds.num_frames
+    return {k: np.asarray(cols[k]).reshape(n, -1) for k in ds.hf_dataset.column_names
+            if k not in ("task_index",)} | {"n": n}

@@ -1,0 +1,139 @@
+"""Training on merged takeover data: plain lerobot-train, rtot-train, and context masking that really masks."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.configs.types import FeatureType
+from lerobot.datasets import LeRobotDataset
+from lerobot.datasets.factory import resolve_delta_timestamps
+from lerobot.policies import get_policy_class, make_pre_post_processors
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+from lerobot.policies.factory import make_policy
+
+from lerobot_rtot.datasets import DatasetRef, merge
+from lerobot_rtot.training import TakeoverTrainingData
+from synthetic import CAM, make
+
+TINY = Path(__file__).parents[1] / "configs" / "train" / "tiny.yaml"
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
+CONTEXT = 3  # context frames at the start of each takeover episode
+ACTIONS = ("x.vel", "gripper.pos")
+
+
+@pytest.fixture(scope="module")
+def merged(tmp_path_factory) -> DatasetRef:
+    base = tmp_path_factory.mktemp("train")
+    initial = make(base / "initial", 1, [12, 14, 10], action_names=ACTIONS)  # a 1-D action loads as (horizon,)
+    takeovers = make(base / "takeovers", 2, [9, 11], context=CONTEXT, source="takeover", action_names=ACTIONS)
+    return merge([initial, takeovers], DatasetRef("local/merged", base / "merged"))
+
+
+def tiny_diffusion(mask_padding: bool = True) -> DiffusionConfig:
+    return DiffusionConfig(device="cpu", pretrained_backbone_weights=None, horizon=8, n_action_steps=4,
+                           down_dims=(32, 64), diffusion_step_embed_dim=32, spatial_softmax_num_keypoints=8,
+                           num_train_timesteps=20, do_mask_loss_for_padding=mask_padding)
+
+
+def test_context_actions_are_marked_as_padding_exactly(merged):
+    cfg = tiny_diffusion()
+    deltas = resolve_delta_timestamps(cfg, merged.load().meta)
+    ds = LeRobotDataset(merged.repo_id, root=merged.path, delta_timestamps=deltas)
+    view = TakeoverTrainingData(ds, cfg.action_delta_indices)
+    plain = TakeoverTrainingData(ds, cfg.action_delta_indices, mask_context=False)
+    lengths = {0: 12, 1: 14, 2: 10, 3: 9, 4: 11}
+    for k in range(len(ds)):
+        item = view[k]
+        tag, e, i = (int(v) for v in item["observation.state"][-1])
+        frames = np.array(cfg.action_delta_indices) + i
+        in_episode = (frames >= 0) & (frames < lengths[int(item["episode_index"])])
+        expected = ~in_episode | ((tag == 2) & (np.clip(frames, 0, None) < CONTEXT))
+        assert item["action_is_pad"].numpy().tolist() == expected.tolist(), (k, tag, e, i)
+        assert plain[k]["action_is_pad"].numpy().tolist() == (~in_episode).tolist()
+
+
+class Blind(torch.nn.Module):
+    """A denoiser that ignores its (noised) input: the loss then reads the actions only as targets."""
+
+    def forward(self, x, timestep, global_cond=None):
+        return torch.zeros_like(x)
+
+
+def test_masking_removes_context_actions_from_the_diffusion_loss(merged):
+    """As targets, context frames' actions change nothing in the masked loss, and do in the unmasked one.
+    (Like LeRobot's padding, they still enter the denoiser's noised input; the mask is on the loss.)"""
+    meta = merged.load().meta
+    cfg = tiny_diffusion()
+    cfg.prediction_type = "sample"  # the target is the action chunk itself
+    ds = LeRobotDataset(merged.repo_id, root=merged.path, delta_timestamps=resolve_delta_timestamps(cfg, meta))
+    policy = make_policy(cfg, ds_meta=meta)
+    policy.diffusion.unet = Blind()
+    pre, _ = make_pre_post_processors(cfg, dataset_stats=meta.stats)
+    takeover_start = int(np.flatnonzero(np.asarray(ds.hf_dataset.with_format("numpy")["episode_index"]) == 3)[0])
+    picks = list(range(takeover_start, takeover_start + 6))  # samples whose chunks reach into context frames
+
+    def loss(mask: bool, poison: bool) -> float:
+        view = TakeoverTrainingData(ds, cfg.action_delta_indices, mask_context=mask)
+        items = [view[k] for k in picks]
+        batch = torch.utils.data.default_collate(items)
+        if poison:  # the failing policy's actions, made absurd: only where they are context steps
+            ctx = torch.stack([TakeoverTrainingData(ds, cfg.action_delta_indices)[k]["action_is_pad"] for k in picks])
+            ctx &= ~torch.stack([TakeoverTrainingData(ds, cfg.action_delta_indices, mask_context=False)[k][
+                "action_is_pad"] for k in picks])
+            assert ctx.any()
+            batch["action"][ctx] += 1000.0
+        torch.manual_seed(0)
+        with torch.no_grad():
+            return float(policy.forward(pre(batch))[0])
+
+    assert loss(mask=True, poison=True) == pytest.approx(loss(mask=True, poison=False), rel=1e-6)
+    assert loss(mask=False, poison=True) > 10 * loss(mask=False, poison=False)
+
+
+def train(tool: str, merged: DatasetRef, out: Path, *extra: str) -> Path:
+    p = subprocess.run([str(BIN / tool), f"--config_path={TINY}", f"--dataset.repo_id={merged.repo_id}",
+                        f"--dataset.root={merged.path}", f"--output_dir={out}", *extra], env=ENV,
+                       capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, f"{tool} rc={p.returncode}\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}"
+    return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def act_once(ckpt: Path, merged: DatasetRef) -> torch.Tensor:
+    policy = get_policy_class("diffusion").from_pretrained(ckpt)
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=str(ckpt))
+    frame = merged.load()[0]
+    obs = {k: v.unsqueeze(0) for k, v in frame.items() if k in policy.config.input_features}
+    with torch.no_grad():
+        return post(policy.select_action(pre(obs)))
+
+
+def test_plain_lerobot_train_on_a_merged_dataset(merged, tmp_path):
+    ckpt = train("lerobot-train", merged, tmp_path / "plain")
+    assert act_once(ckpt, merged).shape == (1, 2)
+
+
+def test_rtot_train_masks_balances_and_picks_a_camera(merged, tmp_path):
+    ckpt = train("rtot-train", merged, tmp_path / "rtot", "--takeover_share=0.5", f"--camera={CAM.split('.')[-1]}")
+    policy = get_policy_class("diffusion").from_pretrained(ckpt)
+    visual = [k for k, f in policy.config.input_features.items() if f.type is FeatureType.VISUAL]
+    assert visual == [CAM] and policy.config.do_mask_loss_for_padding
+    assert act_once(ckpt, merged).shape == (1, 2)
+    bad = subprocess.run([str(BIN / "rtot-train"), f"--config_path={TINY}", f"--dataset.repo_id={merged.repo_id}",
+                          f"--dataset.root={merged.path}", f"--output_dir={tmp_path / 'bad'}", "--camera=wrist"],
+                         env=ENV, capture_output=True, text=True)
+    assert bad.returncode != 0 and "the dataset has ['cam']" in bad.stderr
+
+
+def test_takeover_share_draws_that_share(merged):
+    ds = merged.load()
+    view = TakeoverTrainingData(ds, None, takeover_share=0.5, seed=1)
+    episodes = np.array([int(view[k]["episode_index"]) for k in range(len(view))])
+    assert 0.35 < np.isin(episodes, [3, 4]).mean() < 0.65  # 20 of 56 frames are takeovers: natural share 0.36
+    with pytest.raises(ValueError, match="both takeover and initial"):
+        TakeoverTrainingData(LeRobotDataset("local/d2", root=merged.path.parent / "takeovers"), None,
+                             takeover_share=0.5)
