@@ -238,6 +238,8 @@ def main() -> None:
         row("worst tick, ms: rtot | dagger", ours_ms, theirs_ms, np.max, "(no budget)"),
         ("worst flush (press) tick vs median, ms", f"{flush.max():.2f} vs {median:.2f}",
          f"ratio {flush.max() / median:.2f} <= 1.5"),
+        ("  flush ticks median | p90, ms", f"{np.median(flush):.2f} | {np.percentile(flush, 90):.2f}",
+         f"{len(flush)} presses"),
         ("dagger: worst save tick vs its median, ms", f"{dagger_saves.max():.2f} vs {np.median(theirs_ms):.2f}",
          f"ratio {dagger_saves.max() / np.median(theirs_ms):.2f} (reference)"),
     ]

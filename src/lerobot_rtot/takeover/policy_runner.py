@@ -6,7 +6,6 @@ robot moves, with the flag that fixes it.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,8 @@ from lerobot.common.control_utils import predict_action
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.policies.utils import make_robot_action
+
+from ..threads import loop_threads
 
 
 def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -> None:
@@ -46,8 +47,8 @@ class PolicyRunner:
         cfg = PreTrainedConfig.from_pretrained(path)
         check_policy_features(cfg, ds_features)
         cfg.device = device
-        if torch.device(device).type == "cpu":  # leave a core to the dataset writer: torch's intra-op threads
-            torch.set_num_threads(max(1, (os.cpu_count() or 1) - 1))  # stall whenever one is taken from them
+        if torch.device(device).type == "cpu":
+            torch.set_num_threads(loop_threads())
         self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
         self.policy.eval()
         self.pre, self.post = make_pre_post_processors(

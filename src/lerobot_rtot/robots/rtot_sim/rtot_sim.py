@@ -10,6 +10,7 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 
 from ...sim import SimWorld, trial_configs
 from ...sim.features import ACTION_NAMES, STATE_NAMES
+from ...threads import limit_renderer_threads
 from .config_rtot_sim import RtotSimConfig
 
 logger = logging.getLogger(__name__)
@@ -48,6 +49,7 @@ class RtotSim(Robot):
     @check_if_already_connected
     def connect(self, calibrate: bool = True) -> None:
         c = self.config
+        limit_renderer_threads()
         self.world = SimWorld(c.task, c.embodiment, tuple(c.camera_names), c.image_size, c.fps)
         self.episode = c.first_trial
         self.reset_episode()
