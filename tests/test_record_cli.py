@@ -1,5 +1,6 @@
 """`rtot-record` in simulation: trigger-gated demos, then takeovers by the simulated operator on a policy."""
 
+import json
 import os
 import subprocess
 import sys
@@ -116,3 +117,32 @@ def test_a_policy_for_other_features_fails_before_the_robot_moves(policy, tmp_pa
             *sim_args(root, "local/never", 1, size=96), cwd=tmp_path, ok=False)
     assert "does not fit this robot" in p.stderr and "(64, 64)" in p.stderr
     assert not root.exists()  # nothing was created, nothing connected
+
+
+def test_a_round_collects_merges_retrains_and_resumes(demos, policy, tmp_path):
+    out = tmp_path / "round_a"
+    tiny = Path(__file__).parents[1] / "configs" / "train" / "tiny.yaml"
+    args = ["rtot-round", "--round_name=a", f"--policy.path={policy}", "--base_repo_id=local/demos",
+            f"--base_root={demos}", "--num_takeovers=1", "--teleop.type=rtot_sim_operator", "--context_s=2",
+            f"--train_config={tiny}", f"--output_dir={out}", *sim_args(tmp_path / "unused", "local/takeovers_a", 3)]
+    cli(*args, cwd=tmp_path)
+    lineage = json.loads((out / "lineage.json").read_text())
+    assert list(lineage["done"]) == ["collect", "merge", "train"] and lineage["inputs"]["policy"] == str(policy)
+    merged = LeRobotDataset("local/demos_it_a", root=out / "dataset")
+    takeovers = lineage["done"]["collect"]["episodes"]
+    assert takeovers == 1 and merged.num_episodes == 3 + takeovers
+    meta = read_episode_meta(out / "dataset")
+    assert [m["source"] for m in meta.values()] == ["teleop"] * 3 + ["takeover"]
+    assert meta[3]["origin"]["repo_id"] == "local/takeovers_a" and meta[3]["round"] == "a"
+    ckpt = Path(lineage["done"]["train"]["policy"])
+    assert json.loads((ckpt / "rtot_lineage.json").read_text())["inputs"]["dataset"] == "local/demos"
+    stamp = (out / "dataset" / "meta" / "info.json").stat().st_mtime_ns
+    again = cli(*args, cwd=tmp_path)  # finished: nothing is redone
+    assert (again.stdout + again.stderr).count("already done") == 3
+    lineage["done"].pop("train")  # as if interrupted while training
+    (out / "lineage.json").write_text(json.dumps(lineage))
+    cli(*args, cwd=tmp_path)
+    assert (out / "dataset" / "meta" / "info.json").stat().st_mtime_ns == stamp  # collection and merge kept
+    assert "train" in json.loads((out / "lineage.json").read_text())["done"] and ckpt.exists()
+    other = cli(*[a.replace("--round_name=a", "--round_name=b") for a in args], cwd=tmp_path, ok=False)
+    assert "other inputs" in other.stderr

@@ -46,6 +46,7 @@ class RtotRecordConfig:
     takeover: bool = False  # the policy drives and the operator takes over; needs --policy.path
     context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
     min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
+    num_takeovers: int = 0  # with --takeover: stop once this many are saved (0: after --dataset.num_episodes rollouts)
     trigger_mode: str = "hold"  # hold | toggle
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
@@ -116,12 +117,15 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
 
+    def enough() -> bool:
+        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.saved)
+
     def stop() -> bool:
-        return events["exit_early"] or (sim_world is not None and sim_world.is_done())
+        return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())
     try:
         with recording(recorder):
             rollout, redo = 0, False
-            while rollout < cfg.dataset.num_episodes and not events["stop_recording"]:
+            while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
                 events["exit_early"] = events["rerecord_episode"] = False
                 if (rollout or redo) and hasattr(robot, "reset_episode"):
                     robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial

@@ -1,0 +1,64 @@
+"""One takeover round: deploy --policy.path, collect --num_takeovers takeovers, merge, retrain (π_IT^<round>).
+
+    rtot-round --round_name=a --policy.path=outputs/pi_I_20/checkpoints/last/pretrained_model \
+        --base_repo_id=local/pen_demos_20 --base_root=data/pen_demos_20 --num_takeovers=20 \
+        --robot.type=rtot_sim --robot.id=sim --teleop.type=rtot_sim_operator --teleop.robot_id=sim \
+        --dataset.repo_id=local/pen_takeovers_a --dataset.num_episodes=200 --dataset.fps=10 \
+        --dataset.episode_time_s=20 --dataset.single_task="Put the pen into the box." \
+        --train_config=configs/train/cpu.yaml --train_args='[--camera=ee_cam]' --output_dir=outputs/rounds/a
+    # round b: the policy and data round a made
+    rtot-round --round_name=b --policy.path=outputs/rounds/a/train/checkpoints/last/pretrained_model \
+        --base_repo_id=local/pen_demos_20_it_a --base_root=outputs/rounds/a/dataset ... --output_dir=outputs/rounds/b
+
+Every `rtot-record --takeover=true` flag applies to the collection (`--dataset.num_episodes` caps the rollouts);
+run it again after an interruption and it goes on from the first unfinished step.
+"""
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.configs import parser
+from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.utils import init_logging
+
+from ..training.rounds import run_round
+from .record import RtotRecordConfig
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class RoundConfig(RtotRecordConfig):
+    base_repo_id: str = ""  # the policy's training data so far (D_I, or the previous round's merge)
+    base_root: str | None = None
+    merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
+    train_config: str = "configs/train/tiny.yaml"  # an rtot-train preset
+    train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
+    output_dir: Path = Path("outputs/rounds/a")
+
+    def __post_init__(self) -> None:
+        self.takeover = True
+        super().__post_init__()
+        if not self.base_repo_id:
+            raise ValueError("pass --base_repo_id (and --base_root): the dataset the policy was trained on")
+        if not self.round_name:
+            raise ValueError("pass --round_name (a, b, ...): it names the new policy, π_IT^<round_name>")
+        if self.num_takeovers <= 0:
+            raise ValueError("pass --num_takeovers=N: how many takeover demonstrations this round collects")
+
+
+@parser.wrap()
+def rtot_round_cli(cfg: RoundConfig) -> None:
+    lineage = run_round(cfg)
+    logger.info("round %s done: %s", cfg.round_name, lineage["done"])
+
+
+def main() -> None:
+    init_logging()
+    register_third_party_plugins()
+    rtot_round_cli()
+
+
+if __name__ == "__main__":
+    main()

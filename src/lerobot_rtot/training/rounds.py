@@ -1,0 +1,94 @@
+"""One RTOT round: deploy a policy, collect N takeovers, merge them into its training data, retrain.
+
+Each step's result lands in the round's folder and is recorded in `lineage.json` only once complete, so a
+round run again after an interruption skips finished steps and redoes the unfinished one from its start
+(a half-collected takeover dataset or a half-trained policy is removed first). The new policy's folder gets
+a copy of the lineage, so a checkpoint says which policy and data it came from.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from ..datasets import DatasetRef, merge
+
+logger = logging.getLogger(__name__)
+LINEAGE = "lineage.json"
+
+
+class Round:
+    """The folder of one round and what is done in it."""
+
+    def __init__(self, out: Path, inputs: dict[str, Any]) -> None:
+        self.out = Path(out)
+        self.path = self.out / LINEAGE
+        if self.path.exists():
+            self.lineage = json.loads(self.path.read_text())
+            if self.lineage["inputs"] != inputs:
+                raise ValueError(f"{self.out} holds a round with other inputs ({self.lineage['inputs']}); "
+                                 "pass another --output_dir, or remove it to start over")
+        else:
+            self.lineage = {"inputs": inputs, "done": {}}
+
+    def done(self, step: str) -> bool:
+        if step in self.lineage["done"]:
+            logger.info("round %s: %s already done, skipped", self.lineage["inputs"]["round"], step)
+            return True
+        return False
+
+    def finish(self, step: str, started: float, **result: Any) -> None:
+        self.lineage["done"][step] = {**result, "seconds": round(time.perf_counter() - started, 1)}
+        self.out.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(self.lineage, indent=2, default=str))
+        tmp.replace(self.path)
+
+
+def run_round(cfg) -> dict[str, Any]:
+    """`cfg` is a `RoundConfig` (scripts/round.py); returns the lineage."""
+    from ..scripts.record import rtot_record  # the recorder pulls in hardware and viewers: only when used
+
+    out = Path(cfg.output_dir)
+    base = DatasetRef(cfg.base_repo_id, Path(cfg.base_root) if cfg.base_root else None)
+    inputs = {"round": cfg.round_name, "policy": str(cfg.policy.pretrained_path), "dataset": base.repo_id,
+              "dataset_root": str(base.path), "takeovers": cfg.num_takeovers, "train_config": cfg.train_config,
+              "train_args": list(cfg.train_args)}
+    rnd = Round(out, inputs)
+    takeovers = DatasetRef(cfg.dataset.repo_id, out / "takeovers")
+    merged = DatasetRef(cfg.merged_repo_id or f"{base.repo_id}_it_{cfg.round_name}", out / "dataset")
+    train_dir = out / "train"
+
+    if not rnd.done("collect"):
+        t0 = time.perf_counter()
+        shutil.rmtree(takeovers.path, ignore_errors=True)
+        ds = rtot_record(replace(cfg, dataset=replace(cfg.dataset, root=str(takeovers.path))))
+        if ds.num_episodes == 0:
+            raise RuntimeError(f"no takeover in {cfg.dataset.num_episodes} rollouts: nothing to merge; allow more "
+                               "rollouts (--dataset.num_episodes) or check the operator")
+        rnd.finish("collect", t0, repo_id=takeovers.repo_id, root=takeovers.path, episodes=ds.num_episodes,
+                   frames=ds.num_frames)
+    if not rnd.done("merge"):
+        t0 = time.perf_counter()
+        merge([base, takeovers], merged, overwrite=True)
+        rnd.finish("merge", t0, repo_id=merged.repo_id, root=merged.path,
+                   episodes=merged.load().meta.total_episodes)
+    if not rnd.done("train"):
+        t0 = time.perf_counter()
+        shutil.rmtree(train_dir, ignore_errors=True)
+        cmd = [str(Path(sys.executable).parent / "rtot-train"), f"--config_path={cfg.train_config}",
+               f"--dataset.repo_id={merged.repo_id}", f"--dataset.root={merged.path}", f"--output_dir={train_dir}",
+               f"--job_name=pi_IT_{cfg.round_name}", *cfg.train_args]
+        logger.info("round %s: training π_IT^%s: %s", cfg.round_name, cfg.round_name, " ".join(cmd))
+        subprocess.run(cmd, check=True)
+        policy = train_dir / "checkpoints" / "last" / "pretrained_model"
+        rnd.finish("train", t0, name=f"pi_IT^{cfg.round_name}", policy=policy)
+        (policy / "rtot_lineage.json").write_text(json.dumps(rnd.lineage, indent=2, default=str))
+    return rnd.lineage
