@@ -33,9 +33,9 @@ from lerobot.rollout import DAggerStrategyConfig, RolloutConfig, build_rollout_c
 from lerobot.rollout.strategies import DAggerStrategy
 from lerobot.rollout.strategies.dagger import DAggerPhase
 
+from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.scripts.demo import train_smoke_policy
 from lerobot_rtot.scripts.record import dataset_writer
 from lerobot_rtot.sim.demos import record_expert_demos
 from lerobot_rtot.takeover.loop import run_loop
@@ -44,6 +44,7 @@ from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Trigger
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
+from lerobot_rtot.training.presets import train_policy
 
 logger = logging.getLogger("takeover_latency")
 
@@ -199,7 +200,8 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="rtot_latency_"))
     robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=64)
     record_expert_demos(robot_cfg, "local/bench_demos", work / "demos", episodes=2)
-    ckpt = train_smoke_policy(work / "demos", "local/bench_demos", work / "train", steps=2)
+    ckpt = train_policy(DatasetRef("local/bench_demos", work / "demos"), work / "train", "tiny", "--steps=2",
+                        "--save_freq=2", tool="lerobot-train")
     pattern = switching_pattern(args.switches, np.random.default_rng(0))
     presses, releases = edges(pattern)
 

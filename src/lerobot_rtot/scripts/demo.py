@@ -2,16 +2,15 @@
 
 1. scripted demonstrations of every task, recorded into LeRobotDatasets through the project's LeRobot robot
    and replayed in the simulator to check they repeat;
-2. a small diffusion policy trained by `lerobot-train` on one task's demos, then deployed with the simulated
-   operator on standby: `rtot-record --takeover=true` records its takeovers (context + correction).
+2. a small diffusion policy π_I trained by `lerobot-train` on one task's demos, then one round: it is deployed
+   with the simulated operator on standby, its takeovers (context + correction) recorded, merged into the
+   demos, and π_IT^a trained on the union by `rtot-train` (context actions masked), with the lineage kept.
 
-    rtot-sim-demo --config_path=configs/demo.yaml [--train_steps=100 --takeover_rollouts=3]
+    rtot-sim-demo --config_path=configs/demo.yaml [--train_steps=100 --takeovers=2]
 """
 
 import logging
 import shutil
-import subprocess
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,12 +18,16 @@ from lerobot.configs import PreTrainedConfig, parser
 from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.utils.utils import init_logging
 
+from ..datasets import DatasetRef, dataset_info
+from ..datasets.info import format_info
 from ..robots.rtot_sim import RtotSimConfig
 from ..sim.demos import TASK_TEXT, record_expert_demos, replay_demos
 from ..sim.media import save_strip
 from ..sim.tasks import TASKS
 from ..teleoperators.sim_operator import SimOperatorConfig
-from .record import RtotRecordConfig, rtot_record
+from ..training.presets import train_policy
+from ..training.rounds import run_round
+from .round import RoundConfig
 
 logger = logging.getLogger(__name__)
 
@@ -39,7 +42,8 @@ class DemoConfig:
     overwrite: bool = True  # a re-run replaces the previous datasets
     takeover_task: str = "pen_in_box"
     train_steps: int = 100  # a smoke-scale policy: it is meant to fail, so the operator has work
-    takeover_rollouts: int = 3  # 0 skips the takeover stage
+    takeovers: int = 2  # takeovers the simulated operator collects in round a (0 skips the round)
+    takeover_rollouts: int = 6  # at most this many rollouts for them
 
 
 def run_demo(cfg: DemoConfig) -> list[str]:
@@ -63,48 +67,36 @@ def run_demo(cfg: DemoConfig) -> list[str]:
     return lines
 
 
-def train_smoke_policy(dataset_root: Path, repo_id: str, out: Path, steps: int) -> Path:
-    """`lerobot-train` at a size that runs in a minute on a CPU; returns the checkpoint's pretrained_model."""
-    if out.exists():
-        shutil.rmtree(out)
-    cmd = [str(Path(sys.executable).parent / "lerobot-train"), f"--dataset.repo_id={repo_id}",
-           f"--dataset.root={dataset_root}", "--policy.type=diffusion", "--policy.device=cpu",
-           "--policy.push_to_hub=false", "--policy.pretrained_backbone_weights=null", "--policy.down_dims=[32,64]",
-           "--policy.horizon=8", "--policy.n_action_steps=4", "--policy.crop_shape=null",
-           "--policy.num_inference_steps=4", f"--steps={steps}", "--batch_size=8", "--num_workers=0",
-           f"--output_dir={out}", "--wandb.enable=false", "--env_eval_freq=0", f"--save_freq={steps}",
-           f"--log_freq={max(1, steps // 5)}"]
-    logger.info("training a smoke-scale diffusion policy: %s", " ".join(cmd))
-    subprocess.run(cmd, check=True)
-    return out / "checkpoints" / "last" / "pretrained_model"
-
-
-def run_takeovers(cfg: DemoConfig) -> str:
+def run_demo_round(cfg: DemoConfig) -> str:
+    """π_I on one task's demos, then round a: takeovers by the simulated operator, merge, retrain π_IT^a."""
     task = cfg.takeover_task
-    demos = cfg.output_dir / "datasets" / f"{task}_{cfg.embodiment}"
-    ckpt = train_smoke_policy(demos, f"local/rtot_demo_{task}", cfg.output_dir / "train" / task, cfg.train_steps)
-    root = cfg.output_dir / "datasets" / f"{task}_{cfg.embodiment}_takeovers"
-    if root.exists() and cfg.overwrite:
-        shutil.rmtree(root)
+    demos = DatasetRef(f"local/rtot_demo_{task}", cfg.output_dir / "datasets" / f"{task}_{cfg.embodiment}")
+    steps = [f"--steps={cfg.train_steps}", f"--save_freq={cfg.train_steps}"]
+    ckpt = train_policy(demos, cfg.output_dir / "train" / f"{task}_pi_I", "tiny", *steps, tool="lerobot-train")
+    out = cfg.output_dir / "rounds" / f"{task}_a"
+    if out.exists() and cfg.overwrite:
+        shutil.rmtree(out)
     policy = PreTrainedConfig.from_pretrained(ckpt)
     policy.pretrained_path = ckpt
     robot = RtotSimConfig(id="demo_takeover", task=task, embodiment=cfg.embodiment, image_size=cfg.image_size)
-    rec = RtotRecordConfig(robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), takeover=True, policy=policy,
-                           round_name="a", dataset=DatasetRecordConfig(
-                               repo_id=f"local/rtot_demo_{task}_takeovers", root=str(root), fps=robot.fps,
-                               num_episodes=cfg.takeover_rollouts, single_task=TASK_TEXT[task],
-                               episode_time_s=TASKS[task].episode_s, push_to_hub=False))
-    ds = rtot_record(rec)
-    return (f"{cfg.takeover_rollouts} rollouts of the {cfg.train_steps}-step policy on {task}: {ds.num_episodes} "
-            f"takeover episodes, {ds.num_frames} frames, in {root}")
+    lineage = run_round(RoundConfig(
+        robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), policy=policy, round_name="a",
+        num_takeovers=cfg.takeovers, base_repo_id=demos.repo_id, base_root=str(demos.path),
+        train_config="tiny", train_args=steps, output_dir=out,
+        dataset=DatasetRecordConfig(repo_id=f"local/rtot_demo_{task}_takeovers_a", fps=robot.fps,
+                                    num_episodes=cfg.takeover_rollouts, single_task=TASK_TEXT[task],
+                                    episode_time_s=TASKS[task].episode_s, push_to_hub=False)))
+    merged = lineage["done"]["merge"]
+    info = format_info(dataset_info(DatasetRef(merged["repo_id"], Path(merged["root"]))))
+    return f"π_IT^a: {lineage['done']['train']['policy']}\n{info}"
 
 
 @parser.wrap()
 def demo_cli(cfg: DemoConfig) -> None:
     lines = run_demo(cfg)
     logger.info("mean task score per episode as recorded and as replayed (rice in grams):\n%s", "\n".join(lines))
-    if cfg.takeover_rollouts:
-        logger.info("takeovers by the simulated operator: %s", run_takeovers(cfg))
+    if cfg.takeovers:
+        logger.info("round a on %s's %d-step policy: %s", cfg.takeover_task, cfg.train_steps, run_demo_round(cfg))
 
 
 def main() -> None:

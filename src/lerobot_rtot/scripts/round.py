@@ -5,7 +5,7 @@
         --robot.type=rtot_sim --robot.id=sim --teleop.type=rtot_sim_operator --teleop.robot_id=sim \
         --dataset.repo_id=local/pen_takeovers_a --dataset.num_episodes=200 --dataset.fps=10 \
         --dataset.episode_time_s=20 --dataset.single_task="Put the pen into the box." \
-        --train_config=configs/train/cpu.yaml --train_args='[--camera=ee_cam]' --output_dir=outputs/rounds/a
+        --train_config=cpu --train_args='[--camera=ee_cam]' --output_dir=outputs/rounds/a
     # round b: the policy and data round a made
     rtot-round --round_name=b --policy.path=outputs/rounds/a/train/checkpoints/last/pretrained_model \
         --base_repo_id=local/pen_demos_20_it_a --base_root=outputs/rounds/a/dataset ... --output_dir=outputs/rounds/b
@@ -33,7 +33,7 @@ class RoundConfig(RtotRecordConfig):
     base_repo_id: str = ""  # the policy's training data so far (D_I, or the previous round's merge)
     base_root: str | None = None
     merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
-    train_config: str = "configs/train/tiny.yaml"  # an rtot-train preset
+    train_config: str = "tiny"  # a preset (tiny, cpu, gpu: configs/train/) or an rtot-train config file
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
     output_dir: Path = Path("outputs/rounds/a")
 

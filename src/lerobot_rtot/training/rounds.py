@@ -11,14 +11,13 @@ from __future__ import annotations
 import json
 import logging
 import shutil
-import subprocess
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from ..datasets import DatasetRef, merge
+from .presets import train_policy
 
 logger = logging.getLogger(__name__)
 LINEAGE = "lineage.json"
@@ -82,13 +81,9 @@ def run_round(cfg) -> dict[str, Any]:
                    episodes=merged.load().meta.total_episodes)
     if not rnd.done("train"):
         t0 = time.perf_counter()
-        shutil.rmtree(train_dir, ignore_errors=True)
-        cmd = [str(Path(sys.executable).parent / "rtot-train"), f"--config_path={cfg.train_config}",
-               f"--dataset.repo_id={merged.repo_id}", f"--dataset.root={merged.path}", f"--output_dir={train_dir}",
-               f"--job_name=pi_IT_{cfg.round_name}", *cfg.train_args]
-        logger.info("round %s: training π_IT^%s: %s", cfg.round_name, cfg.round_name, " ".join(cmd))
-        subprocess.run(cmd, check=True)
-        policy = train_dir / "checkpoints" / "last" / "pretrained_model"
+        logger.info("round %s: training π_IT^%s", cfg.round_name, cfg.round_name)
+        policy = train_policy(merged, train_dir, cfg.train_config, f"--job_name=pi_IT_{cfg.round_name}",
+                              *cfg.train_args)
         rnd.finish("train", t0, name=f"pi_IT^{cfg.round_name}", policy=policy)
         (policy / "rtot_lineage.json").write_text(json.dumps(rnd.lineage, indent=2, default=str))
     return rnd.lineage
