@@ -56,7 +56,7 @@ def test_demo_job_ends_with_a_takeover_round(tmp_path):
     root = tmp_path / "rounds" / "pen_in_box_a"
     ds = LeRobotDataset("local/rtot_demo_pen_in_box_it_a", root=root / "dataset")
     assert ds.num_episodes == 3 and [m["source"] for m in read_episode_meta(root / "dataset").values()] == [
-        "teleop", "teleop", "takeover"]
+        "scripted_expert", "scripted_expert", "takeover"]
     all_row = next(line.split() for line in summary.splitlines() if line.startswith("all "))
     assert all_row[1:2] == ["3"] and all_row[4] == "1"  # episodes, takeovers
     assert (root / "train" / "checkpoints" / "last" / "pretrained_model" / "rtot_lineage.json").exists()

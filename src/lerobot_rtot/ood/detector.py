@@ -1,0 +1,74 @@
+"""A fitted Mahalanobis model of a policy's in-distribution embeddings: distances, a calibrated threshold,
+and a file that says how it was made.
+
+Scoring whitens once: with Σ = L Lᵀ, d(x) = ‖L⁻¹(x − μ)‖, one matrix-vector product per frame.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import linalg
+
+from .estimators import fit_location_covariance
+
+
+@dataclass
+class MahalanobisDetector:
+    location: np.ndarray
+    whitener: np.ndarray  # L⁻¹, lower triangular
+    estimator: str
+    ridge: float = 0.0
+    threshold: float = float("nan")  # distance above which a frame counts as out of distribution
+    info: dict[str, Any] = field(default_factory=dict)  # provenance: policy, dataset, n, calibration
+
+    @classmethod
+    def fit(cls, x: np.ndarray, estimator: str = "mcd", ridge: float = 0.0, **info: Any) -> MahalanobisDetector:
+        location, cov = fit_location_covariance(x, estimator, ridge)
+        try:
+            chol = linalg.cholesky(cov, lower=True)
+        except linalg.LinAlgError as e:
+            raise ValueError(f"the {estimator} covariance of these {x.shape[0]} × {x.shape[1]} embeddings is singular; "
+                             "pass ridge > 0 or use a shrinkage estimator ('oas', 'ledoit_wolf')") from e
+        whitener = linalg.solve_triangular(chol, np.eye(len(chol)), lower=True)
+        return cls(location, whitener, estimator, ridge, info={"n": int(x.shape[0]), "d": int(x.shape[1]), **info})
+
+    @property
+    def dim(self) -> int:
+        return len(self.location)
+
+    def distance(self, x: np.ndarray) -> np.ndarray:
+        """Mahalanobis distance of each row of `x` (or of one vector)."""
+        x = np.asarray(x, np.float64)
+        if x.shape[-1] != self.dim:
+            raise ValueError(f"embeddings of {x.shape[-1]} values for a detector fitted on {self.dim}: was it fitted "
+                             "for this policy?")
+        y = (x - self.location) @ self.whitener.T
+        return np.sqrt(np.einsum("...i,...i->...", y, y))
+
+    def calibrate(self, held_out: np.ndarray, alpha: float = 0.05) -> float:
+        """Split-conformal threshold: a fresh in-distribution frame exceeds it with probability ≤ alpha."""
+        d = np.sort(self.distance(held_out))
+        k = int(np.ceil((len(d) + 1) * (1 - alpha))) - 1
+        self.threshold = float(d[min(k, len(d) - 1)]) if k < len(d) else float("inf")
+        self.info["calibration"] = {"alpha": alpha, "n": len(d)}
+        return self.threshold
+
+    def save(self, path: Path) -> Path:
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        np.savez(path / "detector.npz", location=self.location, whitener=self.whitener)
+        meta = {k: v for k, v in asdict(self).items() if k not in ("location", "whitener")}
+        (path / "detector.json").write_text(json.dumps(meta, indent=2, default=str))
+        return path
+
+    @classmethod
+    def load(cls, path: Path) -> MahalanobisDetector:
+        path = Path(path)
+        arrays = np.load(path / "detector.npz")
+        meta = json.loads((path / "detector.json").read_text())
+        return cls(arrays["location"], arrays["whitener"], **meta)

@@ -1,0 +1,70 @@
+"""Mahalanobis OOD: the deterministic MCD against scikit-learn's, planted outliers, n <= d, the saved detector."""
+
+import numpy as np
+import pytest
+from sklearn.covariance import MinCovDet, empirical_covariance
+
+from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
+
+
+def contaminated(n: int, d: int, outliers: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Correlated Gaussian data with a share of points shifted off the main cloud; returns data and outlier mask."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(d, d)) / np.sqrt(d)
+    x = rng.normal(size=(n, d)) @ (a + np.eye(d)) + rng.normal(size=d)
+    bad = np.zeros(n, bool)
+    bad[: int(outliers * n)] = True
+    x[bad] += 4.0 * rng.normal(size=d) + rng.normal(size=(bad.sum(), d))  # a second cloud, far off
+    return x, bad
+
+
+@pytest.mark.parametrize(("n", "d"), [(600, 8), (1500, 32)])
+def test_mcd_matches_scikit_learn_where_it_finishes(n, d):
+    x, _ = contaminated(n, d, outliers=0.1)
+    ours = det_mcd(x)
+    ref = MinCovDet(random_state=0).fit(x)
+    logdet = lambda support: np.linalg.slogdet(empirical_covariance(x[support]))[1]  # noqa: E731
+    assert logdet(ours.raw_support_) <= logdet(ref.raw_support_) + 1e-4  # the MCD objective: at least as good
+    assert (ours.support_ != ref.support_).mean() <= 0.01  # the same reweighted support, to a few border points
+    scale = np.sqrt(np.diag(ref.covariance_))
+    assert np.abs(ours.location_ - ref.location_).max() / scale.min() < 0.02
+    assert np.linalg.norm(ours.covariance_ - ref.covariance_) / np.linalg.norm(ref.covariance_) < 0.05
+    rel = np.abs(ours.dist_ - ref.dist_) / (ref.dist_ + 1)
+    assert np.median(rel) < 0.05 and rel.max() < 0.1
+
+
+def test_mcd_flags_planted_outliers_that_the_empirical_covariance_hides():
+    x, bad = contaminated(2000, 48, outliers=0.2, seed=1)
+    ours = det_mcd(x)
+    assert not ours.support_[bad].any() and ours.support_[~bad].mean() > 0.95
+    plain = MahalanobisDetector.fit(x, "empirical")
+    robust = MahalanobisDetector.fit(x, "mcd")
+    gap = lambda det: det.distance(x[bad]).min() / np.median(det.distance(x[~bad]))  # noqa: E731
+    assert gap(robust) > 2 * gap(plain)  # the outliers inflate the empirical covariance and mask themselves
+
+
+def test_too_few_samples_say_what_to_do_and_ridge_is_the_regularized_path():
+    x = np.random.default_rng(2).normal(size=(40, 64))
+    with pytest.raises(ValueError, match="more samples than dimensions"):
+        det_mcd(x)
+    r = det_mcd(x, ridge=1e-2)
+    assert np.isfinite(r.dist_).all() and r.support_.any()
+    assert np.isfinite(MahalanobisDetector.fit(x, "oas").distance(x)).all()
+    with pytest.raises(ValueError, match="singular"):
+        MahalanobisDetector.fit(x, "empirical")
+    with pytest.raises(ValueError, match="choose one of"):
+        MahalanobisDetector.fit(x, "robust")
+
+
+def test_detector_saves_its_estimator_and_calibrates_a_threshold(tmp_path):
+    rng = np.random.default_rng(3)
+    train, held_out, fresh = (rng.normal(size=(k, 16)) for k in (2000, 1000, 4000))
+    for name in ESTIMATORS:
+        det = MahalanobisDetector.fit(train, name, policy="p")
+        det.calibrate(held_out, alpha=0.05)
+        assert 0.03 < (det.distance(fresh) > det.threshold).mean() < 0.07
+        back = MahalanobisDetector.load(det.save(tmp_path / name))
+        assert back.estimator == name and back.info["policy"] == "p" and back.threshold == det.threshold
+        np.testing.assert_allclose(back.distance(fresh[:5]), det.distance(fresh[:5]))
+    with pytest.raises(ValueError, match="fitted on 16"):
+        det.distance(np.zeros(17))
