@@ -26,6 +26,11 @@ class MahalanobisDetector:
     threshold: float = float("nan")  # distance above which a frame counts as out of distribution
     info: dict[str, Any] = field(default_factory=dict)  # provenance: policy, dataset, n, calibration
 
+    def __post_init__(self) -> None:
+        # scoring runs in float32: half the memory traffic of the d × d product, distances to ~1e-6
+        self._location32 = np.asarray(self.location, np.float32)
+        self._whitener32 = np.ascontiguousarray(self.whitener, np.float32)
+
     @classmethod
     def fit(cls, x: np.ndarray, estimator: str = "mcd", ridge: float = 0.0, **info: Any) -> MahalanobisDetector:
         location, cov = fit_location_covariance(x, estimator, ridge)
@@ -41,14 +46,17 @@ class MahalanobisDetector:
     def dim(self) -> int:
         return len(self.location)
 
-    def distance(self, x: np.ndarray) -> np.ndarray:
-        """Mahalanobis distance of each row of `x` (or of one vector)."""
-        x = np.asarray(x, np.float64)
+    def distance(self, x: np.ndarray) -> np.ndarray | float:
+        """Mahalanobis distance of each row of `x`, or of one vector (a float: the live loop's case)."""
+        x = np.asarray(x, np.float32)
         if x.shape[-1] != self.dim:
             raise ValueError(f"embeddings of {x.shape[-1]} values for a detector fitted on {self.dim}: was it fitted "
                              "for this policy?")
-        y = (x - self.location) @ self.whitener.T
-        return np.sqrt(np.einsum("...i,...i->...", y, y))
+        if x.ndim == 1:  # a row-major matrix-vector product: the fastest form of the per-tick case
+            y = self._whitener32 @ (x - self._location32)
+            return float(np.sqrt(np.dot(y, y)))
+        y = (x - self._location32) @ self._whitener32.T
+        return np.sqrt(np.einsum("ij,ij->i", y, y).astype(np.float64))
 
     def calibrate(self, held_out: np.ndarray, alpha: float = 0.05) -> float:
         """Split-conformal threshold: a fresh in-distribution frame exceeds it with probability ≤ alpha."""
@@ -62,7 +70,7 @@ class MahalanobisDetector:
         path = Path(path)
         path.mkdir(parents=True, exist_ok=True)
         np.savez(path / "detector.npz", location=self.location, whitener=self.whitener)
-        meta = {k: v for k, v in asdict(self).items() if k not in ("location", "whitener")}
+        meta = {k: v for k, v in asdict(self).items() if k not in ("location", "whitener")}  # fields only
         (path / "detector.json").write_text(json.dumps(meta, indent=2, default=str))
         return path
 
