@@ -60,7 +60,7 @@ def dataset_info(ref: DatasetRef) -> list[SourceSummary]:
 
 
 def format_info(rows: list[SourceSummary]) -> str:
-    head = f"{'source':<56} {'episodes':>8} {'seconds':>9} {'mean s':>7} {'takeovers':>9} {'context':>8}"
-    lines = [f"{r.source:<56} {r.episodes:>8} {r.seconds:>9.1f} {r.mean_s:>7.2f} {r.takeovers:>9} "
+    head = f"{'source':<62} {'episodes':>8} {'seconds':>9} {'mean s':>7} {'takeovers':>9} {'context':>8}"
+    lines = [f"{r.source:<62} {r.episodes:>8} {r.seconds:>9.1f} {r.mean_s:>7.2f} {r.takeovers:>9} "
              f"{r.context_share:>7.1%}" for r in rows]
     return "\n".join([head, *lines])
