@@ -2,9 +2,13 @@
 
 import numpy as np
 import pytest
+import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
+from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.training.presets import train_policy
+from synthetic import make
 
 
 def contaminated(n: int, d: int, outliers: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -68,3 +72,34 @@ def test_detector_saves_its_estimator_and_calibrates_a_threshold(tmp_path):
         np.testing.assert_allclose(back.distance(fresh[:5]), det.distance(fresh[:5]))
     with pytest.raises(ValueError, match="fitted on 16"):
         det.distance(np.zeros(17))
+
+
+@pytest.fixture(scope="module")
+def tiny_policy(tmp_path_factory):
+    """A few-step diffusion policy (tiny preset) on a small camera + state dataset."""
+    base = tmp_path_factory.mktemp("emb")
+    data = make(base / "data", 1, [12, 9], action_names=("x.vel", "gripper.pos"))
+    ckpt = train_policy(data, base / "train", "tiny", tool="lerobot-train")
+    return data, ckpt
+
+
+def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
+    data, ckpt = tiny_policy
+    emb = PolicyEmbedder(ckpt)
+    cfg = emb.config
+    x, episodes = emb.embed_dataset(data.repo_id, data.path, batch_size=8)
+    state_dim, keypoints = 3, cfg.spatial_softmax_num_keypoints
+    assert x.shape == (21, cfg.n_obs_steps * (2 * keypoints + state_dim)) and episodes.tolist() == [0] * 12 + [1] * 9
+    seen = []
+    inner = emb.policy.diffusion._prepare_global_conditioning
+    emb.policy.diffusion._prepare_global_conditioning = lambda b: seen.append(inner(b)) or seen[-1]
+    batch = next(iter(torch.utils.data.DataLoader(emb.dataset(data.repo_id, data.path), batch_size=5)))
+    pre = emb.pre({k: batch[k] for k in cfg.input_features})
+    emb.policy.predict_action_chunk(pre)  # the policy's own planning call
+    np.testing.assert_allclose(seen[-1].numpy(), x[:5], rtol=1e-5, atol=1e-5)
+    # live: after the policy acts on one observation, its history gives the vector it planned from
+    emb.policy.reset()
+    frame = data.load()[3]
+    obs = emb.pre({k: frame[k].unsqueeze(0) for k in cfg.input_features})
+    emb.policy.select_action(obs)
+    np.testing.assert_allclose(emb.embed_live(), seen[-1][0].numpy(), rtol=1e-5, atol=1e-5)

@@ -1,0 +1,68 @@
+"""The observation embedding a LeRobot diffusion policy conditions its denoiser on (the paper's 1056-dim vector:
+n_obs_steps × (image features + state)), for every frame of a dataset or for the live tick.
+
+It is the policy's own computation, `DiffusionModel._prepare_global_conditioning`, run on inputs prepared the
+way the policy prepares them (its saved preprocessor, cameras stacked in its order, the observation history
+it keeps), so a detector sees exactly what the policy saw. (A private LeRobot method: lerobot is pinned.)
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDataset
+from lerobot.policies import get_policy_class, make_pre_post_processors
+from lerobot.utils.constants import OBS_IMAGES
+from tqdm import tqdm
+
+
+class PolicyEmbedder:
+    def __init__(self, path: str | Path, device: str = "cpu") -> None:
+        cfg = PreTrainedConfig.from_pretrained(path)
+        if cfg.type != "diffusion":
+            raise ValueError(f"{path} is a {cfg.type!r} policy; embeddings are defined for diffusion policies")
+        cfg.device = device
+        self.config = cfg
+        self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg).eval()
+        self.pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path),
+                                               preprocessor_overrides={"device_processor": {"device": device}})
+        self.path, self.device = Path(path), device
+
+    @torch.no_grad()
+    def embed(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(B, D) embeddings of a preprocessed batch with an observation history (B, n_obs_steps, ...)."""
+        b = dict(batch)
+        if self.config.image_features:
+            b[OBS_IMAGES] = torch.stack([b[k] for k in self.config.image_features], dim=-4)
+        return self.policy.diffusion._prepare_global_conditioning(b)
+
+    @torch.no_grad()
+    def embed_live(self) -> np.ndarray:
+        """The embedding of the policy's current observation history (its queues, filled by `select_action`):
+        what it would condition on if it planned now."""
+        queues = self.policy._queues
+        b = {k: torch.stack(list(q), dim=1) for k, q in queues.items() if k != "action" and len(q)}
+        return self.policy.diffusion._prepare_global_conditioning(b)[0].cpu().numpy()
+
+    def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
+        """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""
+        meta = LeRobotDataset(repo_id, root=root).meta
+        deltas = [i / meta.fps for i in self.config.observation_delta_indices]
+        return LeRobotDataset(repo_id, root=root, episodes=episodes,
+                              delta_timestamps={k: deltas for k in self.config.input_features})
+
+    def embed_dataset(self, repo_id: str, root: str | Path | None, batch_size: int = 64,
+                      episodes: list[int] | None = None, num_workers: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Embeddings of every frame (history padded at episode starts, as in training) and their
+        `episode_index`."""
+        ds = self.dataset(repo_id, root, episodes)
+        loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+        out, eps = [], []
+        for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):
+            eps.append(batch["episode_index"].numpy())
+            inputs = {k: batch[k] for k in self.config.input_features}
+            out.append(self.embed(self.pre(inputs)).cpu().numpy())
+        return np.concatenate(out), np.concatenate(eps)
