@@ -1,6 +1,12 @@
 """Mahalanobis OOD: the deterministic MCD against scikit-learn's, planted outliers, n <= d, the saved detector."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
@@ -103,3 +109,32 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     obs = emb.pre({k: frame[k].unsqueeze(0) for k in cfg.input_features})
     emb.policy.select_action(obs)
     np.testing.assert_allclose(emb.embed_live(), seen[-1][0].numpy(), rtol=1e-5, atol=1e-5)
+
+
+def test_algorithm1_cli_writes_distances_and_figures(tiny_policy, tmp_path):
+    data, ckpt = tiny_policy
+    shifted = make(tmp_path / "shifted", 5, [10], action_names=("x.vel", "gripper.pos"))  # states and images off
+    cfg = tmp_path / "ood.yaml"
+    cfg.write_text(f"""models:
+  - {{name: pi_a, policy: {ckpt}, repo_id: {data.repo_id}, root: {data.path}}}
+  - {{name: pi_b, policy: {ckpt}, repo_id: {data.repo_id}, root: {data.path}}}
+rollouts:
+  - {{repo_id: {data.repo_id}, root: {data.path}, name: seen}}
+  - {{repo_id: {shifted.repo_id}, root: {shifted.path}, name: shifted}}
+estimator: oas
+alpha: 0.2
+output_dir: {tmp_path / 'out'}
+""")
+    env = {**os.environ, "HF_HUB_OFFLINE": "1"}
+    subprocess.run([str(Path(sys.executable).parent / "rtot-ood"), f"--config_path={cfg}"], env=env, check=True,
+                   capture_output=True)
+    df = pd.read_parquet(tmp_path / "out" / "distances.parquet")
+    assert len(df) == 2 * (21 + 10) and set(df["model"]) == {"pi_a", "pi_b"}
+    med = df[df["model"] == "pi_a"].groupby("rollout")["distance"].median()
+    assert med["shifted"] > 3 * med["seen"]
+    assert np.isfinite(df["threshold"]).all()  # calibrated on the held-out last episode
+    det = MahalanobisDetector.load(tmp_path / "out" / "detectors" / "pi_a")
+    assert det.estimator == "oas" and det.info["dataset"] == data.repo_id
+    pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
+    assert pngs == ["trial_seen_000.png", "trial_seen_001.png", "trial_shifted_000.png", "violins.png"]
+    assert all((tmp_path / "out" / p).stat().st_size > 10_000 for p in pngs)

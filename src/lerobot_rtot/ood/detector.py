@@ -7,6 +7,8 @@ Scoring whitens once: with Σ = L Lᵀ, d(x) = ‖L⁻¹(x − μ)‖, one matri
 from __future__ import annotations
 
 import json
+import logging
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +17,8 @@ import numpy as np
 from scipy import linalg
 
 from .estimators import fit_location_covariance
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -62,7 +66,10 @@ class MahalanobisDetector:
         """Split-conformal threshold: a fresh in-distribution frame exceeds it with probability ≤ alpha."""
         d = np.sort(self.distance(held_out))
         k = int(np.ceil((len(d) + 1) * (1 - alpha))) - 1
-        self.threshold = float(d[min(k, len(d) - 1)]) if k < len(d) else float("inf")
+        if k >= len(d):
+            logger.warning("%d held-out frames cannot bound a %.0f%% false-alarm rate (needs >= %d): threshold is "
+                           "infinite, no alerts", len(d), 100 * alpha, math.ceil(1 / alpha) - 1)
+        self.threshold = float(d[k]) if k < len(d) else float("inf")
         self.info["calibration"] = {"alpha": alpha, "n": len(d)}
         return self.threshold
 

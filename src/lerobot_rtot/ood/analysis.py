@@ -1,0 +1,151 @@
+"""The paper's Algorithm 1, offline: fit a detector per (policy, its training data), score every frame of every
+rollout under every policy, keep the distances, draw them.
+
+Each model's detector is fitted on its own training embeddings (all but the last `held_out` share of episodes)
+and its threshold calibrated on those held-out episodes (split conformal). Distances go to
+`distances.parquet` (model, rollout, episode, frame, t, distance, threshold); figures are PNGs: violins per
+model, and per trial the distance over time under every model with the camera frames at its peaks.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from lerobot.datasets import LeRobotDataset
+
+from .detector import MahalanobisDetector
+from .embeddings import PolicyEmbedder
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class ModelSpec:
+    name: str  # e.g. pi_I_20
+    policy: str  # its pretrained_model folder
+    repo_id: str  # the dataset it was trained on
+    root: str | None = None
+
+
+@dataclass
+class RolloutSpec:
+    repo_id: str
+    root: str | None = None
+    name: str = ""  # default: the repo_id
+
+
+def fit_detector(spec: ModelSpec, estimator: str, held_out: float = 0.1, alpha: float = 0.05,
+                 ridge: float = 0.0, batch_size: int = 64) -> MahalanobisDetector:
+    x, episodes = PolicyEmbedder(spec.policy).embed_dataset(spec.repo_id, spec.root, batch_size)
+    ids = np.unique(episodes)
+    n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
+    held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
+    det = MahalanobisDetector.fit(x[~held], estimator, ridge, policy=spec.policy, dataset=spec.repo_id,
+                                  model=spec.name)
+    if held.any():
+        det.calibrate(x[held], alpha)
+    logger.info("%s: %s on %d × %d embeddings, threshold %.2f", spec.name, estimator, *x[~held].shape,
+                det.threshold)
+    return det
+
+
+def score_rollouts(models: list[ModelSpec], detectors: list[MahalanobisDetector], rollouts: list[RolloutSpec],
+                   batch_size: int = 64) -> pd.DataFrame:
+    rows = []
+    for spec, det in zip(models, detectors, strict=True):
+        embedder = PolicyEmbedder(spec.policy)
+        for r in rollouts:
+            x, episodes = embedder.embed_dataset(r.repo_id, r.root, batch_size)
+            ds = LeRobotDataset(r.repo_id, root=r.root)
+            cols = ds.hf_dataset.select_columns(["frame_index", "timestamp"]).with_format("numpy")
+            rows.append(pd.DataFrame({"model": spec.name, "rollout": r.name or r.repo_id, "episode_index": episodes,
+                                      "frame_index": np.asarray(cols["frame_index"]),
+                                      "t": np.asarray(cols["timestamp"]), "distance": det.distance(x),
+                                      "threshold": det.threshold}))
+    return pd.concat(rows, ignore_index=True)
+
+
+def plot_violins(df: pd.DataFrame, path: Path) -> Path:
+    models = list(dict.fromkeys(df["model"]))
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(models), 4))
+    ax.violinplot([df.loc[df["model"] == m, "distance"].to_numpy() for m in models], showmedians=True)
+    ax.set_xticks(range(1, len(models) + 1), models)
+    ax.set_ylabel("Mahalanobis distance")
+    ax.set_title("rollout observations under each policy's detector")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _peaks(d: np.ndarray, k: int) -> list[int]:
+    """The k highest points at least a tenth of the episode apart."""
+    gap, picked = max(1, len(d) // 10), []
+    for i in np.argsort(d)[::-1]:
+        if all(abs(i - j) >= gap for j in picked):
+            picked.append(int(i))
+        if len(picked) == k:
+            break
+    return sorted(picked)
+
+
+def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str | None = None, peaks: int = 3,
+                max_episodes: int = 6) -> list[Path]:
+    """Per episode of `rollout`: distance over time under every model, and the frames at the first model's peaks."""
+    ds = LeRobotDataset(rollout.repo_id, root=rollout.root)
+    camera = camera or ds.meta.camera_keys[0]
+    sub = df[df["rollout"] == (rollout.name or rollout.repo_id)]
+    paths = []
+    for e in sorted(sub["episode_index"].unique())[:max_episodes]:
+        ep = sub[sub["episode_index"] == e]
+        fig = plt.figure(figsize=(9, 4.8))
+        ax = fig.add_axes((0.08, 0.42, 0.9, 0.5))
+        first = None
+        for m, g in ep.groupby("model", sort=False):
+            line, = ax.plot(g["t"], g["distance"], label=m)
+            if np.isfinite(g["threshold"].iloc[0]):
+                ax.axhline(g["threshold"].iloc[0], ls="--", lw=0.8, color=line.get_color())
+            first = g if first is None else first
+        top = _peaks(first["distance"].to_numpy(), peaks)
+        start = int(ds.meta.episodes["dataset_from_index"][int(e)])
+        for j, i in enumerate(top):
+            ax.axvline(first["t"].iloc[i], color="k", lw=0.5)
+            img = ds[start + int(first["frame_index"].iloc[i])][camera].permute(1, 2, 0).numpy()
+            iax = fig.add_axes((0.08 + j * 0.9 / max(1, len(top)), 0.02, 0.9 / max(1, len(top)) - 0.01, 0.3))
+            iax.imshow(img)
+            iax.set_title(f"t = {first['t'].iloc[i]:.1f} s", fontsize=8)
+            iax.axis("off")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("distance")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{rollout.name or rollout.repo_id}, episode {e}")
+        path = out / f"trial_{(rollout.name or rollout.repo_id).replace('/', '_')}_{int(e):03d}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Path, estimator: str = "mcd",
+                   alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> pd.DataFrame:
+    out.mkdir(parents=True, exist_ok=True)
+    detectors = []
+    for spec in models:
+        det = fit_detector(spec, estimator, alpha=alpha, ridge=ridge, batch_size=batch_size)
+        det.save(out / "detectors" / spec.name)
+        detectors.append(det)
+    df = score_rollouts(models, detectors, rollouts, batch_size)
+    df.to_parquet(out / "distances.parquet")
+    plot_violins(df, out / "violins.png")
+    for r in rollouts:
+        plot_trials(df, r, out)
+    return df
