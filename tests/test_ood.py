@@ -13,8 +13,9 @@ from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
 from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.takeover.policy_runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
-from synthetic import make
+from synthetic import CAM, make
 
 
 def contaminated(n: int, d: int, outliers: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +92,7 @@ def tiny_policy(tmp_path_factory):
 
 def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     data, ckpt = tiny_policy
-    emb = PolicyEmbedder(ckpt)
+    emb = PolicyEmbedder.load(ckpt)
     cfg = emb.config
     x, episodes = emb.embed_dataset(data.repo_id, data.path, batch_size=8)
     state_dim, keypoints = 3, cfg.spatial_softmax_num_keypoints
@@ -138,3 +139,22 @@ output_dir: {tmp_path / 'out'}
     pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
     assert pngs == ["trial_seen_000.png", "trial_seen_001.png", "trial_shifted_000.png", "violins.png"]
     assert all((tmp_path / "out" / p).stat().st_size > 10_000 for p in pngs)
+
+
+def test_live_distances_match_offline_ones(tiny_policy):
+    """The loop's per-tick distance (policy runner + detector) equals Algorithm 1's for the same frames."""
+    data, ckpt = tiny_policy
+    ds = data.load()
+    emb = PolicyEmbedder.load(ckpt)
+    x, _ = emb.embed_dataset(data.repo_id, data.path)
+    det = MahalanobisDetector.fit(x, "oas")
+    runner = PolicyRunner(ckpt, ds.features, task="t", robot_type="mock")
+    runner.attach_detector(det)
+    live = []
+    for i in range(6):  # the first episode from its start: the same history padding as offline
+        item = ds[i]
+        frame = {"observation.state": item["observation.state"].numpy(),
+                 CAM: (item[CAM].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)}
+        runner.act(frame)
+        live.append(runner.ood_distance)
+    np.testing.assert_allclose(live, det.distance(x[:6]), rtol=2e-3)

@@ -9,9 +9,10 @@ from lerobot.robots.config import RobotConfig
 from lerobot.robots.robot import Robot
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION, robot_dataset_features
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, robot_dataset_features
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
 from lerobot_rtot.takeover.loop import TeleopLost, run_loop
+from lerobot_rtot.takeover.ood_alert import OodAlert
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Edge, Trigger
@@ -276,3 +277,29 @@ def test_a_position_leader_is_brought_to_the_follower_before_it_takes_over(tmp_p
                  handover_s=0.05)
     assert robot.sent[3] == pytest.approx(2.0)  # the first operator command is the follower's own pose: no jump
     assert [entry[:2] for entry in leader.log] == [("torque", True), ("torque", False), ("torque", True)]
+
+
+def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
+    class ScoredPolicy(CountingPolicy):
+        """Its OOD distance rises with the tick: 0, 1, 2, ..."""
+
+        def act(self, frame):
+            self.ood_distance = float(len(self.robot.sent))
+            return super().act(frame)
+
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
+    requests = []
+    alert = OodAlert(threshold=3.5, request_takeover=requests.append)
+    trig = pattern((False, 6), (True, 3), (False, 4))
+    with recording(rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=ScoredPolicy(robot), ood_alert=alert)
+    f = frames(tmp_path / "ds")
+    ds_ood = LeRobotDataset("local/mock", root=tmp_path / "ds").hf_dataset.with_format("numpy")[OOD_DISTANCE]
+    ood = np.asarray(ds_ood).reshape(-1)
+    assert ood[f[CONTEXT][:, 0]].tolist() == [0, 1, 2, 3, 4, 5] and np.isnan(ood[f[INTERVENTION][:, 0]]).all()
+    # over 3.5 from tick 4 on: an alert; the takeover answers it; the policy, back at tick 9 and still over,
+    # alerts again
+    assert alert.count == 2 and ["4.0" in requests[0], "9.0" in requests[1]] == [True, True]

@@ -45,7 +45,7 @@ class RolloutSpec:
 
 def fit_detector(spec: ModelSpec, estimator: str, held_out: float = 0.1, alpha: float = 0.05,
                  ridge: float = 0.0, batch_size: int = 64) -> MahalanobisDetector:
-    x, episodes = PolicyEmbedder(spec.policy).embed_dataset(spec.repo_id, spec.root, batch_size)
+    x, episodes = PolicyEmbedder.load(spec.policy).embed_dataset(spec.repo_id, spec.root, batch_size)
     ids = np.unique(episodes)
     n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
     held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
@@ -62,7 +62,7 @@ def score_rollouts(models: list[ModelSpec], detectors: list[MahalanobisDetector]
                    batch_size: int = 64) -> pd.DataFrame:
     rows = []
     for spec, det in zip(models, detectors, strict=True):
-        embedder = PolicyEmbedder(spec.policy)
+        embedder = PolicyEmbedder.load(spec.policy)
         for r in rollouts:
             x, episodes = embedder.embed_dataset(r.repo_id, r.root, batch_size)
             ds = LeRobotDataset(r.repo_id, root=r.root)
@@ -88,8 +88,8 @@ def plot_violins(df: pd.DataFrame, path: Path) -> Path:
 
 
 def _peaks(d: np.ndarray, k: int) -> list[int]:
-    """The k highest points at least a tenth of the episode apart."""
-    gap, picked = max(1, len(d) // 10), []
+    """The k highest points, an eighth of the episode (at least 2 frames) apart."""
+    gap, picked = max(2, len(d) // 8), []
     for i in np.argsort(d)[::-1]:
         if all(abs(i - j) >= gap for j in picked):
             picked.append(int(i))
@@ -108,7 +108,7 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
     for e in sorted(sub["episode_index"].unique())[:max_episodes]:
         ep = sub[sub["episode_index"] == e]
         fig = plt.figure(figsize=(9, 4.8))
-        ax = fig.add_axes((0.08, 0.42, 0.9, 0.5))
+        ax = fig.add_axes((0.08, 0.47, 0.9, 0.45))
         first = None
         for m, g in ep.groupby("model", sort=False):
             line, = ax.plot(g["t"], g["distance"], label=m)
@@ -120,7 +120,7 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
         for j, i in enumerate(top):
             ax.axvline(first["t"].iloc[i], color="k", lw=0.5)
             img = ds[start + int(first["frame_index"].iloc[i])][camera].permute(1, 2, 0).numpy()
-            iax = fig.add_axes((0.08 + j * 0.9 / max(1, len(top)), 0.02, 0.9 / max(1, len(top)) - 0.01, 0.3))
+            iax = fig.add_axes((0.08 + j * 0.9 / max(1, len(top)), 0.02, 0.9 / max(1, len(top)) - 0.01, 0.27))
             iax.imshow(img)
             iax.set_title(f"t = {first['t'].iloc[i]:.1f} s", fontsize=8)
             iax.axis("off")

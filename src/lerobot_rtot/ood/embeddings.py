@@ -20,16 +20,21 @@ from tqdm import tqdm
 
 
 class PolicyEmbedder:
-    def __init__(self, path: str | Path, device: str = "cpu") -> None:
+    """Embeddings of a loaded diffusion policy (`policy` with its preprocessor `pre`); `load` reads a checkpoint."""
+
+    def __init__(self, policy, pre) -> None:
+        if policy.config.type != "diffusion":
+            raise ValueError(f"a {policy.config.type!r} policy: embeddings are defined for diffusion policies")
+        self.policy, self.pre, self.config = policy, pre, policy.config
+
+    @classmethod
+    def load(cls, path: str | Path, device: str = "cpu") -> PolicyEmbedder:
         cfg = PreTrainedConfig.from_pretrained(path)
-        if cfg.type != "diffusion":
-            raise ValueError(f"{path} is a {cfg.type!r} policy; embeddings are defined for diffusion policies")
         cfg.device = device
-        self.config = cfg
-        self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg).eval()
-        self.pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path),
-                                               preprocessor_overrides={"device_processor": {"device": device}})
-        self.path, self.device = Path(path), device
+        policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg).eval()
+        pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path),
+                                          preprocessor_overrides={"device_processor": {"device": device}})
+        return cls(policy, pre)
 
     @torch.no_grad()
     def embed(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:

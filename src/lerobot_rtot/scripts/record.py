@@ -24,8 +24,10 @@ from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.keyboard_input import init_keyboard_listener
 from lerobot.utils.utils import init_logging
 
+from ..ood.detector import MahalanobisDetector
 from ..schema import robot_dataset_features
 from ..takeover.loop import run_loop
+from ..takeover.ood_alert import OodAlert
 from ..takeover.policy_runner import PolicyRunner
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
@@ -51,6 +53,8 @@ class RtotRecordConfig:
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
     device: str = "cpu"
+    ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
+    ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
     display_data: bool = False  # live view in rerun
     display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
     display_port: int | None = None
@@ -67,6 +71,8 @@ class RtotRecordConfig:
                              "pretrained_model (or drop --takeover to record initial demonstrations)")
         if not self.takeover and self.policy is not None:
             raise ValueError("--policy.path is only used with --takeover=true; pass both, or neither")
+        if self.ood_detector is not None and not self.takeover:
+            raise ValueError("--ood_detector scores the policy's observations: it needs --takeover=true")
         if self.trigger_mode not in TRIGGER_MODES:
             raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
         if not self.dataset.repo_id:
@@ -98,6 +104,8 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     policy = None
     if cfg.takeover:  # loading checks the policy against the robot's features, before anything is created
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
+        if cfg.ood_detector is not None:
+            policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
     writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
             "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
@@ -116,6 +124,12 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
     robot.connect()
     ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+    alert = None
+    if policy is not None and policy.detector is not None:
+        if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
+            raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
+                             "simulated operator can); a person gets the alert")
+        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None)
 
     def enough() -> bool:
         return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.saved)
@@ -137,7 +151,8 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
                 run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
                          trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
                          stop=stop, realtime=sim_world is None,
-                         on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s)
+                         on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s,
+                         ood_alert=alert)
                 redo = events["rerecord_episode"] and not cfg.takeover
                 if redo:
                     recorder.drop("re-recording this episode (←)")

@@ -14,6 +14,7 @@ does not jump; its torque is released for the operator and re-enabled at the rel
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from lerobot.teleoperators.teleoperator import Teleoperator
 from lerobot.utils.feature_utils import build_dataset_frame
 from lerobot.utils.robot_utils import precise_sleep
 
+from .ood_alert import OodAlert
 from .policy_runner import PolicyRunner
 from .recorder import TakeoverRecorder
 from .trigger import Edge, Trigger
@@ -61,7 +63,8 @@ class LoopStats:
 def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, features: dict[str, dict], *,
              fps: int, max_ticks: int, trigger: Trigger, policy: PolicyRunner | None = None,
              takeover: bool = True, stop: Callable[[], bool] | None = None, realtime: bool = False,
-             on_tick: Callable[[dict[str, Any]], None] | None = None, handover_s: float = 2.0) -> LoopStats:
+             on_tick: Callable[[dict[str, Any]], None] | None = None, handover_s: float = 2.0,
+             ood_alert: OodAlert | None = None) -> LoopStats:
     """Run one rollout (or one demo episode) for at most `max_ticks`; `stop()` ends it early.
 
     With `takeover`, each release ends an episode (context + takeover); without, the ticks held across the
@@ -75,6 +78,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         t = tick / fps
         obs = robot.get_observation()
         frame = build_dataset_frame(features, obs, "observation")
+        ood = math.nan
         try:
             operator_action = teleop.get_action()
             edge = trigger.update(read_trigger(teleop))
@@ -90,6 +94,8 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
                 teleop.enable_torque()  # the leader holds still until the next takeover
         elif edge is Edge.PRESS:
             stats.presses += 1
+            if ood_alert is not None:
+                ood_alert.reset()
             if actuated and handover_s > 0:
                 follower = {k: obs[k] for k in teleop.feedback_features if k in obs}
                 teleop_smooth_move_to(teleop, follower, duration_s=handover_s, fps=fps)
@@ -102,8 +108,11 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             who = "operator"
         elif policy is not None:
             sent = robot.send_action(policy.act(frame))
+            ood = getattr(policy, "ood_distance", math.nan)
+            if ood_alert is not None:
+                ood_alert.update(ood, t)
             action_frame = build_dataset_frame(features, sent, "action")
-            recorder.policy_frame({**frame, **action_frame}, action_frame["action"])
+            recorder.policy_frame({**frame, **action_frame}, action_frame["action"], ood_distance=ood)
             stats.policy_ticks += 1
             who = "policy"
         else:
@@ -118,7 +127,9 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         if on_tick is not None:
             on_tick({"tick": tick, "t": t, "controller": who, "observation": obs,
                      "action": np.array([sent[k] for k in action_names], np.float32),
-                     "buffer_fill": len(recorder.buffer) / max(1, recorder.buffer.capacity)})
+                     "buffer_fill": len(recorder.buffer) / max(1, recorder.buffer.capacity),
+                     "ood_distance": ood, "ood_alert": ood_alert is not None and ood_alert.active,
+                     "ood_threshold": ood_alert.threshold if ood_alert is not None else math.nan})
         stats.tick_s.append(time.perf_counter() - start)
         if stop is not None and stop():
             break

@@ -15,6 +15,8 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.policies.utils import make_robot_action
 
+from ..ood.detector import MahalanobisDetector
+from ..ood.embeddings import PolicyEmbedder
 from ..threads import loop_threads
 
 
@@ -57,9 +59,19 @@ class PolicyRunner:
         self.task, self.robot_type = task, robot_type
         self.use_amp = bool(getattr(cfg, "use_amp", False))
 
+        self.detector: MahalanobisDetector | None = None
+        self.ood_distance = float("nan")  # of the last observation the policy acted on
+
+    def attach_detector(self, detector: MahalanobisDetector) -> None:
+        """Score every observation the policy acts on (its own embedding, the paper's signal)."""
+        self._embedder = PolicyEmbedder(self.policy, self.pre)
+        self.detector = detector
+
     def act(self, obs_frame: dict[str, np.ndarray]) -> dict[str, float]:
         action = predict_action(obs_frame, self.policy, self.device, self.pre, self.post, self.use_amp,
                                 task=self.task, robot_type=self.robot_type)
+        if self.detector is not None:
+            self.ood_distance = self.detector.distance(self._embedder.embed_live())
         return make_robot_action(action, self.ds_features)
 
     def reset(self) -> None:

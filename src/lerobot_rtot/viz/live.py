@@ -25,7 +25,7 @@ class LiveView:
             rr.connect_grpc(f"rerun+http://{ip}:{port or 9876}/proxy")
         else:
             rr.spawn(memory_limit="10%")
-        self._last = None
+        self._last, self._alert = None, False
 
     def log_tick(self, info: dict[str, Any]) -> None:
         """The `on_tick` callback of the takeover loop."""
@@ -42,6 +42,13 @@ class LiveView:
         ood = info.get("ood_distance", math.nan)
         if math.isfinite(ood):
             rr.log("takeover/ood_distance", rr.Scalars(float(ood)))
+            if math.isfinite(threshold := info.get("ood_threshold", math.nan)):
+                rr.log("takeover/ood_threshold", rr.Scalars(float(threshold)))
+        alert = bool(info.get("ood_alert", False))
+        if alert and not self._alert:
+            rr.log("takeover/events", rr.TextLog(f"OOD alert at {info['t']:.1f} s: distance {ood:.1f}",
+                                                 level=rr.TextLogLevel.WARN))
+        self._alert = alert
         if info["controller"] != self._last:
             rr.log("takeover/events", rr.TextLog(f"{info['controller']} in control at {info['t']:.1f} s"))
             self._last = info["controller"]

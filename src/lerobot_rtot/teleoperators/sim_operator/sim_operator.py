@@ -28,6 +28,7 @@ class SimOperator(SimExpert):
         super().__init__(config)
         self.config = config
         self.reason: str | None = None
+        self.requested: str | None = None  # a takeover asked for from outside (the OOD alert)
         self.engaged = False
 
     def on_new_trial(self, world) -> None:
@@ -36,6 +37,7 @@ class SimOperator(SimExpert):
         self.best_at, self.against_since = 0.0, None
         self.prev_tcp = world.robot.tcp_pos()
         self.press_progress = self.recovered_at = self.pressed_at = None
+        self.requested = None
 
     def task_progress(self, world) -> float:
         return world.task.progress(world)
@@ -54,6 +56,9 @@ class SimOperator(SimExpert):
         self.against_since = (self.against_since if self.against_since is not None else t) if against else None
         if t - self.released_at < c.cooldown_s:
             return None
+        if self.requested is not None:
+            why, self.requested = self.requested, None
+            return why
         if p < self.best:
             return "setback"
         if t - self.best_at > c.patience_s:
@@ -95,3 +100,8 @@ class SimOperator(SimExpert):
 
     def get_trigger(self) -> bool:
         return self.engaged
+
+    def request_takeover(self, why: str) -> None:
+        """Somebody (the live OOD alert) asks the operator to step in: it does, after its reaction time."""
+        if not self.engaged:
+            self.requested = why
