@@ -13,6 +13,7 @@ from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
 from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.ood.failure_prediction import failure_prediction
 from lerobot_rtot.takeover.policy_runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
@@ -158,3 +159,20 @@ def test_live_distances_match_offline_ones(tiny_policy):
         runner.act(frame)
         live.append(runner.ood_distance)
     np.testing.assert_allclose(live, det.distance(x[:6]), rtol=2e-3)
+
+
+def test_failure_prediction_scores_auroc_tpr_and_lead_time():
+    rng = np.random.default_rng(4)
+    rows, failed = [], {}
+    for e in range(40):
+        bad = e % 4 == 0  # 10 failures: their distance climbs from t = 2 s, 1 s before they end
+        t = np.arange(0, 3.0, 0.1)
+        d = 2 + 0.3 * rng.normal(size=len(t)) + (np.clip(t - 2.0, 0, None) * 8 if bad else 0)
+        rows.append(pd.DataFrame({"episode_index": e, "t": t, "distance": d}))
+        failed[e] = bad
+    reports = {r.score: r for r in failure_prediction(pd.concat(rows), failed, window=3)}
+    w = reports["window_max"]
+    assert w.auroc == 1.0 and w.tpr_at_5fpr == 1.0 and w.caught == 1.0 and 0.5 < w.lead_time_s < 0.95
+    assert reports["cumulative"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
+    with pytest.raises(ValueError, match="both successes and failures"):
+        failure_prediction(pd.concat(rows), {e: False for e in failed})

@@ -1,0 +1,61 @@
+"""Does the distance predict failure? Per rollout episode, two scores of its distance trace, the paper's
+"max over a window" and "cumulative" readings, judged against known outcomes: AUROC, TPR at 5 % FPR, and
+how long before the failure (the episode's end, or a given failure time) the score first crosses a threshold
+set on successful episodes (5 % of them cross it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from sklearn.metrics import roc_auc_score, roc_curve
+
+
+@dataclass
+class PredictorReport:
+    score: str
+    auroc: float
+    tpr_at_5fpr: float
+    lead_time_s: float  # median over failures caught in time, from the first crossing to the failure
+    caught: float  # share of failures whose score crossed before the failure
+    n_success: int
+    n_failure: int
+
+
+def traces(d: np.ndarray, window: int) -> dict[str, np.ndarray]:
+    """Running scores over one episode: the running max of the mean over the last `window` frames, and the
+    cumulative distance."""
+    c = np.concatenate([[0.0], np.cumsum(d)])
+    i = np.arange(1, len(d) + 1)
+    lo = np.maximum(0, i - window)
+    return {"window_max": np.maximum.accumulate((c[i] - c[lo]) / (i - lo)), "cumulative": c[1:]}
+
+
+def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dict[int, float] | None = None,
+                       window: int = 10, fpr: float = 0.05) -> list[PredictorReport]:
+    """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
+    runs = {int(e): traces(g["distance"].to_numpy(), window)
+            for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
+    times = {int(e): g["t"].to_numpy() for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
+    eps = sorted(e for e in runs if e in failed)
+    y = np.array([failed[e] for e in eps], bool)
+    if y.all() or not y.any():
+        raise ValueError(f"need both successes and failures to judge a predictor, got {y.sum()} failures of {len(y)}")
+    out = []
+    for name in ("window_max", "cumulative"):
+        final = np.array([runs[e][name][-1] for e in eps])
+        auroc = float(roc_auc_score(y, final))
+        f, tp, _ = roc_curve(y, final)
+        tpr = float(tp[np.searchsorted(f, fpr, side="right") - 1])
+        threshold = float(np.quantile(final[~y], 1 - fpr))
+        leads = []
+        for e in (e for e, bad in zip(eps, y, strict=True) if bad):
+            over = np.flatnonzero(runs[e][name] > threshold)
+            end = (failure_t or {}).get(e, float(times[e][-1]))
+            if len(over) and times[e][over[0]] <= end:
+                leads.append(end - float(times[e][over[0]]))
+        out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else float("nan"),
+                                   len(leads) / int(y.sum()), int((~y).sum()), int(y.sum())))
+    return out
