@@ -72,8 +72,7 @@ class TakeoverRecorder:
     def operator_frame(self, frame: dict[str, np.ndarray], t: float, ood_distance: float = float("nan")) -> None:
         if not self.active:
             context = self.buffer.drain()
-            for f in context:
-                self.writer.add_frame(f)
+            self.writer.add_frames(context)
             self.active, self.context_frames, self.start_s = True, len(context), t
         self.writer.add_frame({**frame, **rtot_frame(self.n_actions, intervention=True, ood_distance=ood_distance),
                                "task": self.task})

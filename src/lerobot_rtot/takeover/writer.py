@@ -19,15 +19,17 @@ from pathlib import Path
 from typing import Any
 
 from ..episode_meta import append_episode_meta
+from ..threads import writer_cores
 
-# The control loop comes first: on a machine with few cores the writer (and the video encoders it starts,
-# which inherit this) works in the loop's idle time instead of stretching its inference ticks.
+# The control loop comes first: the writer (and the video encoders it starts, which inherit both) runs niced,
+# on the cores the loop's thread pools leave (threads.py), so it never preempts the loop.
 WRITER_NICENESS = 10
 
 
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
+    os.sched_setaffinity(0, writer_cores())
     parent = os.getppid()
     from lerobot.datasets import LeRobotDataset
 
@@ -56,7 +58,8 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
             continue  # after a failure nothing more is written; saved episodes stay as they are
         try:
             if kind == "add":
-                ds.add_frame(payload)
+                for frame in payload:
+                    ds.add_frame(frame)
             elif kind == "save":
                 ds.save_episode()
                 append_episode_meta(ds.root, **payload)
@@ -100,8 +103,13 @@ class DatasetWriter:
                                "are intact")
         self._jobs.put((kind, payload))
 
+    def add_frames(self, frames: list[dict]) -> None:
+        """Queue frames for the current episode, in one message (a context flush costs the tick one put)."""
+        if frames:
+            self._put("add", frames)
+
     def add_frame(self, frame: dict) -> None:
-        self._put("add", frame)
+        self.add_frames([frame])
 
     def save_episode(self, **meta: Any) -> None:
         """Save the buffered episode and then append `meta` (with its `episode_index`) beside it."""
