@@ -1,15 +1,21 @@
 """Scripted demonstrations through the LeRobot robot and teleop into a dataset, and their replay."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
 
+from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.ood import MahalanobisDetector
+from lerobot_rtot.ood.embeddings import PolicyEmbedder
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION
 from lerobot_rtot.scripts.demo import DemoConfig, run_demo, run_demo_round
-from lerobot_rtot.sim.demos import record_expert_demos, replay_demos
+from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
+from lerobot_rtot.training.presets import train_policy
 
 
 @pytest.fixture(scope="module")
@@ -79,3 +85,26 @@ def test_expert_teleop_needs_its_robot_connected():
     teleop.connect()
     with pytest.raises(RuntimeError, match=r"--teleop\.robot_id"):
         teleop.get_action()
+
+
+def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_demos, tmp_path):
+    cfg, root, _ = pen_demos
+    ckpt = train_policy(DatasetRef("local/t_pen", root), tmp_path / "train", "tiny", tool="lerobot-train")
+    x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/t_pen", root)
+    detector = MahalanobisDetector.fit(x, "oas")
+    eval_cfg = replace(cfg, id="t_eval", trial_split="paper", first_trial=0)
+    recorded = record_policy_rollouts(ckpt, eval_cfg, "local/t_eval", tmp_path / "eval", episodes=2,
+                                      detector=detector)
+    ds = LeRobotDataset("local/t_eval", root=tmp_path / "eval")
+    meta = read_episode_meta(tmp_path / "eval")
+    assert ds.num_episodes == 2 and ds.num_frames == sum(r.frames for r in recorded)
+    assert [meta[i]["trial"]["seed"] for i in range(2)] == [r.config["seed"] for r in recorded]
+    assert [m["source"] for m in meta.values()] == ["policy_rollout"] * 2 and meta[0]["policy"] == str(ckpt)
+    assert [m["score"] for m in meta.values()] == [r.score for r in recorded]
+    cols = ds.hf_dataset.with_format("numpy")
+    n = ds.num_frames
+    assert not np.asarray(cols[INTERVENTION]).any()
+    np.testing.assert_array_equal(np.asarray(cols[POLICY_ACTION]).reshape(n, -1),
+                                  np.asarray(cols["action"]).reshape(n, -1))
+    ood = np.asarray(cols[OOD_DISTANCE]).reshape(-1)
+    assert np.isfinite(ood).all() and (ood > 0).all()

@@ -303,3 +303,51 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
     # over 3.5 from tick 4 on: an alert; the takeover answers it; the policy, back at tick 9 and still over,
     # alerts again
     assert alert.count == 2 and ["4.0" in requests[0], "9.0" in requests[1]] == [True, True]
+
+
+KILLED_RECORDER = """
+import sys
+from pathlib import Path
+import numpy as np
+from lerobot_rtot.takeover.writer import DatasetWriter
+
+feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
+         "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
+         "observation.images.cam": {"dtype": "image", "shape": (160, 160, 3), "names": ["height", "width", "channels"]}}
+writer = DatasetWriter(dict(repo_id="local/killed", fps=10, features=feats, root=Path(sys.argv[1]), robot_type="mock",
+                            use_videos=False))
+rng = np.random.default_rng(0)
+frame = lambda: {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
+                 "observation.images.cam": rng.integers(0, 255, (160, 160, 3), dtype=np.uint8)}
+for e in range(2):
+    writer.add_frames([frame() for _ in range(4)])
+    writer.save_episode(episode_index=e)
+print("saved", flush=True)
+while True:  # faster than the writer can take them: the pipe fills, a message is always half written
+    writer.add_frame(frame())
+"""
+
+
+def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", KILLED_RECORDER, str(tmp_path / "ds")], stdout=subprocess.PIPE,
+                            text=True)
+    assert proc.stdout.readline().strip() == "saved"
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 60
+    while True:  # the writer's watchdog finalizes once it sees its recorder gone
+        try:
+            ds = LeRobotDataset("local/killed", root=tmp_path / "ds")
+            if ds.num_episodes == 2:
+                break
+        except Exception:
+            pass
+        assert time.monotonic() < deadline, "the dataset was not finalized after the recorder was killed"
+        time.sleep(0.5)
+    assert ds.num_frames == 8 and ds[7]["observation.images.cam"].shape == (3, 160, 160)

@@ -6,7 +6,7 @@ video) contends for the GIL and, on a 2-core machine, stretched the tick that sa
 in its own process the press that flushes the context buffer and the release that saves the episode cost
 the control tick a queue put. The writer ignores Ctrl-C (the terminal sends it to the whole process group):
 the recording session decides what an interrupt means and then closes the writer, which finalizes; if the
-recording process dies outright, the writer finalizes what it has and exits.
+recording process dies outright (even mid-message), the writer's watchdog finalizes what was saved and exits.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import multiprocessing as mp
 import os
 import queue
 import signal
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +28,32 @@ from ..threads import writer_cores
 WRITER_NICENESS = 10
 
 
+class _Owner:
+    """The dataset and the one lock under which it is touched: by the job loop, or, if the recorder dies,
+    by the watchdog, which then finalizes and ends the process. (A recorder killed while its queue was
+    writing a frame leaves half a message in the pipe: the job loop would wait on it forever.)"""
+
+    def __init__(self, ds) -> None:
+        self.ds, self.lock, self.finalized = ds, threading.Lock(), False
+
+    def finalize(self) -> str | None:
+        with self.lock:
+            if self.finalized:
+                return None
+            self.finalized = True
+            try:
+                self.ds.finalize()
+            except BaseException as e:
+                return f"finalizing failed: {e!r}"
+            return None
+
+    def watch(self, parent: int) -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        self.finalize()  # the recorder died: keep what was saved, finalized
+        os._exit(0)
+
+
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
@@ -34,40 +62,33 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
     from lerobot.datasets import LeRobotDataset
 
     try:
-        ds = LeRobotDataset.create(**create_kwargs)
+        owner = _Owner(LeRobotDataset.create(**create_kwargs))
     except BaseException as e:
         results.put(("error", f"creating the dataset failed: {e!r}"))
         return
-    results.put(("ready", ds.num_episodes))
+    threading.Thread(target=owner.watch, args=(parent,), daemon=True, name="parent-watch").start()
+    results.put(("ready", owner.ds.num_episodes))
     error = None
     while True:
-        try:
-            kind, payload = jobs.get(timeout=1.0)
-        except queue.Empty:
-            if os.getppid() == parent:
-                continue
-            kind, payload = "close", None  # the recorder died: keep what was saved, finalized
+        kind, payload = jobs.get()
         if kind == "close":
-            try:
-                ds.finalize()
-            except BaseException as e:
-                error = error or f"finalizing failed: {e!r}"
-            results.put(("closed", error))
+            results.put(("closed", owner.finalize() or error))
             return
         if error is not None:
             continue  # after a failure nothing more is written; saved episodes stay as they are
-        try:
-            if kind == "add":
-                for frame in payload:
-                    ds.add_frame(frame)
-            elif kind == "save":
-                ds.save_episode()
-                append_episode_meta(ds.root, **payload)
-            elif kind == "clear":
-                ds.clear_episode_buffer()
-        except BaseException as e:
-            error = f"{kind} failed: {e!r}"
-            results.put(("error", error))
+        with owner.lock:
+            try:
+                if kind == "add":
+                    for frame in payload:
+                        owner.ds.add_frame(frame)
+                elif kind == "save":
+                    owner.ds.save_episode()
+                    append_episode_meta(owner.ds.root, **payload)
+                elif kind == "clear":
+                    owner.ds.clear_episode_buffer()
+            except BaseException as e:
+                error = f"{kind} failed: {e!r}"
+                results.put(("error", error))
 
 
 class DatasetWriter:
