@@ -76,11 +76,12 @@ def score_rollouts(models: list[ModelSpec], detectors: list[MahalanobisDetector]
 
 def plot_violins(df: pd.DataFrame, path: Path) -> Path:
     models = list(dict.fromkeys(df["model"]))
-    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(models), 4))
-    ax.violinplot([df.loc[df["model"] == m, "distance"].to_numpy() for m in models], showmedians=True)
+    fig, ax = plt.subplots(figsize=(max(4.5, 1.6 + 1.4 * len(models)), 4))
+    # log10: one policy's rollouts can sit orders of magnitude further out than another's
+    ax.violinplot([np.log10(df.loc[df["model"] == m, "distance"].to_numpy()) for m in models], showmedians=True)
     ax.set_xticks(range(1, len(models) + 1), models)
-    ax.set_ylabel("Mahalanobis distance")
-    ax.set_title("rollout observations under each policy's detector")
+    ax.set_ylabel("log10 Mahalanobis distance")
+    ax.set_title("rollout frames under each policy's detector", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
