@@ -30,7 +30,8 @@ def subset(src: DatasetRef, dst: DatasetRef, first: int | None = None, episodes:
         if len(keep) == total:
             shutil.copytree(src.path, tmp)
         else:
-            delete_episodes(ds, [e for e in range(total) if e not in set(keep)], output_dir=tmp, repo_id=dst.repo_id)
+            kept = set(keep)
+            delete_episodes(ds, [e for e in range(total) if e not in kept], output_dir=tmp, repo_id=dst.repo_id)
             restore_nans(tmp)
         meta = read_episode_meta(src.path)
         write_episode_meta(tmp, [{**meta[old], "episode_index": new} for new, old in enumerate(keep) if old in meta])

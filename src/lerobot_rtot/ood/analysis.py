@@ -43,9 +43,9 @@ class RolloutSpec:
     name: str = ""  # default: the repo_id
 
 
-def fit_detector(spec: ModelSpec, estimator: str, held_out: float = 0.1, alpha: float = 0.05,
-                 ridge: float = 0.0, batch_size: int = 64) -> MahalanobisDetector:
-    x, episodes = PolicyEmbedder.load(spec.policy).embed_dataset(spec.repo_id, spec.root, batch_size)
+def fit_detector(spec: ModelSpec, embedder: PolicyEmbedder, estimator: str, held_out: float = 0.1,
+                 alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> MahalanobisDetector:
+    x, episodes = embedder.embed_dataset(spec.repo_id, spec.root, batch_size)
     ids = np.unique(episodes)
     n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
     held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
@@ -58,18 +58,19 @@ def fit_detector(spec: ModelSpec, estimator: str, held_out: float = 0.1, alpha: 
     return det
 
 
-def score_rollouts(models: list[ModelSpec], detectors: list[MahalanobisDetector], rollouts: list[RolloutSpec],
-                   batch_size: int = 64) -> pd.DataFrame:
+def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder], detectors: list[MahalanobisDetector],
+                   rollouts: list[RolloutSpec], batch_size: int = 64) -> pd.DataFrame:
+    frames = {}  # per rollout set, read once: which frame of which episode, at what time
+    for r in rollouts:
+        cols = LeRobotDataset(r.repo_id, root=r.root).hf_dataset.select_columns(["frame_index", "timestamp"])
+        cols = cols.with_format("numpy")
+        frames[r.repo_id, r.root] = {"frame_index": np.asarray(cols["frame_index"]), "t": np.asarray(cols["timestamp"])}
     rows = []
-    for spec, det in zip(models, detectors, strict=True):
-        embedder = PolicyEmbedder.load(spec.policy)
+    for spec, embedder, det in zip(models, embedders, detectors, strict=True):
         for r in rollouts:
             x, episodes = embedder.embed_dataset(r.repo_id, r.root, batch_size)
-            ds = LeRobotDataset(r.repo_id, root=r.root)
-            cols = ds.hf_dataset.select_columns(["frame_index", "timestamp"]).with_format("numpy")
             rows.append(pd.DataFrame({"model": spec.name, "rollout": r.name or r.repo_id, "episode_index": episodes,
-                                      "frame_index": np.asarray(cols["frame_index"]),
-                                      "t": np.asarray(cols["timestamp"]), "distance": det.distance(x),
+                                      **frames[r.repo_id, r.root], "distance": det.distance(x),
                                       "threshold": det.threshold}))
     return pd.concat(rows, ignore_index=True)
 
@@ -139,12 +140,13 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
 def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Path, estimator: str = "mcd",
                    alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> pd.DataFrame:
     out.mkdir(parents=True, exist_ok=True)
+    embedders = [PolicyEmbedder.load(spec.policy) for spec in models]  # each policy loaded once
     detectors = []
-    for spec in models:
-        det = fit_detector(spec, estimator, alpha=alpha, ridge=ridge, batch_size=batch_size)
+    for spec, embedder in zip(models, embedders, strict=True):
+        det = fit_detector(spec, embedder, estimator, alpha=alpha, ridge=ridge, batch_size=batch_size)
         det.save(out / "detectors" / spec.name)
         detectors.append(det)
-    df = score_rollouts(models, detectors, rollouts, batch_size)
+    df = score_rollouts(models, embedders, detectors, rollouts, batch_size)
     df.to_parquet(out / "distances.parquet")
     plot_violins(df, out / "violins.png")
     for r in rollouts:

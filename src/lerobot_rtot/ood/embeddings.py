@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
-from lerobot.datasets import LeRobotDataset
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.utils.constants import OBS_IMAGES
 from tqdm import tqdm
@@ -54,7 +54,7 @@ class PolicyEmbedder:
 
     def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
         """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""
-        meta = LeRobotDataset(repo_id, root=root).meta
+        meta = LeRobotDatasetMetadata(repo_id, root=root)
         deltas = [i / meta.fps for i in self.config.observation_delta_indices]
         return LeRobotDataset(repo_id, root=root, episodes=episodes,
                               delta_timestamps={k: deltas for k in self.config.input_features})

@@ -36,9 +36,9 @@ def traces(d: np.ndarray, window: int) -> dict[str, np.ndarray]:
 def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dict[int, float] | None = None,
                        window: int = 10, fpr: float = 0.05) -> list[PredictorReport]:
     """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
-    runs = {int(e): traces(g["distance"].to_numpy(), window)
-            for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
-    times = {int(e): g["t"].to_numpy() for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
+    groups = {int(e): g for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
+    runs = {e: traces(g["distance"].to_numpy(), window) for e, g in groups.items()}
+    times = {e: g["t"].to_numpy() for e, g in groups.items()}
     eps = sorted(e for e in runs if e in failed)
     y = np.array([failed[e] for e in eps], bool)
     if y.all() or not y.any():

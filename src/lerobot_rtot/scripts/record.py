@@ -39,6 +39,16 @@ from ..viz.live import LiveView
 logger = logging.getLogger(__name__)
 
 
+def policy_from_cli() -> PreTrainedConfig | None:
+    """The checkpoint's config from `--policy.path` (with any `--policy.x=y` overrides), as LeRobot's CLIs load it."""
+    path = parser.get_path_arg("policy")
+    if not path:
+        return None
+    policy = PreTrainedConfig.from_pretrained(path, cli_overrides=parser.get_cli_overrides("policy") or [])
+    policy.pretrained_path = path
+    return policy
+
+
 @dataclass
 class RtotRecordConfig:
     robot: RobotConfig
@@ -61,11 +71,7 @@ class RtotRecordConfig:
     display_save: Path | None = None  # write the live view to this .rrd file instead
 
     def __post_init__(self) -> None:
-        policy_path = parser.get_path_arg("policy")
-        if policy_path:
-            self.policy = PreTrainedConfig.from_pretrained(policy_path,
-                                                           cli_overrides=parser.get_cli_overrides("policy") or [])
-            self.policy.pretrained_path = policy_path
+        self.policy = policy_from_cli() or self.policy
         if self.takeover and self.policy is None:
             raise ValueError("--takeover=true needs the policy that drives: pass --policy.path=<checkpoint>/"
                              "pretrained_model (or drop --takeover to record initial demonstrations)")

@@ -17,6 +17,7 @@ from lerobot.utils.utils import init_logging
 from ..ood.detector import MahalanobisDetector
 from ..robots.rtot_sim import RtotSimConfig
 from ..sim.demos import RecordedEpisode, record_policy_rollouts
+from .record import policy_from_cli
 
 logger = logging.getLogger(__name__)
 
@@ -34,10 +35,7 @@ class SimEvalConfig:
     ood_detector: Path | None = None
 
     def __post_init__(self) -> None:
-        path = parser.get_path_arg("policy")
-        if path:
-            self.policy = PreTrainedConfig.from_pretrained(path)
-            self.policy.pretrained_path = path
+        self.policy = policy_from_cli() or self.policy
         if self.policy is None:
             raise ValueError("pass --policy.path=<checkpoint>/pretrained_model")
 

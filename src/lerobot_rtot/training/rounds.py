@@ -16,7 +16,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from lerobot.datasets import LeRobotDatasetMetadata
+
 from ..datasets import DatasetRef, merge
+from ..scripts.record import rtot_record
 from .presets import train_policy
 
 logger = logging.getLogger(__name__)
@@ -53,8 +56,6 @@ class Round:
 
 def run_round(cfg) -> dict[str, Any]:
     """`cfg` is a `RoundConfig` (scripts/round.py); returns the lineage."""
-    from ..scripts.record import rtot_record  # the recorder pulls in hardware and viewers: only when used
-
     out = Path(cfg.output_dir)
     base = DatasetRef(cfg.base_repo_id, Path(cfg.base_root) if cfg.base_root else None)
     inputs = {"round": cfg.round_name, "policy": str(cfg.policy.pretrained_path), "dataset": base.repo_id,
@@ -78,7 +79,7 @@ def run_round(cfg) -> dict[str, Any]:
         t0 = time.perf_counter()
         merge([base, takeovers], merged, overwrite=True)
         rnd.finish("merge", t0, repo_id=merged.repo_id, root=merged.path,
-                   episodes=merged.load().meta.total_episodes)
+                   episodes=LeRobotDatasetMetadata(merged.repo_id, root=merged.path).total_episodes)
     if not rnd.done("train"):
         t0 = time.perf_counter()
         logger.info("round %s: training π_IT^%s", cfg.round_name, cfg.round_name)
