@@ -90,7 +90,14 @@ def _fit_subset(x: np.ndarray, idx: np.ndarray, ridge: float) -> tuple[np.ndarra
     cov = centered.T @ centered / len(idx)
     if ridge:
         cov[np.diag_indices_from(cov)] += ridge
-    chol = linalg.cholesky(cov, lower=True, check_finite=False)
+    try:
+        chol = linalg.cholesky(cov, lower=True, check_finite=False)
+    except linalg.LinAlgError:
+        if cov.dtype == np.float64:
+            raise
+        # float32 rounding (~eps × the largest variance) can exceed a small ridge on heavy-tailed,
+        # rank-deficient data: this subset in float64
+        return _fit_subset(x[idx].astype(np.float64), np.arange(len(idx)), ridge)
     return location, cov, chol, 2.0 * float(np.log(np.diag(chol)).sum())
 
 
