@@ -123,7 +123,8 @@ def test_algorithm1_cli_writes_distances_and_figures(tiny_policy, tmp_path):
 rollouts:
   - {{repo_id: {data.repo_id}, root: {data.path}, name: seen}}
   - {{repo_id: {shifted.repo_id}, root: {shifted.path}, name: shifted}}
-estimator: oas
+estimators: [oas, empirical]
+ridge: 0.001
 alpha: 0.2
 output_dir: {tmp_path / 'out'}
 """)
@@ -131,11 +132,12 @@ output_dir: {tmp_path / 'out'}
     subprocess.run([str(Path(sys.executable).parent / "rtot-ood"), f"--config_path={cfg}"], env=env, check=True,
                    capture_output=True)
     df = pd.read_parquet(tmp_path / "out" / "distances.parquet")
-    assert len(df) == 2 * (21 + 10) and set(df["model"]) == {"pi_a", "pi_b"}
-    med = df[df["model"] == "pi_a"].groupby("rollout")["distance"].median()
+    assert len(df) == 2 * 2 * (21 + 10) and set(df["model"]) == {"pi_a", "pi_b"}
+    assert set(df["estimator"]) == {"oas", "empirical"}
+    med = df[(df["model"] == "pi_a") & (df["estimator"] == "oas")].groupby("rollout")["distance"].median()
     assert med["shifted"] > 3 * med["seen"]
     assert np.isfinite(df["threshold"]).all()  # calibrated on the held-out last episode
-    det = MahalanobisDetector.load(tmp_path / "out" / "detectors" / "pi_a")
+    det = MahalanobisDetector.load(tmp_path / "out" / "detectors" / "oas" / "pi_a")
     assert det.estimator == "oas" and det.info["dataset"] == data.repo_id
     pngs = sorted(p.name for p in (tmp_path / "out").glob("*.png"))
     assert pngs == ["trial_seen_000.png", "trial_seen_001.png", "trial_shifted_000.png", "violins.png"]

@@ -4,7 +4,7 @@ models:
 rollouts:
   - {repo_id: local/eval_pi_I, root: outputs/ood_demo/eval_pi_I, name: pi_I}
   - {repo_id: local/eval_pi_IT_a, root: outputs/ood_demo/eval_pi_IT_a, name: pi_IT_a}
-estimator: mcd
+estimators: [mcd]
 alpha: 0.2
 ridge: 0.001
 output_dir: outputs/ood_demo/mcd

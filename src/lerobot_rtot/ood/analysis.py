@@ -41,37 +41,52 @@ class RolloutSpec:
     repo_id: str
     root: str | None = None
     name: str = ""  # default: the repo_id
+    policy: str = ""  # the model (ModelSpec.name) that drove these rollouts, if it is one of the models
+
+    @property
+    def label(self) -> str:
+        return self.name or self.repo_id
 
 
-def fit_detector(spec: ModelSpec, embedder: PolicyEmbedder, estimator: str, held_out: float = 0.1,
-                 alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> MahalanobisDetector:
+def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[str], held_out: float = 0.1,
+                  alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> dict[str, MahalanobisDetector]:
+    """One detector per estimator on the same embeddings of the model's training data (embedded once)."""
     x, episodes = embedder.embed_dataset(spec.repo_id, spec.root, batch_size)
     ids = np.unique(episodes)
     n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
     held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
-    det = MahalanobisDetector.fit(x[~held], estimator, ridge, policy=spec.policy, dataset=spec.repo_id,
-                                  model=spec.name)
-    if held.any():
-        det.calibrate(x[held], alpha)
-    logger.info("%s: %s on %d × %d embeddings, threshold %.2f", spec.name, estimator, *x[~held].shape,
-                det.threshold)
-    return det
+    out = {}
+    for estimator in estimators:
+        det = MahalanobisDetector.fit(x[~held], estimator, ridge, policy=spec.policy, dataset=spec.repo_id,
+                                      model=spec.name)
+        if held.any():
+            det.calibrate(x[held], alpha)
+        logger.info("%s: %s on %d × %d embeddings, threshold %.2f", spec.name, estimator, *x[~held].shape,
+                    det.threshold)
+        out[estimator] = det
+    return out
 
 
-def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder], detectors: list[MahalanobisDetector],
-                   rollouts: list[RolloutSpec], batch_size: int = 64) -> pd.DataFrame:
+def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
+                   detectors: list[dict[str, MahalanobisDetector]], rollouts: list[RolloutSpec],
+                   batch_size: int = 64, own_only: bool = False) -> pd.DataFrame:
+    """Distances of every rollout frame under every model and estimator (`own_only`: each rollout set only
+    under the model that drove it)."""
     frames = {}  # per rollout set, read once: which frame of which episode, at what time
     for r in rollouts:
         cols = LeRobotDataset(r.repo_id, root=r.root).hf_dataset.select_columns(["frame_index", "timestamp"])
         cols = cols.with_format("numpy")
         frames[r.repo_id, r.root] = {"frame_index": np.asarray(cols["frame_index"]), "t": np.asarray(cols["timestamp"])}
     rows = []
-    for spec, embedder, det in zip(models, embedders, detectors, strict=True):
+    for spec, embedder, dets in zip(models, embedders, detectors, strict=True):
         for r in rollouts:
+            if own_only and r.policy != spec.name:
+                continue
             x, episodes = embedder.embed_dataset(r.repo_id, r.root, batch_size)
-            rows.append(pd.DataFrame({"model": spec.name, "rollout": r.name or r.repo_id, "episode_index": episodes,
-                                      **frames[r.repo_id, r.root], "distance": det.distance(x),
-                                      "threshold": det.threshold}))
+            for estimator, det in dets.items():
+                rows.append(pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label,
+                                          "episode_index": episodes, **frames[r.repo_id, r.root],
+                                          "distance": det.distance(x), "threshold": det.threshold}))
     return pd.concat(rows, ignore_index=True)
 
 
@@ -105,7 +120,7 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
     """Per episode of `rollout`: distance over time under every model, and the frames at the first model's peaks."""
     ds = LeRobotDataset(rollout.repo_id, root=rollout.root)
     camera = camera or ds.meta.camera_keys[0]
-    sub = df[df["rollout"] == (rollout.name or rollout.repo_id)]
+    sub = df[df["rollout"] == rollout.label]
     paths = []
     for e in sorted(sub["episode_index"].unique())[:max_episodes]:
         ep = sub[sub["episode_index"] == e]
@@ -129,26 +144,35 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
         ax.set_xlabel("t [s]")
         ax.set_ylabel("distance")
         ax.legend(fontsize=8)
-        ax.set_title(f"{rollout.name or rollout.repo_id}, episode {e}")
-        path = out / f"trial_{(rollout.name or rollout.repo_id).replace('/', '_')}_{int(e):03d}.png"
+        ax.set_title(f"{rollout.label}, episode {e}")
+        path = out / f"trial_{rollout.label.replace('/', '_')}_{int(e):03d}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
     return paths
 
 
-def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Path, estimator: str = "mcd",
-                   alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64) -> pd.DataFrame:
+def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Path,
+                   estimators: list[str] = ("mcd",), alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64,
+                   own_rollouts: list[RolloutSpec] = (), trial_plots: int = 6) -> pd.DataFrame:
+    """Every frame of `rollouts` under every model (and of `own_rollouts` under the model that drove them) for
+    every estimator, to `distances.parquet`; the figures use the first estimator and `rollouts`. Detectors
+    are saved under `detectors/<estimator>/<model>`."""
     out.mkdir(parents=True, exist_ok=True)
     embedders = [PolicyEmbedder.load(spec.policy) for spec in models]  # each policy loaded once
     detectors = []
     for spec, embedder in zip(models, embedders, strict=True):
-        det = fit_detector(spec, embedder, estimator, alpha=alpha, ridge=ridge, batch_size=batch_size)
-        det.save(out / "detectors" / spec.name)
-        detectors.append(det)
+        dets = fit_detectors(spec, embedder, list(estimators), alpha=alpha, ridge=ridge, batch_size=batch_size)
+        for estimator, det in dets.items():
+            det.save(out / "detectors" / estimator / spec.name)
+        detectors.append(dets)
     df = score_rollouts(models, embedders, detectors, rollouts, batch_size)
+    if own_rollouts:
+        df = pd.concat([df, score_rollouts(models, embedders, detectors, list(own_rollouts), batch_size, True)],
+                       ignore_index=True)
     df.to_parquet(out / "distances.parquet")
-    plot_violins(df, out / "violins.png")
+    shown = df[(df["estimator"] == estimators[0]) & df["rollout"].isin([r.label for r in rollouts])]
+    plot_violins(shown, out / "violins.png")
     for r in rollouts:
-        plot_trials(df, r, out)
+        plot_trials(shown, r, out, max_episodes=trial_plots)
     return df

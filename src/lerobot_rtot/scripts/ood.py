@@ -2,7 +2,7 @@
 data), distances of every rollout frame under every policy, violin and per-trial PNGs.
 
     rtot-ood --config_path=ood.yaml      # models: [{name, policy, repo_id, root}], rollouts: [{repo_id, root}]
-    rtot-ood --config_path=ood.yaml --estimator=oas --output_dir=outputs/ood
+    rtot-ood --config_path=ood.yaml --estimators='[mcd, oas]' --output_dir=outputs/ood   # figures: the first
 """
 
 import logging
@@ -22,7 +22,7 @@ logger = logging.getLogger(__name__)
 class OodConfig:
     models: list[ModelSpec] = field(default_factory=list)
     rollouts: list[RolloutSpec] = field(default_factory=list)
-    estimator: str = "mcd"  # mcd | sklearn_mcd | empirical | oas | ledoit_wolf
+    estimators: list[str] = field(default_factory=lambda: ["mcd"])  # mcd | sklearn_mcd | empirical | oas | ledoit_wolf
     alpha: float = 0.05  # the calibrated threshold's false-alarm rate on in-distribution frames
     ridge: float = 0.0
     batch_size: int = 64
@@ -32,15 +32,16 @@ class OodConfig:
         if not self.models or not self.rollouts:
             raise ValueError("give at least one model ({name, policy, repo_id, root}) and one rollout dataset "
                              "({repo_id, root}), e.g. in a YAML passed as --config_path")
-        if self.estimator not in ESTIMATORS:
-            raise ValueError(f"--estimator={self.estimator!r}: choose one of {sorted(ESTIMATORS)}")
+        if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
+            raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
 
 
 @parser.wrap()
 def rtot_ood(cfg: OodConfig) -> None:
-    df = run_algorithm1(cfg.models, cfg.rollouts, cfg.output_dir, cfg.estimator, cfg.alpha, cfg.ridge, cfg.batch_size)
-    summary = df.groupby(["model", "rollout"])["distance"].describe()[["count", "mean", "50%", "max"]]
-    logger.info("distances (%s) in %s:\n%s", cfg.estimator, cfg.output_dir / "distances.parquet", summary)
+    df = run_algorithm1(cfg.models, cfg.rollouts, cfg.output_dir, cfg.estimators, cfg.alpha, cfg.ridge,
+                        cfg.batch_size)
+    summary = df.groupby(["estimator", "model", "rollout"])["distance"].describe()[["count", "mean", "50%", "max"]]
+    logger.info("distances in %s:\n%s", cfg.output_dir / "distances.parquet", summary)
 
 
 def main() -> None:
