@@ -1,5 +1,7 @@
 """Takeover loop with a mock robot, teleop and policy: exact frame accounting and safe failure."""
 
+import shutil
+import wave
 from functools import cached_property
 
 import numpy as np
@@ -10,6 +12,7 @@ from lerobot.robots.robot import Robot
 
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, robot_dataset_features
+from lerobot_rtot.takeover.alert_sound import AlertSound
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
 from lerobot_rtot.takeover.loop import TeleopLost, run_loop
 from lerobot_rtot.takeover.ood_alert import OodAlert
@@ -303,6 +306,27 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
     # over 3.5 from tick 4 on: an alert; the takeover answers it; the policy, back at tick 9 and still over,
     # alerts again
     assert alert.count == 2 and ["4.0" in requests[0], "9.0" in requests[1]] == [True, True]
+
+
+def test_ood_alert_plays_a_chime_through_the_audio_player_without_blocking(tmp_path, monkeypatch):
+    """The speaker is the hardware not here: an `aplay` on PATH stands for it and records what it was given."""
+    played = tmp_path / "played"
+    player = tmp_path / "bin" / "aplay"
+    player.parent.mkdir()
+    player.write_text(f'#!/bin/sh\n{shutil.which("sleep")} 0.5\necho "$@" > {played}\n')
+    player.chmod(0o755)
+    monkeypatch.setenv("PATH", str(player.parent))
+    alert = OodAlert(threshold=1.0, sound=AlertSound("tone"))
+    assert alert.update(2.0, 0.1) and alert.sound.playing.is_alive()  # the tick does not wait for the audio
+    alert.sound.playing.join(5)
+    args = played.read_text().split()
+    assert args[0] == "-q"
+    with wave.open(args[1]) as w:
+        assert (w.getnchannels(), w.getframerate()) == (1, 22_050) and w.getnframes() > 2_000
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    assert AlertSound("tone").mode == "bell"  # no player: the terminal bell, said once
+    with pytest.raises(ValueError, match="choose one of"):
+        AlertSound("siren")
 
 
 KILLED_RECORDER = """

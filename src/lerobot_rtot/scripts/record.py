@@ -26,6 +26,7 @@ from lerobot.utils.utils import init_logging
 
 from ..ood.detector import MahalanobisDetector
 from ..schema import robot_dataset_features
+from ..takeover.alert_sound import AlertSound
 from ..takeover.loop import run_loop
 from ..takeover.ood_alert import OodAlert
 from ..takeover.policy_runner import PolicyRunner
@@ -65,6 +66,7 @@ class RtotRecordConfig:
     device: str = "cpu"
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
     ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
+    ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
     display_data: bool = False  # live view in rerun
     display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
     display_port: int | None = None
@@ -135,7 +137,8 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
         if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
             raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
                              "simulated operator can); a person gets the alert")
-        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None)
+        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
+                         AlertSound(cfg.ood_sound))
 
     def enough() -> bool:
         return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.saved)

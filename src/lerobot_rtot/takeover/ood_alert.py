@@ -1,23 +1,25 @@
 """An alarm on the live OOD distance, beyond the paper: when the policy's observation leaves what it was
-trained on (distance over the detector's calibrated threshold), tell the operator at once — a warning with a
-terminal bell, a marker in the rerun view — and, if asked, request a takeover from a teleop that can take
+trained on (distance over the detector's calibrated threshold), tell the operator at once — a warning, a sound
+(`alert_sound.py`), a marker in the rerun view — and, if asked, request a takeover from a teleop that can take
 one by itself (the simulated operator)."""
 
 from __future__ import annotations
 
 import logging
 import math
-import sys
 from collections.abc import Callable
+
+from .alert_sound import AlertSound
 
 logger = logging.getLogger(__name__)
 
 
 class OodAlert:
-    def __init__(self, threshold: float, request_takeover: Callable[[str], None] | None = None) -> None:
+    def __init__(self, threshold: float, request_takeover: Callable[[str], None] | None = None,
+                 sound: AlertSound | None = None) -> None:
         if not math.isfinite(threshold):
             logger.warning("the OOD detector has no finite threshold (calibrate it on more held-out frames): no alerts")
-        self.threshold, self.request_takeover = threshold, request_takeover
+        self.threshold, self.request_takeover, self.sound = threshold, request_takeover, sound or AlertSound()
         self.active, self.count = False, 0
 
     def update(self, distance: float, t: float) -> bool:
@@ -27,8 +29,7 @@ class OodAlert:
             self.count += 1
             logger.warning("OOD: distance %.1f over %.1f at %.1f s — the policy is off its training data",
                            distance, self.threshold, t)
-            if sys.stderr.isatty():
-                sys.stderr.write("\a")
+            self.sound.play()
             if self.request_takeover is not None:
                 self.request_takeover(f"ood distance {distance:.1f}")
         self.active = over
