@@ -9,7 +9,7 @@ setup:
 	@scripts/bootstrap.sh
 
 demo: setup
-	$(VENV)/bin/rtot-sim-demo --config_path=configs/demo.yaml
+	$(VENV)/bin/rtot-experiment --config_path=configs/experiment/smoke.yaml
 
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks examples

@@ -16,7 +16,7 @@ from lerobot_rtot.ood import MahalanobisDetector
 from lerobot_rtot.ood.embeddings import PolicyEmbedder
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION
-from lerobot_rtot.scripts.demo import DemoConfig, run_demo, run_demo_round
+from lerobot_rtot.scripts.demo import DemoConfig, run_demo
 from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
 from lerobot_rtot.training.presets import train_policy
@@ -50,26 +50,12 @@ def test_replay_repeats_the_recorded_episodes(pen_demos):
 
 
 def test_demo_job_records_and_replays_every_task(tmp_path):
-    lines = run_demo(DemoConfig(episodes=1, image_size=64, output_dir=tmp_path, takeovers=0))
+    lines = run_demo(DemoConfig(episodes=1, image_size=64, output_dir=tmp_path))
     assert len(lines) == 4  # header + one row per task
     for task in ("pen_in_box", "trousers_fold", "rice_scoop"):
         assert (tmp_path / f"{task}_floating_replay.png").stat().st_size > 0
         row = next(line.split() for line in lines if line.startswith(task))
         assert row[3] == row[4], f"{task}: replayed score differs from the recorded one"
-
-
-def test_demo_job_ends_with_a_takeover_round(tmp_path):
-    cfg = DemoConfig(tasks=["pen_in_box"], episodes=2, image_size=64, output_dir=tmp_path, train_steps=2,
-                     takeovers=1, takeover_rollouts=3)
-    run_demo(cfg)
-    summary = run_demo_round(cfg)  # a 2-step policy needs help: the operator takes over
-    root = tmp_path / "rounds" / "pen_in_box_a"
-    ds = LeRobotDataset("local/rtot_demo_pen_in_box_it_a", root=root / "dataset")
-    assert ds.num_episodes == 3 and [m["source"] for m in read_episode_meta(root / "dataset").values()] == [
-        "scripted_expert", "scripted_expert", "takeover"]
-    all_row = next(line.split() for line in summary.splitlines() if line.startswith("all "))
-    assert all_row[1:2] == ["3"] and all_row[4] == "1"  # episodes, takeovers
-    assert (root / "train" / "checkpoints" / "last" / "pretrained_model" / "rtot_lineage.json").exists()
 
 
 def test_robot_rejects_actions_without_its_keys():

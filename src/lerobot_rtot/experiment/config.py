@@ -1,0 +1,64 @@
+"""What one run of the paper's experiment is: a task, a camera, the data sizes, the training preset, the trials."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..ood.estimators import ESTIMATORS
+from ..sim.tasks import TASKS
+from ..sim.world import CAMERAS
+
+
+@dataclass
+class ExperimentConfig:
+    name: str = "custom"  # the preset (smoke, cpu, gpu): names the output folder and the datasets
+    task: str = "pen_in_box"
+    camera: str = "ee_cam"  # the one camera the policies see (the paper: EE or scene, one per policy)
+    state_only: bool = False  # no camera at all: a fast sanity run of the protocol (the policies cannot see the task)
+    embodiment: str = "floating"
+    image_size: int = 64
+    demos: int = 60  # D_I^60, by the scripted expert
+    subsets: list[int] = field(default_factory=lambda: [20, 40])  # D_I^20, D_I^40: the first N of D_I^60
+    rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<first subset>, then b, ...
+    takeovers: int = 20  # takeover demonstrations per round
+    takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
+    context_s: float = 3.0  # seconds before each takeover kept with it
+    context: str = "mask"  # mask: train on the operator's actions only; include: the ablation, context actions too
+    train_config: str = "cpu"  # a preset under configs/train/ (tiny, cpu, gpu) or an rtot-train config file
+    train_steps: int = 0  # 0: the preset's steps
+    train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--batch_size=16']
+    eval_paper: int = 10  # the paper's trials
+    eval_extended: int = 50  # the extended list, for intervals
+    estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
+    ood_alpha: float = 0.05
+    ood_ridge: float = 1e-3  # MCD's regularized path where a policy's data has fewer frames than dimensions
+    bootstrap: int = 2000  # resamples for the 95 % intervals
+    seed: int = 1000
+    output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>
+    hub: Path = Path("outputs/hub")  # the local hub folder every dataset lands in
+    repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
+
+    def __post_init__(self) -> None:
+        if self.task not in TASKS:
+            raise ValueError(f"--task={self.task!r}: choose one of {sorted(TASKS)}")
+        if not self.state_only and self.camera not in CAMERAS:
+            raise ValueError(f"--camera={self.camera!r}: choose one of {list(CAMERAS)} (or --state_only=true)")
+        if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:
+            raise ValueError(f"--subsets={self.subsets} must be increasing and below --demos={self.demos}")
+        if self.context not in ("mask", "include"):
+            raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or include")
+        if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
+            raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
+        if min(self.eval_paper, self.eval_extended) < 1 or self.takeovers < 1:
+            raise ValueError("--eval_paper, --eval_extended and --takeovers must each be at least 1")
+        self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{self.task}_{self.view}"
+        self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}"
+
+    @property
+    def view(self) -> str:
+        return "state" if self.state_only else self.camera
+
+    @property
+    def cameras(self) -> list[str]:
+        return [] if self.state_only else [self.camera]

@@ -1,0 +1,193 @@
+"""The paper's protocol (section IV) in simulation, as cached stages:
+
+collect D_I^N by the scripted expert → D_I^n as its first n → π_I^n for every size → round a: π_I^<first> with
+the simulated operator until `takeovers` takeovers are saved, merged into D_I^<first>, π_IT^a trained on the
+union → round b from π_IT^a and D_IT^a → every policy on the same fixed trials (paper + extended) → Algorithm 1
+on those rollouts. Every dataset lands in the local hub folder; `report.py` turns the stages into the report.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lerobot.configs import PreTrainedConfig
+from lerobot.configs.dataset import DatasetRecordConfig
+
+from ..datasets import DatasetRef, push_local, subset
+from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
+from ..robots.rtot_sim import RtotSimConfig
+from ..scripts.round import RoundConfig
+from ..sim.demos import TASK_TEXT, record_expert_demos, record_policy_rollouts
+from ..sim.tasks import TASKS
+from ..teleoperators.sim_operator import SimOperatorConfig
+from ..training.presets import preset, train_policy
+from ..training.rounds import run_round
+from .config import ExperimentConfig
+from .stages import Stages
+
+logger = logging.getLogger(__name__)
+SPLITS = ("paper", "extended")
+ROUND_TRIALS = 10_000  # round r draws its rollouts from train trials r·10 000 on: none of D_I's configurations
+
+
+@dataclass
+class Policy:
+    name: str  # pi_I_20, pi_IT_a: folder and stage names
+    label: str  # π_I^20, π_IT^a: tables
+    demos: int  # demonstrations it was trained on (initial + takeover)
+    dataset: DatasetRef
+    path: Path  # its pretrained_model
+    key: str  # the training stage's fingerprint
+
+
+def _ref(d: dict[str, Any]) -> DatasetRef:
+    return DatasetRef(d["repo_id"], Path(d["root"]))
+
+
+def _as_dict(ref: DatasetRef) -> dict[str, str]:
+    return {"repo_id": ref.repo_id, "root": str(ref.path)}
+
+
+class Protocol:
+    def __init__(self, cfg: ExperimentConfig) -> None:
+        self.cfg = cfg
+        self.stages = Stages(cfg.output_dir)
+        config = Path(cfg.train_config)
+        self.train_file = config if config.suffix in (".yaml", ".json") else preset(cfg.train_config)
+
+    def robot(self, id: str, **kw: Any) -> RtotSimConfig:
+        c = self.cfg
+        return RtotSimConfig(id=id, task=c.task, embodiment=c.embodiment, camera_names=c.cameras,
+                             image_size=c.image_size, **kw)
+
+    def hub_ref(self, name: str) -> DatasetRef:
+        repo_id = f"{self.cfg.repo_prefix}_{name}"
+        return DatasetRef(repo_id, self.cfg.hub / repo_id)
+
+    def train_args(self, name: str) -> list[str]:
+        c = self.cfg
+        steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
+        camera = [] if c.state_only else [f"--camera={c.camera}"]
+        return [f"--job_name={name}", f"--seed={c.seed}", f"--context={c.context}", *steps, *camera, *c.train_args]
+
+    def train_inputs(self, name: str, data_key: str) -> dict[str, Any]:
+        return {"data": data_key, "config": self.train_file.read_text(), "args": self.train_args(name)}
+
+    # stages ---------------------------------------------------------------------------------------------------
+
+    def collect(self) -> dict[str, Any]:
+        c = self.cfg
+        ref = self.hub_ref(f"D_I_{c.demos}")
+
+        def run(resume: bool) -> dict[str, Any]:
+            shutil.rmtree(ref.path, ignore_errors=True)
+            eps = record_expert_demos(self.robot("collect"), ref.repo_id, ref.path, c.demos)
+            return {**_as_dict(ref), "episodes": len(eps), "frames": sum(e.frames for e in eps),
+                    "expert_score": sum(e.score for e in eps) / len(eps)}
+
+        inputs = {"task": c.task, "embodiment": c.embodiment, "cameras": c.cameras, "image_size": c.image_size,
+                  "demos": c.demos}
+        return self.stages.run("collect", inputs, run)
+
+    def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
+        out = {self.cfg.demos: full}
+        for n in self.cfg.subsets:
+            ref = self.hub_ref(f"D_I_{n}")
+            out[n] = self.stages.run(f"subset_{n}", {"data": full["key"], "first": n}, lambda resume, n=n, ref=ref: {
+                **_as_dict(subset(_ref(full), ref, first=n, overwrite=True)), "episodes": n})
+        return out
+
+    def train(self, name: str, label: str, demos: int, data: dict[str, Any]) -> Policy:
+        out = self.cfg.output_dir / "train" / name
+        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"]), lambda resume: {
+            "policy": str(train_policy(_ref(data), out, self.train_file, *self.train_args(name)))})
+        return Policy(name, label, demos, _ref(data), Path(result["policy"]), result["key"])
+
+    def takeover_round(self, index: int, r: str, driver: Policy, base: dict[str, Any]) -> tuple[Policy, dict]:
+        """Deploy `driver` with the simulated operator, merge its takeovers into `base`, train π_IT^r."""
+        c, name = self.cfg, f"pi_IT_{r}"
+        out = c.output_dir / "rounds" / r
+        robot = self.robot(f"round_{r}", first_trial=ROUND_TRIALS * (index + 1))
+
+        def run(resume: bool) -> dict[str, Any]:
+            if not resume:  # a round left by other inputs: start it over (run_round resumes its own steps)
+                shutil.rmtree(out, ignore_errors=True)
+            policy = PreTrainedConfig.from_pretrained(driver.path)
+            policy.pretrained_path = driver.path
+            lineage = run_round(RoundConfig(
+                robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), policy=policy, round_name=r,
+                num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
+                base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id,
+                train_config=str(self.train_file), train_args=self.train_args(name), output_dir=out,
+                dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,
+                                            num_episodes=c.takeover_rollouts, single_task=TASK_TEXT[c.task],
+                                            episode_time_s=TASKS[c.task].episode_s, push_to_hub=False)))
+            done = lineage["done"]
+            if done["collect"]["episodes"] < c.takeovers:
+                raise RuntimeError(f"round {r}: {done['collect']['episodes']} takeovers in {c.takeover_rollouts} "
+                                   f"rollouts, {c.takeovers} asked for; raise --takeover_rollouts")
+            takeovers = push_local(_ref(done["collect"]), c.hub, overwrite=True)
+            merged = push_local(_ref(done["merge"]), c.hub, overwrite=True)
+            return {"policy": done["train"]["policy"], "takeovers": _as_dict(takeovers), **_as_dict(merged),
+                    "lineage": str(out / "lineage.json")}
+
+        inputs = {**self.train_inputs(name, base["key"]), "driver": driver.key, "takeovers": c.takeovers,
+                  "rollouts": c.takeover_rollouts, "context_s": c.context_s, "first_trial": robot.first_trial}
+        result = self.stages.run(f"round_{r}", inputs, run)
+        policy = Policy(name, f"π_IT^{r}", driver.demos + c.takeovers, _ref(result), Path(result["policy"]),
+                        result["key"])
+        return policy, result
+
+    def evaluate(self, policy: Policy, split: str, n: int) -> dict[str, Any]:
+        ref = self.hub_ref(f"eval_{policy.name}_{split}")
+
+        def run(resume: bool) -> dict[str, Any]:
+            shutil.rmtree(ref.path, ignore_errors=True)
+            robot = self.robot(f"eval_{policy.name}", trial_split=split, first_trial=0)
+            eps = record_policy_rollouts(policy.path, robot, ref.repo_id, ref.path, n)
+            return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
+                    "frames": [e.frames for e in eps]}
+
+        return self.stages.run(f"eval_{policy.name}_{split}", {"policy": policy.key, "split": split, "n": n}, run)
+
+    def ood(self, policies: list[Policy], evals: dict[tuple[str, str], dict[str, Any]]) -> dict[str, Any]:
+        c = self.cfg
+        out = c.output_dir / "ood"
+        models = [ModelSpec(p.name, str(p.path), p.dataset.repo_id, str(p.dataset.path)) for p in policies]
+
+        def rollouts(split: str) -> list[RolloutSpec]:
+            return [RolloutSpec(evals[p.name, split]["repo_id"], evals[p.name, split]["root"], f"{p.name}_{split}",
+                                p.name) for p in policies]
+
+        def run(resume: bool) -> dict[str, Any]:
+            shutil.rmtree(out, ignore_errors=True)
+            run_algorithm1(models, rollouts("paper"), out, c.estimators, c.ood_alpha, c.ood_ridge,
+                           own_rollouts=rollouts("extended"), trial_plots=1)
+            return {"dir": str(out)}
+
+        inputs = {"policies": [p.key for p in policies], "evals": sorted(e["key"] for e in evals.values()),
+                  "estimators": c.estimators, "alpha": c.ood_alpha, "ridge": c.ood_ridge}
+        return self.stages.run("ood", inputs, run)
+
+
+def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tuple[str, str], dict[str, Any]],
+                                                  dict[str, Any]]:
+    """Every stage, in order (finished ones skipped); returns the policies in the paper's table order, their
+    evaluations by (policy, split), and the OOD stage."""
+    proto = Protocol(cfg)
+    full = proto.collect()
+    initial = proto.initial_data(full)
+    pis = [proto.train(f"pi_I_{n}", f"π_I^{n}", n, initial[n]) for n in sorted(initial)]
+    rounds, driver, base = [], pis[0], initial[cfg.subsets[0]]
+    for i, r in enumerate(cfg.rounds):  # each round deploys the last policy and adds to its training data
+        driver, base = proto.takeover_round(i, r, driver, base)
+        rounds.append(driver)
+    policies = sorted(pis + rounds, key=lambda p: (p.demos, p.name.startswith("pi_IT")))
+    evals = {(p.name, split): proto.evaluate(p, split, n)
+             for p in policies for split, n in zip(SPLITS, (cfg.eval_paper, cfg.eval_extended), strict=True)}
+    ood = proto.ood(policies, evals)
+    return proto, policies, evals, ood

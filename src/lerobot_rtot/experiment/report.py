@@ -1,0 +1,235 @@
+"""The experiment's report: the paper's tables with its published numbers beside ours, bootstrap intervals over
+the extended trials, the demonstration-time figure, the per-trial figure, Algorithm 1's figures and the
+failure-prediction table; Markdown with PNGs next to it, and `results.json` with every number in it."""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from lerobot.datasets import LeRobotDatasetMetadata
+
+from ..episode_meta import read_episode_meta
+from ..ood.failure_prediction import failure_prediction
+from .config import ExperimentConfig
+from .protocol import Policy, Protocol
+
+logger = logging.getLogger(__name__)
+
+# The paper's tables (10 trials each): rice in grams (mean, std); pen and trousers: aggregate score in %, per camera
+PAPER = {
+    "rice_scoop": {"π_I^20": (4.0, 4.0), "π_I^40": (19.8, 12.9), "π_IT^a": (35.4, 11.0), "π_I^60": (41.0, 13.5),
+                   "π_IT^b": (49.2, 9.4)},
+    "pen_in_box": {"ee_cam": {"π_I^20": 30, "π_I^40": 60, "π_IT^a": 100, "π_I^60": 60, "π_IT^b": 90},
+                   "scene_cam": {"π_I^20": 40, "π_I^40": 40, "π_IT^a": 90, "π_I^60": 70, "π_IT^b": 100}},
+    "trousers_fold": {"ee_cam": {"π_I^20": 30, "π_I^40": 57.5, "π_IT^a": 70, "π_I^60": 70, "π_IT^b": 82.5},
+                      "scene_cam": {"π_I^20": 30, "π_I^40": 45, "π_IT^a": 70, "π_I^60": 70, "π_IT^b": 80}},
+}
+PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
+PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
+
+
+def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
+    """95 % percentile interval of the mean."""
+    means = x[rng.integers(0, len(x), (n, len(x)))].mean(axis=1)
+    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+class Report:
+    def __init__(self, proto: Protocol, policies: list[Policy], evals: dict[tuple[str, str], dict[str, Any]],
+                 ood: dict[str, Any]) -> None:
+        self.cfg: ExperimentConfig = proto.cfg
+        self.proto, self.policies, self.evals, self.ood_dir = proto, policies, evals, Path(ood["dir"])
+        self.out = self.cfg.output_dir / "report"
+        self.rng = np.random.default_rng(self.cfg.seed)
+        self.grams = self.cfg.task == "rice_scoop"
+
+    def fmt(self, mean: float, std: float | None = None) -> str:
+        if self.grams:
+            return f"{mean:.1f} ± {std:.1f} g" if std is not None else f"{mean:.1f} g"
+        return f"{100 * mean:.0f} %"
+
+    def paper_value(self, policy: Policy) -> str:
+        """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
+        where π_I^20 stands); "—" where the protocol's shape or the camera differs from the paper's."""
+        roles = dict(zip([p.name for p in self.policies], PAPER_ORDER, strict=False))
+        published = PAPER[self.cfg.task] if self.grams else PAPER[self.cfg.task].get(self.cfg.camera, {})
+        if len(self.policies) != len(PAPER_ORDER) or self.cfg.rounds != ["a", "b"] or not published:
+            return "—"
+        value = published[roles[policy.name]]
+        return f"{value[0]:.1f} ± {value[1]:.1f} g" if self.grams else f"{value:g} %"
+
+    # numbers --------------------------------------------------------------------------------------------------
+
+    def scores(self) -> dict[str, dict[str, Any]]:
+        out = {}
+        for p in self.policies:
+            paper = np.array(self.evals[p.name, "paper"]["scores"], float)
+            ext = np.array(self.evals[p.name, "extended"]["scores"], float)
+            out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": self.seconds(p.dataset)[1].sum(),
+                           "paper_mean": paper.mean(), "paper_std": paper.std(), "extended_mean": ext.mean(),
+                           "extended_ci": bootstrap_ci(ext, self.cfg.bootstrap, self.rng), "n_extended": len(ext)}
+        return out
+
+    def comparisons(self) -> list[dict[str, Any]]:
+        """Each π_IT against the π_I trained on as many demonstrations: the paired difference over the same
+        extended trials."""
+        by_demos = {p.demos: p for p in self.policies if p.name.startswith("pi_I_")}
+        rows = []
+        for p in self.policies:
+            if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos)):
+                d = (np.array(self.evals[p.name, "extended"]["scores"], float)
+                     - np.array(self.evals[ref.name, "extended"]["scores"], float))
+                rows.append({"policy": p.label, "against": ref.label, "diff": d.mean(),
+                             "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)})
+        return rows
+
+    @staticmethod
+    def seconds(ref) -> tuple[str, np.ndarray]:
+        meta = LeRobotDatasetMetadata(ref.repo_id, root=ref.path)
+        return ref.repo_id, np.asarray(meta.episodes["length"], float) / meta.fps
+
+    def demo_sets(self) -> dict[str, np.ndarray]:
+        """Seconds per demonstration: each initial set, each round's takeovers, each training union."""
+        c, sets = self.cfg, {}
+        for n in [*c.subsets, c.demos]:
+            sets[f"D_I^{n}"] = self.seconds(self.proto.hub_ref(f"D_I_{n}"))[1]
+        for r in c.rounds:
+            sets[f"D_T^{r}"] = self.seconds(self.proto.hub_ref(f"D_T_{r}"))[1]
+            sets[f"D_IT^{r}"] = self.seconds(self.proto.hub_ref(f"D_IT_{r}"))[1]
+        return sets
+
+    def failure_table(self) -> list[dict[str, Any]]:
+        """Per estimator, pooled over every policy's own rollouts (paper + extended trials): the distance over
+        its policy's calibrated threshold as a failure predictor."""
+        df = pd.read_parquet(self.ood_dir / "distances.parquet")
+        parts, failed, uid = [], {}, 0
+        for p in self.policies:
+            for split in ("paper", "extended"):
+                ev = self.evals[p.name, split]
+                meta = read_episode_meta(Path(ev["root"]))
+                own = df[(df["model"] == p.name) & (df["rollout"] == f"{p.name}_{split}")]
+                parts.append(own.assign(episode_index=uid + own["episode_index"],
+                                        ratio=own["distance"] / own["threshold"]))
+                failed.update({uid + e: not m["success"] for e, m in meta.items()})
+                uid += len(meta)
+        pooled = pd.concat(parts)
+        rows = []
+        for est in self.cfg.estimators:
+            sub = pooled[pooled["estimator"] == est].assign(distance=lambda d: d["ratio"])
+            try:
+                reports = failure_prediction(sub, failed, window=self.proto.robot("report").fps)  # 1 s
+            except ValueError as err:
+                rows.append({"estimator": est, "undefined": str(err)})
+                continue
+            rows += [{"estimator": est, **r.__dict__} for r in reports]
+        return rows
+
+    # figures ----------------------------------------------------------------------------------------------------
+
+    def plot_demo_time(self, sets: dict[str, np.ndarray], path: Path) -> Path:
+        fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [3, 2]})
+        names = list(sets)
+        a.boxplot([sets[n] for n in names], showfliers=False)
+        for i, n in enumerate(names, 1):
+            a.scatter(np.full(len(sets[n]), i) + self.rng.uniform(-0.15, 0.15, len(sets[n])), sets[n], s=8, alpha=0.6)
+        a.set_xticks(range(1, len(names) + 1), names, rotation=30)
+        a.set_ylabel("seconds per demonstration")
+        train = [n for n in names if not n.startswith("D_T")]
+        totals = [sets[n].sum() for n in train]
+        b.bar(train, totals, color=["C0" if n.startswith("D_I^") else "C1" for n in train])
+        for i, t in enumerate(totals):
+            b.text(i, t, f"{t:.0f}", ha="center", va="bottom", fontsize=8)
+        b.set_ylabel("total demonstration time [s]")
+        b.tick_params(axis="x", rotation=30)
+        fig.suptitle(f"{self.cfg.task}: demonstration time per training set", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
+
+    def plot_trials(self, path: Path) -> Path:
+        """Score per paper trial per policy."""
+        grid = np.array([self.evals[p.name, "paper"]["scores"] for p in self.policies], float)
+        seeds = self.evals[self.policies[0].name, "paper"]["seeds"]
+        fig, ax = plt.subplots(figsize=(1.2 + 0.7 * grid.shape[1], 0.9 + 0.5 * len(self.policies)))
+        im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=max(1.0, grid.max()) if self.grams else 1.0, aspect="auto")
+        for (i, j), v in np.ndenumerate(grid):
+            ax.text(j, i, f"{v:.0f}" if self.grams else f"{v:.2g}", ha="center", va="center", fontsize=7,
+                    color="w" if v < 0.5 * (grid.max() or 1) else "k")
+        ax.set_yticks(range(len(self.policies)), [p.label for p in self.policies])
+        ax.set_xticks(range(len(seeds)), [str(s - seeds[0] + 1) for s in seeds])
+        ax.set_xlabel("paper trial")
+        fig.colorbar(im, ax=ax, label="grams" if self.grams else "score")
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
+
+    # the report ---------------------------------------------------------------------------------------------------
+
+    def write(self) -> Path:
+        c = self.cfg
+        shutil.rmtree(self.out, ignore_errors=True)
+        self.out.mkdir(parents=True)
+        scores, comps, sets, fails = self.scores(), self.comparisons(), self.demo_sets(), self.failure_table()
+        self.plot_demo_time(sets, self.out / "demo_time.png")
+        self.plot_trials(self.out / "trials.png")
+        figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
+        n_ext = c.eval_extended
+        lines = [f"# RTOT in simulation: {c.task}, {c.view}", "",
+                 f"{c.embodiment} gripper, {c.image_size} px, training preset `{self.proto.train_file.name}`"
+                 f"{f' at {c.train_steps} steps' if c.train_steps else ''}, context {c.context}ed, "
+                 f"{c.takeovers} takeovers per round. Datasets in the local hub `{c.hub}`.", "",
+                 f"## Task score ({'grams of rice, mean ± std' if self.grams else 'aggregate score'})", "",
+                 f"| model | # demos | demo time [s] | paper trials ({c.eval_paper}) | the paper | "
+                 f"extended trials ({n_ext}), 95 % CI |", "|---|---|---|---|---|---|"]
+        for p, s in zip(self.policies, scores.values(), strict=True):
+            lo, hi = s["extended_ci"]
+            lines.append(f"| {s['label']} | {s['demos']} | {s['demo_s']:.1f} | "
+                         f"{self.fmt(s['paper_mean'], s['paper_std'])} | {self.paper_value(p)} | "
+                         f"{self.fmt(s['extended_mean'])} [{self.fmt(lo)}, {self.fmt(hi)}] |")
+        lines += ["", "Paired differences on the extended trials (same trial configurations):", "",
+                  "| policy | against | difference | 95 % CI |", "|---|---|---|---|"]
+        lines += [f"| {r['policy']} | {r['against']} | {self.fmt(r['diff'])} | [{self.fmt(r['ci'][0])}, "
+                  f"{self.fmt(r['ci'][1])}] |" for r in comps]
+        total = {n: v.sum() for n, v in sets.items()}
+        last_it, full = f"D_IT^{c.rounds[-1]}", f"D_I^{c.demos}"
+        lines += ["", "## Demonstration time", "", "![](demo_time.png)", "",
+                  f"{last_it}: {total[last_it]:.1f} s vs {full}: {total[full]:.1f} s "
+                  f"({100 * (1 - total[last_it] / total[full]):.0f} % shorter); {PAPER_DEMO_TIME}.", "",
+                  "| dataset | demos | total [s] | mean [s] |", "|---|---|---|---|"]
+        lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} |" for n, v in sets.items()]
+        lines += ["", "## Per trial", "", "![](trials.png)", "", "## Out of distribution (Algorithm 1)", "",
+                  f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
+                  "held-out training frames) on every policy's paper-trial rollouts:", ""]
+        lines += [f"![]({Path(f).name})" for f in figures]
+        lines += ["", "Does the distance predict failure? Every policy's own rollouts (paper + extended), distance "
+                  "over its threshold, pooled:", "",
+                  "| estimator | score | AUROC | TPR at 5 % FPR | lead time [s] | failures caught | successes | "
+                  "failures |", "|---|---|---|---|---|---|---|---|"]
+        for r in fails:
+            if "undefined" in r:
+                lines.append(f"| {r['estimator']} | — | undefined: {r['undefined']} | | | | | |")
+            else:
+                lines.append(f"| {r['estimator']} | {r['score']} | {r['auroc']:.3f} | {r['tpr_at_5fpr']:.2f} | "
+                             f"{r['lead_time_s']:.1f} | {100 * r['caught']:.0f} % | {r['n_success']} | "
+                             f"{r['n_failure']} |")
+        lines += ["", "## Time per stage", "", "| stage | seconds |", "|---|---|"]
+        lines += [f"| {n} | {s:.0f} |" for n, s in self.proto.stages.seconds().items()]
+        path = self.out / "report.md"
+        path.write_text("\n".join(lines) + "\n")
+        (self.out / "results.json").write_text(json.dumps(
+            {"scores": scores, "comparisons": comps, "demo_seconds": {n: v.tolist() for n, v in sets.items()},
+             "failure_prediction": fails, "stage_seconds": self.proto.stages.seconds()}, indent=2, default=float))
+        logger.info("report: %s", path)
+        return path

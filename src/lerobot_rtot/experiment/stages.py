@@ -1,0 +1,57 @@
+"""Cached, resumable stages: a stage runs once per set of inputs.
+
+Each stage's result is written to `stages.json` only when the stage completes, keyed by a fingerprint of its
+inputs. A run again skips stages whose fingerprint matches and redoes the rest; a stage's inputs name the
+fingerprints of the stages it reads from, so a changed collection redoes every training after it. A stage
+interrupted with the same inputs is told so (`resume=True`): a takeover round goes on from its finished steps.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+logger = logging.getLogger(__name__)
+
+
+def fingerprint(inputs: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+class Stages:
+    def __init__(self, out: Path) -> None:
+        self.path = Path(out) / "stages.json"
+        self.log: dict[str, dict[str, Any]] = json.loads(self.path.read_text()) if self.path.exists() else {}
+        self.ran: list[str] = []  # stages run (not skipped) by this process
+
+    def run(self, name: str, inputs: dict[str, Any], fn: Callable[[bool], dict[str, Any]]) -> dict[str, Any]:
+        """`fn(resume)`'s result for these inputs: stored if a previous run finished it, else computed and
+        stored. The result carries the stage's `key`, to put into the inputs of the stages that depend on it."""
+        key = fingerprint(inputs)
+        last = self.log.get(name, {})
+        if last.get("key") == key and "seconds" in last:
+            logger.info("stage %s: done (%.0f s), skipped", name, last["seconds"])
+            return last
+        resume = last.get("key") == key
+        logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
+        self._write(name, {"key": key, "started": True})
+        t0 = time.perf_counter()
+        result = {**fn(resume), "key": key, "seconds": round(time.perf_counter() - t0, 1)}
+        self._write(name, result)
+        self.ran.append(name)
+        return result
+
+    def _write(self, name: str, entry: dict[str, Any]) -> None:
+        self.log[name] = entry
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(self.log, indent=2, default=str))
+        tmp.replace(self.path)
+
+    def seconds(self) -> dict[str, float]:
+        return {name: s["seconds"] for name, s in self.log.items() if "seconds" in s}

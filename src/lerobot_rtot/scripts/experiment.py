@@ -1,0 +1,44 @@
+"""The paper's experiment (section IV) in simulation, one command: D_I by the scripted expert, π_I on its
+subsets, two takeover rounds with the simulated operator, every policy on the same fixed trials, Algorithm 1,
+and a Markdown report with the paper's tables and figures.
+
+    rtot-experiment --config_path=configs/experiment/smoke.yaml          # minutes: the plumbing end to end
+    rtot-experiment --config_path=configs/experiment/cpu.yaml --task=pen_in_box --camera=ee_cam
+    rtot-experiment --config_path=configs/experiment/cpu.yaml --context=include   # ablation: context actions
+    rtot-experiment --config_path=configs/experiment/cpu.yaml --state_only=true   # no cameras: a sanity run
+
+Every stage is cached in <output_dir>/stages.json: run it again and it goes on where it stopped; a stage whose
+inputs changed (a flag, the preset, an earlier stage) is redone with everything after it.
+"""
+
+import logging
+import time
+
+from lerobot.configs import parser
+from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.utils import init_logging
+
+from ..experiment import ExperimentConfig, Report, run_protocol
+
+logger = logging.getLogger(__name__)
+
+
+@parser.wrap()
+def experiment_cli(cfg: ExperimentConfig) -> None:
+    t0 = time.perf_counter()
+    parts = run_protocol(cfg)
+    path = Report(*parts).write()
+    stages = parts[0].stages
+    spent = "\n".join(f"  {name:<28} {s:>8.0f} s{'' if name in stages.ran else ' (cached)'}"
+                      for name, s in stages.seconds().items())
+    logger.info("time per stage:\n%s\nthis run: %.0f s. The report: %s", spent, time.perf_counter() - t0, path)
+
+
+def main() -> None:
+    init_logging()
+    register_third_party_plugins()
+    experiment_cli()
+
+
+if __name__ == "__main__":
+    main()
