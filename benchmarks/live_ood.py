@@ -1,0 +1,74 @@
+"""What the live OOD signal costs per control tick: a trained policy driving the sim robot, its ticks timed
+with and without the detector attached (alternating blocks of ticks on the same rollout, so both see the same
+mix of planning and queued ticks). The detector re-embeds every tick's observation (an image-encoder pass the
+policy itself makes only when it plans) and scores it.
+
+    python benchmarks/live_ood.py --experiment outputs/experiment/cpu/pen_in_box_ee_cam [--policy pi_I_20]
+"""
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+from lerobot.configs import PreTrainedConfig
+from lerobot.utils.feature_utils import build_dataset_frame
+
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.ood import MahalanobisDetector
+from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
+from lerobot_rtot.schema import robot_dataset_features
+from lerobot_rtot.sim.demos import TASK_TEXT
+from lerobot_rtot.takeover.policy_runner import PolicyRunner
+
+logger = logging.getLogger("live_ood")
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--experiment", type=Path, default=Path("outputs/experiment/cpu/pen_in_box_ee_cam"))
+    ap.add_argument("--policy", default="pi_I_20")
+    ap.add_argument("--estimator", default="mcd")
+    ap.add_argument("--ticks", type=int, default=800)
+    ap.add_argument("--block", type=int, default=40)
+    args = ap.parse_args()
+    stages = json.loads((args.experiment / "stages.json").read_text())
+    path = Path(stages[f"train_{args.policy}"]["policy"] if f"train_{args.policy}" in stages
+                else stages[f"round_{args.policy.removeprefix('pi_IT_')}"]["policy"])
+    detector = MahalanobisDetector.load(args.experiment / "ood" / "detectors" / args.estimator / args.policy)
+    cfg = PreTrainedConfig.from_pretrained(path)
+    cams = [k.removeprefix("observation.images.") for k in cfg.image_features]
+    size = next(iter(cfg.image_features.values())).shape[-1] if cams else 64
+    task = read_episode_meta(Path(stages["collect"]["root"]))[0]["task"]
+    robot = RtotSim(RtotSimConfig(id="bench_live", task=task, camera_names=cams, image_size=size))
+    robot.connect()
+    features = robot_dataset_features(robot)
+    runner = PolicyRunner(path, features, task=TASK_TEXT[task], robot_type=robot.name)
+    runner.attach_detector(detector)
+    times = {"without": [], "with": []}
+    runner.reset()
+    for i in range(args.ticks):
+        scored = (i // args.block) % 2 == 1
+        runner.detector = detector if scored else None
+        frame = build_dataset_frame(features, robot.get_observation(), "observation")
+        t0 = time.perf_counter()
+        action = runner.act(frame)
+        times["with" if scored else "without"].append(time.perf_counter() - t0)
+        robot.send_action(action)
+        if robot.world.is_done():
+            robot.reset_episode()
+            runner.reset()
+    robot.disconnect()
+    w, wo = (np.array(times[k]) * 1e3 for k in ("with", "without"))
+    logger.info("%s (%s, %d-dim embedding), %d ticks each", args.policy, args.estimator, detector.dim, len(w))
+    for name, q in (("median", 50), ("p90", 90), ("p99", 99)):
+        a, b = np.percentile(w, q), np.percentile(wo, q)
+        logger.info("%-44s %7.2f | %7.2f   ratio %.2f", f"policy tick {name}, ms: with | without OOD", a, b, a / b)
+    logger.info("%-44s %7.2f ms of the 100 ms tick at 10 fps", "mean OOD cost per tick", w.mean() - wo.mean())
+
+
+if __name__ == "__main__":
+    main()
