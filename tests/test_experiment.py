@@ -15,6 +15,7 @@ from lerobot.datasets import LeRobotDatasetMetadata
 
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, run_protocol
+from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages
 
@@ -51,6 +52,15 @@ def test_config_names_the_fix_for_bad_input():
         ExperimentConfig(camera="wrist")
     with pytest.raises(ValueError, match="choose from"):
         ExperimentConfig(estimators=["mincovdet"])
+
+
+def test_switches_reach_the_training_flags_and_name_the_outputs():
+    ablation = Protocol(ExperimentConfig(name="cpu", context="include"))
+    assert "--context=include" in ablation.train_args("pi_I_20") and "--camera=ee_cam" in ablation.train_args("x")
+    state = ExperimentConfig(name="cpu", state_only=True, task="rice_scoop")
+    assert state.cameras == [] and state.output_dir == Path("outputs/experiment/cpu/rice_scoop_state")
+    assert not any(a.startswith("--camera") for a in Protocol(state).train_args("pi_I_20"))
+    assert Protocol(state).hub_ref("D_I_60").path == Path("outputs/hub/local/rtot_cpu_rice_scoop_state_D_I_60")
 
 
 def test_bootstrap_interval_covers_the_mean_and_narrows_with_more_trials():
@@ -109,6 +119,9 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     total = np.asarray(meta.episodes["length"]).sum() / meta.fps
     assert results["demo_seconds"]["D_I^4"] == pytest.approx(list(np.asarray(meta.episodes["length"]) / meta.fps))
     assert re.search(rf"\| D_I\^4 \| 4 \| {total:.1f} \|", text)
+    # the expert drove every initial frame; a takeover's context frames are the policy's
+    assert results["operator_seconds"]["D_I^4"] == pytest.approx(total)
+    assert 0 < results["operator_seconds"]["D_T^a"] < sum(results["demo_seconds"]["D_T^a"])
     for png in ("demo_time.png", "trials.png", "violins.png"):
         assert (report / png).stat().st_size > 10_000 and f"![]({png})" in text
     assert sorted(p.name for p in report.glob("trial_*.png")) == sorted(f"trial_{p}_paper_000.png" for p in POLICIES)

@@ -18,8 +18,10 @@ import numpy as np
 import pandas as pd
 from lerobot.datasets import LeRobotDatasetMetadata
 
+from ..datasets import DatasetRef
 from ..episode_meta import read_episode_meta
 from ..ood.failure_prediction import failure_prediction
+from ..schema import INTERVENTION
 from .config import ExperimentConfig
 from .protocol import Policy, Protocol
 
@@ -75,7 +77,7 @@ class Report:
         for p in self.policies:
             paper = np.array(self.evals[p.name, "paper"]["scores"], float)
             ext = np.array(self.evals[p.name, "extended"]["scores"], float)
-            out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": self.seconds(p.dataset)[1].sum(),
+            out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": self.seconds(p.dataset).sum(),
                            "paper_mean": paper.mean(), "paper_std": paper.std(), "extended_mean": ext.mean(),
                            "extended_ci": bootstrap_ci(ext, self.cfg.bootstrap, self.rng), "n_extended": len(ext)}
         return out
@@ -94,19 +96,25 @@ class Report:
         return rows
 
     @staticmethod
-    def seconds(ref) -> tuple[str, np.ndarray]:
+    def seconds(ref: DatasetRef) -> np.ndarray:
         meta = LeRobotDatasetMetadata(ref.repo_id, root=ref.path)
-        return ref.repo_id, np.asarray(meta.episodes["length"], float) / meta.fps
+        return np.asarray(meta.episodes["length"], float) / meta.fps
 
-    def demo_sets(self) -> dict[str, np.ndarray]:
-        """Seconds per demonstration: each initial set, each round's takeovers, each training union."""
-        c, sets = self.cfg, {}
+    @staticmethod
+    def operator_seconds(ref: DatasetRef) -> float:
+        """Seconds the operator drove (a takeover's context frames are the policy's)."""
+        ds = ref.load()
+        return float(np.asarray(ds.hf_dataset.with_format("numpy")[INTERVENTION]).sum() / ds.fps)
+
+    def demo_refs(self) -> dict[str, DatasetRef]:
+        """Each initial set, each round's takeovers, each training union."""
+        c, refs = self.cfg, {}
         for n in [*c.subsets, c.demos]:
-            sets[f"D_I^{n}"] = self.seconds(self.proto.hub_ref(f"D_I_{n}"))[1]
+            refs[f"D_I^{n}"] = self.proto.hub_ref(f"D_I_{n}")
         for r in c.rounds:
-            sets[f"D_T^{r}"] = self.seconds(self.proto.hub_ref(f"D_T_{r}"))[1]
-            sets[f"D_IT^{r}"] = self.seconds(self.proto.hub_ref(f"D_IT_{r}"))[1]
-        return sets
+            refs[f"D_T^{r}"] = self.proto.hub_ref(f"D_T_{r}")
+            refs[f"D_IT^{r}"] = self.proto.hub_ref(f"D_IT_{r}")
+        return refs
 
     def failure_table(self) -> list[dict[str, Any]]:
         """Per estimator, pooled over every policy's own rollouts (paper + extended trials): the distance over
@@ -181,7 +189,10 @@ class Report:
         c = self.cfg
         shutil.rmtree(self.out, ignore_errors=True)
         self.out.mkdir(parents=True)
-        scores, comps, sets, fails = self.scores(), self.comparisons(), self.demo_sets(), self.failure_table()
+        refs = self.demo_refs()
+        sets = {n: self.seconds(ref) for n, ref in refs.items()}
+        operator = {n: self.operator_seconds(ref) for n, ref in refs.items()}
+        scores, comps, fails = self.scores(), self.comparisons(), self.failure_table()
         self.plot_demo_time(sets, self.out / "demo_time.png")
         self.plot_trials(self.out / "trials.png")
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
@@ -207,8 +218,10 @@ class Report:
         lines += ["", "## Demonstration time", "", "![](demo_time.png)", "",
                   f"{last_it}: {total[last_it]:.1f} s vs {full}: {total[full]:.1f} s "
                   f"({100 * (1 - total[last_it] / total[full]):.0f} % shorter); {PAPER_DEMO_TIME}.", "",
-                  "| dataset | demos | total [s] | mean [s] |", "|---|---|---|---|"]
-        lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} |" for n, v in sets.items()]
+                  "| dataset | demos | total [s] | mean [s] | operator [s] |", "|---|---|---|---|---|"]
+        lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} | {operator[n]:.1f} |" for n, v in sets.items()]
+        lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
+                  "the policy's frames)"]
         lines += ["", "## Per trial", "", "![](trials.png)", "", "## Out of distribution (Algorithm 1)", "",
                   f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]
@@ -230,6 +243,7 @@ class Report:
         path.write_text("\n".join(lines) + "\n")
         (self.out / "results.json").write_text(json.dumps(
             {"scores": scores, "comparisons": comps, "demo_seconds": {n: v.tolist() for n, v in sets.items()},
+             "operator_seconds": operator,
              "failure_prediction": fails, "stage_seconds": self.proto.stages.seconds()}, indent=2, default=float))
         logger.info("report: %s", path)
         return path
