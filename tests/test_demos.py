@@ -38,7 +38,7 @@ def test_demos_hold_the_rtot_columns_and_end_with_the_expert(pen_demos):
     assert bool(item[INTERVENTION]) and not bool(item[CONTEXT])  # an operator demo, no pre-takeover context
     assert np.isnan(item[POLICY_ACTION].numpy()).all() and np.isnan(item[OOD_DISTANCE].numpy()).all()
     meta = read_episode_meta(root)
-    assert [meta[i]["trial"]["seed"] for i in range(3)] == [1, 2, 3]  # consecutive training configurations
+    assert [meta[i]["trial"]["seed"] for i in range(3)] == [0, 1, 2]  # consecutive training configurations
 
 
 def test_replay_repeats_the_recorded_episodes(pen_demos):
@@ -89,6 +89,7 @@ def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_de
     meta = read_episode_meta(tmp_path / "eval")
     assert ds.num_episodes == 2 and ds.num_frames == sum(r.frames for r in recorded)
     assert [meta[i]["trial"]["seed"] for i in range(2)] == [r.config["seed"] for r in recorded]
+    assert [r.config["seed"] for r in recorded] == [1_000_000, 1_000_001]  # the paper's first two trials
     assert [m["source"] for m in meta.values()] == ["policy_rollout"] * 2 and meta[0]["policy"] == str(ckpt)
     assert [m["score"] for m in meta.values()] == [r.score for r in recorded]
     cols = ds.hf_dataset.with_format("numpy")

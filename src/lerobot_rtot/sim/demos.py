@@ -99,8 +99,9 @@ def _record(robot: RtotSim, driver, repo_id: str, root: Path, episodes: int, use
     text = TASK_TEXT[cfg.task]
     out = []
     try:
-        for _ in tqdm(range(episodes), desc=f"{driver.source} {cfg.task}", unit="episode"):
-            config = robot.reset_episode()
+        for i in tqdm(range(episodes), desc=f"{driver.source} {cfg.task}", unit="episode"):
+            # connecting set up the first trial (first_trial); each later episode takes the next one
+            config = robot.world.config if i == 0 else robot.reset_episode()
             driver.reset()
             world = robot.world
             for frames in range(1, world.max_ticks + 1):  # noqa: B007 (the count is the episode length)
