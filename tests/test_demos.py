@@ -99,9 +99,9 @@ def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_de
                                   np.asarray(cols["action"]).reshape(n, -1))
     ood = np.asarray(cols[OOD_DISTANCE]).reshape(-1)
     assert np.isfinite(ood).all() and (ood > 0).all()
-    # the same as a CLI: the fixed list starts at the same trial
+    # the same as a CLI (cameras and image size from the policy): the fixed list starts at the same trial
     out = subprocess.run([str(Path(sys.executable).parent / "rtot-sim-eval"), f"--policy.path={ckpt}",
-                          "--episodes=1", "--image_size=64", "--repo_id=local/t_cli", f"--root={tmp_path / 'cli'}"],
+                          "--episodes=1", "--repo_id=local/t_cli", f"--root={tmp_path / 'cli'}"],
                          env={**os.environ, "HF_HUB_OFFLINE": "1"}, capture_output=True, text=True, check=True)
     assert "mean score" in out.stderr + out.stdout
     assert read_episode_meta(tmp_path / "cli")[0]["trial"]["seed"] == recorded[0].config["seed"]

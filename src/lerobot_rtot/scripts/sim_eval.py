@@ -29,7 +29,7 @@ class SimEvalConfig:
     policy: PreTrainedConfig | None = None  # --policy.path
     task: str = "pen_in_box"
     embodiment: str = "floating"
-    image_size: int = 96  # the policy's training image size
+    image_size: int = 0  # 0: the policy's training image size (the cameras are the policy's too)
     split: str = "paper"  # paper (10), extended (50) or train
     episodes: int = 10
     ood_detector: Path | None = None
@@ -45,7 +45,10 @@ class SimEvalConfig:
 
 
 def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
-    robot = RtotSimConfig(id="eval", task=cfg.task, embodiment=cfg.embodiment, image_size=cfg.image_size,
+    images = cfg.policy.image_features  # render only the cameras the policy sees, at its size
+    size = cfg.image_size or (next(iter(images.values())).shape[-1] if images else 64)
+    robot = RtotSimConfig(id="eval", task=cfg.task, embodiment=cfg.embodiment, image_size=size,
+                          camera_names=[k.removeprefix("observation.images.") for k in images],
                           trial_split=cfg.split, first_trial=0)
     detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
     return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.root, cfg.episodes,
