@@ -159,19 +159,24 @@ class Protocol:
         out = c.output_dir / "ood"
         models = [ModelSpec(p.name, str(p.path), p.dataset.repo_id, str(p.dataset.path)) for p in policies]
 
-        def rollouts(split: str) -> list[RolloutSpec]:
-            return [RolloutSpec(evals[p.name, split]["repo_id"], evals[p.name, split]["root"], f"{p.name}_{split}",
-                                p.name) for p in policies]
-
         def run(resume: bool) -> dict[str, Any]:
             shutil.rmtree(out, ignore_errors=True)
-            run_algorithm1(models, rollouts("paper"), out, c.estimators, c.ood_alpha, c.ood_ridge,
-                           own_rollouts=rollouts("extended"), trial_plots=1)
+            run_algorithm1(models, eval_rollouts(policies, evals, "paper"), out, c.estimators, c.ood_alpha,
+                           c.ood_ridge, own_rollouts=eval_rollouts(policies, evals, "extended"), trial_plots=1)
             return {"dir": str(out)}
 
         inputs = {"policies": [p.key for p in policies], "evals": sorted(e["key"] for e in evals.values()),
                   "estimators": c.estimators, "alpha": c.ood_alpha, "ridge": c.ood_ridge}
         return self.stages.run("ood", inputs, run)
+
+
+Evals = dict[tuple[str, str], dict[str, Any]]  # evaluation stage results by (policy name, split)
+
+
+def eval_rollouts(policies: list[Policy], evals: Evals, split: str) -> list[RolloutSpec]:
+    """Each policy's evaluation rollouts on `split`, named for Algorithm 1 and tied to the policy that drove them."""
+    return [RolloutSpec(evals[p.name, split]["repo_id"], evals[p.name, split]["root"], f"{p.name}_{split}", p.name)
+            for p in policies]
 
 
 def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tuple[str, str], dict[str, Any]],

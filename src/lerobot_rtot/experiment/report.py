@@ -19,11 +19,10 @@ import pandas as pd
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from ..datasets import DatasetRef
-from ..episode_meta import read_episode_meta
-from ..ood.failure_prediction import failure_prediction
+from ..ood.failure_prediction import own_rollout_prediction
 from ..schema import INTERVENTION
 from .config import ExperimentConfig
-from .protocol import Policy, Protocol
+from .protocol import SPLITS, Policy, Protocol, eval_rollouts
 
 logger = logging.getLogger(__name__)
 
@@ -117,30 +116,10 @@ class Report:
         return refs
 
     def failure_table(self) -> list[dict[str, Any]]:
-        """Per estimator, pooled over every policy's own rollouts (paper + extended trials): the distance over
-        its policy's calibrated threshold as a failure predictor."""
+        """Every policy's own rollouts (paper + extended trials), pooled, per estimator."""
         df = pd.read_parquet(self.ood_dir / "distances.parquet")
-        parts, failed, uid = [], {}, 0
-        for p in self.policies:
-            for split in ("paper", "extended"):
-                ev = self.evals[p.name, split]
-                meta = read_episode_meta(Path(ev["root"]))
-                own = df[(df["model"] == p.name) & (df["rollout"] == f"{p.name}_{split}")]
-                parts.append(own.assign(episode_index=uid + own["episode_index"],
-                                        ratio=own["distance"] / own["threshold"]))
-                failed.update({uid + e: not m["success"] for e, m in meta.items()})
-                uid += len(meta)
-        pooled = pd.concat(parts)
-        rows = []
-        for est in self.cfg.estimators:
-            sub = pooled[pooled["estimator"] == est].assign(distance=lambda d: d["ratio"])
-            try:
-                reports = failure_prediction(sub, failed, window=self.proto.robot("report").fps)  # 1 s
-            except ValueError as err:
-                rows.append({"estimator": est, "undefined": str(err)})
-                continue
-            rows += [{"estimator": est, **r.__dict__} for r in reports]
-        return rows
+        own = [r for split in SPLITS for r in eval_rollouts(self.policies, self.evals, split)]
+        return own_rollout_prediction(df, own, self.cfg.estimators, window=self.proto.robot("report").fps)  # 1 s
 
     # figures ----------------------------------------------------------------------------------------------------
 

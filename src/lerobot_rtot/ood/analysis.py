@@ -20,10 +20,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from lerobot.datasets import LeRobotDataset
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 
 from .detector import MahalanobisDetector
 from .embeddings import PolicyEmbedder
+from .failure_prediction import own_rollout_prediction
 
 logger = logging.getLogger(__name__)
 
@@ -171,6 +172,9 @@ def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Pa
         df = pd.concat([df, score_rollouts(models, embedders, detectors, list(own_rollouts), batch_size, True)],
                        ignore_index=True)
     df.to_parquet(out / "distances.parquet")
+    fps = LeRobotDatasetMetadata(rollouts[0].repo_id, root=rollouts[0].root).fps
+    pd.DataFrame(own_rollout_prediction(df, [*rollouts, *own_rollouts], list(estimators), window=fps)).to_csv(
+        out / "failure_prediction.csv", index=False)  # where rollouts name their policy and outcomes
     shown = df[(df["estimator"] == estimators[0]) & df["rollout"].isin([r.label for r in rollouts])]
     plot_violins(shown, out / "violins.png")
     for r in rollouts:

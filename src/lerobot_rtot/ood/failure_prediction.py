@@ -7,10 +7,14 @@ set on successful episodes (5 % of them cross it).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from sklearn.metrics import roc_auc_score, roc_curve
+
+from ..episode_meta import read_episode_meta
 
 
 @dataclass
@@ -59,3 +63,30 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
         out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else float("nan"),
                                    len(leads) / int(y.sum()), int((~y).sum()), int(y.sum())))
     return out
+
+
+def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[str],
+                           window: int = 10) -> list[dict[str, Any]]:
+    """Per estimator, pooled over every rollout set under the model that drove it (`RolloutSpec.policy`),
+    with outcomes from its episodes' `success`: the distance over that model's calibrated threshold (so that
+    models of different scales pool) as a failure predictor. A row says why where it cannot be judged."""
+    parts, failed, uid = [], {}, 0
+    for r in rollouts:
+        meta = read_episode_meta(Path(r.root)) if r.root else {}
+        if not r.policy or not meta or any("success" not in m for m in meta.values()):
+            continue
+        own = df[(df["model"] == r.policy) & (df["rollout"] == r.label)]
+        parts.append(own.assign(episode_index=uid + own["episode_index"], distance=own["distance"] / own["threshold"]))
+        failed.update({uid + e: not m["success"] for e, m in meta.items()})
+        uid += max(meta) + 1
+    if not parts:
+        return [{"estimator": e, "undefined": "no rollouts with a driving model and outcomes"} for e in estimators]
+    pooled, rows = pd.concat(parts), []
+    for estimator in estimators:
+        try:
+            reports = failure_prediction(pooled[pooled["estimator"] == estimator], failed, window=window)
+        except ValueError as err:
+            rows.append({"estimator": estimator, "undefined": str(err)})
+            continue
+        rows += [{"estimator": estimator, **r.__dict__} for r in reports]
+    return rows
