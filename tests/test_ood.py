@@ -11,9 +11,11 @@ import pytest
 import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
 
+from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
+from lerobot_rtot.ood.analysis import RolloutSpec
 from lerobot_rtot.ood.embeddings import PolicyEmbedder
-from lerobot_rtot.ood.failure_prediction import failure_prediction
+from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
 from lerobot_rtot.takeover.policy_runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
@@ -178,3 +180,26 @@ def test_failure_prediction_scores_auroc_tpr_and_lead_time():
     assert reports["cumulative"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
     with pytest.raises(ValueError, match="both successes and failures"):
         failure_prediction(pd.concat(rows), {e: False for e in failed})
+
+
+def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
+    """Two models on different scales: raw distances would rank one model's successes above the other's
+    failures; over each model's threshold they separate."""
+    rows, specs = [], []
+    for model, threshold in (("m1", 2.0), ("m2", 10.0)):
+        root = tmp_path / model
+        root.mkdir()
+        write_episode_meta(root, [{"episode_index": e, "success": e % 2 == 0} for e in range(6)])
+        for e in range(6):
+            level = threshold * (0.5 if e % 2 == 0 else 1.5)  # successes at half the threshold, failures above it
+            rows.append(pd.DataFrame({"estimator": "oas", "model": model, "rollout": f"{model}_eval",
+                                      "episode_index": e, "t": np.arange(5) / 10, "distance": level,
+                                      "threshold": threshold}))
+        specs.append(RolloutSpec(f"local/{model}", str(root), f"{model}_eval", model))
+    df = pd.concat(rows)
+    window = own_rollout_prediction(df, specs, ["oas"], window=2)[0]
+    assert window["auroc"] == 1.0 and (window["n_success"], window["n_failure"]) == (6, 6)
+    raw = df.assign(episode_index=df["episode_index"] + 6 * (df["model"] == "m2"))  # one id per episode
+    outcomes = {e: e % 2 == 1 for e in raw["episode_index"].unique()}
+    assert failure_prediction(raw, outcomes, window=2)[0].auroc < 1.0
+    assert own_rollout_prediction(df, [RolloutSpec("x", None, "m1_eval")], ["oas"])[0]["undefined"]
