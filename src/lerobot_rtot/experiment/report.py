@@ -196,7 +196,8 @@ class Report:
         last_it, full = f"D_IT^{c.rounds[-1]}", f"D_I^{c.demos}"
         lines += ["", "## Demonstration time", "", "![](demo_time.png)", "",
                   f"{last_it}: {total[last_it]:.1f} s vs {full}: {total[full]:.1f} s "
-                  f"({100 * (1 - total[last_it] / total[full]):.0f} % shorter); {PAPER_DEMO_TIME}.", "",
+                  f"({abs(100 * (1 - total[last_it] / total[full])):.0f} % "
+                  f"{'shorter' if total[last_it] <= total[full] else 'longer'}); {PAPER_DEMO_TIME}.", "",
                   "| dataset | demos | total [s] | mean [s] | operator [s] |", "|---|---|---|---|---|"]
         lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} | {operator[n]:.1f} |" for n, v in sets.items()]
         lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
