@@ -143,7 +143,8 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
             iax.set_title(f"t = {first['t'].iloc[i]:.1f} s", fontsize=8)
             iax.axis("off")
         ax.set_xlabel("t [s]")
-        ax.set_ylabel("distance")
+        ax.set_yscale("log")  # a policy off its data sits orders of magnitude above the threshold
+        ax.set_ylabel("Mahalanobis distance")
         ax.legend(fontsize=8)
         ax.set_title(f"{rollout.label}, episode {e}")
         path = out / f"trial_{rollout.label.replace('/', '_')}_{int(e):03d}.png"
