@@ -176,9 +176,10 @@ class Report:
         self.plot_trials(self.out / "trials.png")
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
         n_ext = c.eval_extended
+        context = "masked" if c.context == "mask" else "included (the ablation)"
         lines = [f"# RTOT in simulation: {c.task}, {c.view}", "",
                  f"{c.embodiment} gripper, {c.image_size} px, training preset `{self.proto.train_file.name}`"
-                 f"{f' at {c.train_steps} steps' if c.train_steps else ''}, context {c.context}ed, "
+                 f"{f' at {c.train_steps} steps' if c.train_steps else ''}, context actions {context}, "
                  f"{c.takeovers} takeovers per round. Datasets in the local hub `{c.hub}`.", "",
                  f"## Task score ({'grams of rice, mean ± std' if self.grams else 'aggregate score'})", "",
                  f"| model | # demos | demo time [s] | paper trials ({c.eval_paper}) | the paper | "
