@@ -27,7 +27,7 @@ logger = logging.getLogger("live_ood")
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)  # after lerobot configured it
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--experiment", type=Path, default=Path("outputs/experiment/cpu/pen_in_box_ee_cam"))
     ap.add_argument("--policy", default="pi_I_20")
@@ -63,7 +63,7 @@ def main() -> None:
             runner.reset()
     robot.disconnect()
     w, wo = (np.array(times[k]) * 1e3 for k in ("with", "without"))
-    logger.info("%s (%s, %d-dim embedding), %d ticks each", args.policy, args.estimator, detector.dim, len(w))
+    logger.info("%s (%s, %d-dim embedding), %d | %d ticks", args.policy, args.estimator, detector.dim, len(w), len(wo))
     for name, q in (("median", 50), ("p90", 90), ("p99", 99)):
         a, b = np.percentile(w, q), np.percentile(wo, q)
         logger.info("%-44s %7.2f | %7.2f   ratio %.2f", f"policy tick {name}, ms: with | without OOD", a, b, a / b)
