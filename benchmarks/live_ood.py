@@ -40,10 +40,8 @@ def main() -> None:
                 else stages[f"round_{args.policy.removeprefix('pi_IT_')}"]["policy"])
     detector = MahalanobisDetector.load(args.experiment / "ood" / "detectors" / args.estimator / args.policy)
     cfg = PreTrainedConfig.from_pretrained(path)
-    cams = [k.removeprefix("observation.images.") for k in cfg.image_features]
-    size = next(iter(cfg.image_features.values())).shape[-1] if cams else 64
     task = read_episode_meta(Path(stages["collect"]["root"]))[0]["task"]
-    robot = RtotSim(RtotSimConfig(id="bench_live", task=task, camera_names=cams, image_size=size))
+    robot = RtotSim(RtotSimConfig.for_policy(cfg, id="bench_live", task=task))
     robot.connect()
     features = robot_dataset_features(robot)
     runner = PolicyRunner(path, features, task=TASK_TEXT[task], robot_type=robot.name)

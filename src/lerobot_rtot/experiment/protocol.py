@@ -24,7 +24,7 @@ from ..scripts.round import RoundConfig
 from ..sim.demos import TASK_TEXT, record_expert_demos, record_policy_rollouts
 from ..sim.tasks import TASKS
 from ..teleoperators.sim_operator import SimOperatorConfig
-from ..training.presets import preset, train_policy
+from ..training.presets import config_file, train_policy
 from ..training.rounds import run_round
 from .config import ExperimentConfig
 from .stages import Stages
@@ -56,8 +56,7 @@ class Protocol:
     def __init__(self, cfg: ExperimentConfig) -> None:
         self.cfg = cfg
         self.stages = Stages(cfg.output_dir)
-        config = Path(cfg.train_config)
-        self.train_file = config if config.suffix in (".yaml", ".json") else preset(cfg.train_config)
+        self.train_file = config_file(cfg.train_config)
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
         c = self.cfg

@@ -71,12 +71,13 @@ class Report:
 
     # numbers --------------------------------------------------------------------------------------------------
 
-    def scores(self) -> dict[str, dict[str, Any]]:
+    def scores(self, seconds: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+        """`seconds`: per demonstration, by dataset repo_id (every policy's training set among them)."""
         out = {}
         for p in self.policies:
             paper = np.array(self.evals[p.name, "paper"]["scores"], float)
             ext = np.array(self.evals[p.name, "extended"]["scores"], float)
-            out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": self.seconds(p.dataset).sum(),
+            out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": seconds[p.dataset.repo_id].sum(),
                            "paper_mean": paper.mean(), "paper_std": paper.std(), "extended_mean": ext.mean(),
                            "extended_ci": bootstrap_ci(ext, self.cfg.bootstrap, self.rng), "n_extended": len(ext)}
         return out
@@ -171,7 +172,8 @@ class Report:
         refs = self.demo_refs()
         sets = {n: self.seconds(ref) for n, ref in refs.items()}
         operator = {n: self.operator_seconds(ref) for n, ref in refs.items()}
-        scores, comps, fails = self.scores(), self.comparisons(), self.failure_table()
+        scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()})
+        comps, fails = self.comparisons(), self.failure_table()
         self.plot_demo_time(sets, self.out / "demo_time.png")
         self.plot_trials(self.out / "trials.png")
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]

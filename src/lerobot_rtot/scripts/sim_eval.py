@@ -45,11 +45,10 @@ class SimEvalConfig:
 
 
 def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
-    images = cfg.policy.image_features  # render only the cameras the policy sees, at its size
-    size = cfg.image_size or (next(iter(images.values())).shape[-1] if images else 64)
-    robot = RtotSimConfig(id="eval", task=cfg.task, embodiment=cfg.embodiment, image_size=size,
-                          camera_names=[k.removeprefix("observation.images.") for k in images],
-                          trial_split=cfg.split, first_trial=0)
+    robot = RtotSimConfig.for_policy(cfg.policy, id="eval", task=cfg.task, embodiment=cfg.embodiment,
+                                     trial_split=cfg.split, first_trial=0)
+    if cfg.image_size:
+        robot.image_size = cfg.image_size
     detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
     return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.root, cfg.episodes,
                                   detector)

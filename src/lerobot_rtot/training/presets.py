@@ -23,11 +23,16 @@ def preset(name: str) -> Path:
     return path
 
 
+def config_file(config: str | Path) -> Path:
+    """A preset name (tiny, cpu, gpu) or a config file, as the file."""
+    return Path(config) if str(config).endswith((".yaml", ".json")) else preset(str(config))
+
+
 def train_policy(dataset: DatasetRef, out: Path, config: str | Path = "tiny", *args: str,
                  tool: str = "rtot-train") -> Path:
     """Train with `tool` (`rtot-train` or `lerobot-train`) from a preset name or config file into a fresh `out`;
     returns the last checkpoint's `pretrained_model`."""
-    config = preset(config) if not str(config).endswith((".yaml", ".json")) else Path(config)
+    config = config_file(config)
     shutil.rmtree(out, ignore_errors=True)
     cmd = [str(Path(sys.executable).parent / tool), f"--config_path={config}", f"--dataset.repo_id={dataset.repo_id}",
            f"--dataset.root={dataset.path}", f"--output_dir={out}", *args]

@@ -33,3 +33,10 @@ class RtotSimConfig(RobotConfig):
                 raise ValueError(f"--robot.{name}={value!r} is not known; choose one of {sorted(allowed)}")
         if bad := sorted(set(self.camera_names) - set(CAMERAS)):
             raise ValueError(f"--robot.camera_names has unknown cameras {bad}; choose from {list(CAMERAS)}")
+
+    @classmethod
+    def for_policy(cls, policy, **kw) -> RtotSimConfig:
+        """The robot rendering only the cameras a policy (its PreTrainedConfig) sees, at its image size."""
+        images = policy.image_features
+        size = next(iter(images.values())).shape[-1] if images else cls.image_size
+        return cls(camera_names=[k.removeprefix("observation.images.") for k in images], image_size=size, **kw)
