@@ -13,11 +13,12 @@ FPS, CAM = 10, "observation.images.cam"
 
 
 def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool = True, fps: int = FPS,
-         action_names=("x.vel",), source: str = "teleop") -> DatasetRef:
+         action_names=("x.vel",), source: str = "teleop", camera: bool = True) -> DatasetRef:
     """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number."""
     feats = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["tag.pos", "ep.pos", "i.pos"]},
-             "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
-             CAM: {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+             "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)}}
+    if camera:
+        feats[CAM] = {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}
     if rtot:
         feats |= rtot_features(list(action_names))
     ds = LeRobotDataset.create(f"local/d{tag}", fps=fps, features=feats, root=root, robot_type="mock",
@@ -25,8 +26,9 @@ def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool 
     for e, n in enumerate(lengths):
         for i in range(n):
             frame = {"observation.state": np.array([tag, e, i], np.float32), "task": "t",
-                     "action": np.full(len(action_names), 10 * tag + i, np.float32),
-                     CAM: np.full((64, 64, 3), (40 * tag + 8 * i) % 256, np.uint8)}
+                     "action": np.full(len(action_names), 10 * tag + i, np.float32)}
+            if camera:
+                frame[CAM] = np.full((64, 64, 3), (40 * tag + 8 * i) % 256, np.uint8)
             if rtot:
                 ctx = i < context
                 frame |= rtot_frame(len(action_names), intervention=not ctx, context=ctx,

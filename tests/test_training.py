@@ -17,6 +17,7 @@ from lerobot.policies.factory import make_policy
 
 from lerobot_rtot.datasets import DatasetRef, merge
 from lerobot_rtot.training import TakeoverTrainingData
+from lerobot_rtot.training.frame_table import FrameTable
 from synthetic import CAM, make
 
 TINY = Path(__file__).parents[1] / "configs" / "train" / "tiny.yaml"
@@ -55,6 +56,28 @@ def test_context_actions_are_marked_as_padding_exactly(merged):
         expected = ~in_episode | ((tag == 2) & (np.clip(frames, 0, None) < CONTEXT))
         assert item["action_is_pad"].numpy().tolist() == expected.tolist(), (k, tag, e, i)
         assert plain[k]["action_is_pad"].numpy().tolist() == (~in_episode).tolist()
+
+
+@pytest.mark.parametrize("episodes", [None, [0, 2]])
+def test_frame_table_items_are_lerobots_items(tmp_path, episodes):
+    """A camera-less dataset read from memory gives LeRobot's own items: every key, window and pad flag."""
+    ref = make(tmp_path / "lowdim", 1, [12, 5, 9], context=2, camera=False, action_names=ACTIONS)
+    cfg = tiny_diffusion()
+    meta = ref.load().meta
+    ds = LeRobotDataset(ref.repo_id, root=ref.path, episodes=episodes,
+                        delta_timestamps=resolve_delta_timestamps(cfg, meta))
+    table = FrameTable(ds)
+    assert len(table) == len(ds) == (26 if episodes is None else 21)
+    for k in range(len(ds)):
+        want, got = ds[k], table[k]
+        assert set(got) == set(want), k
+        for key, value in want.items():
+            if isinstance(value, torch.Tensor):
+                torch.testing.assert_close(got[key], value, rtol=0, atol=0, equal_nan=True, msg=f"{k} {key}")
+            else:
+                assert got[key] == value, (k, key)
+    with pytest.raises(ValueError, match="cameras"):
+        FrameTable(make(tmp_path / "cam", 2, [4]).load())
 
 
 class Blind(torch.nn.Module):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from lerobot.robots.robot import Robot
+from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot.utils.feature_utils import hw_to_dataset_features
 
 INTERVENTION = "intervention"  # the name LeRobot's DAgger strategy writes
@@ -35,7 +36,15 @@ def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
 
 
 def robot_dataset_features(robot: Robot, use_videos: bool = True) -> dict[str, dict]:
-    """LeRobot's features for the robot's observations and actions, plus the RTOT columns."""
-    return {**hw_to_dataset_features(robot.observation_features, "observation", use_video=use_videos),
-            **hw_to_dataset_features(robot.action_features, "action", use_video=use_videos),
+    """LeRobot's features for the robot's observations and actions, plus the RTOT columns.
+
+    A robot that lists `environment_state_names` (the simulator with `env_state`) gets those scalars as
+    `observation.environment_state` rather than in `observation.state`: LeRobot's policies read the two as
+    separate inputs. (Stock `lerobot-record` knows only `observation.state` and puts them there.)"""
+    env_names = list(getattr(robot, "environment_state_names", ()))
+    obs = {k: v for k, v in robot.observation_features.items() if k not in env_names}
+    features = hw_to_dataset_features(obs, "observation", use_video=use_videos)
+    if env_names:
+        features[OBS_ENV_STATE] = {"dtype": "float32", "shape": (len(env_names),), "names": env_names}
+    return {**features, **hw_to_dataset_features(robot.action_features, "action", use_video=use_videos),
             **rtot_features(list(robot.action_features))}

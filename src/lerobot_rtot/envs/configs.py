@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
-from ..sim.features import ACTION_NAMES, STATE_NAMES
+from ..sim.features import ACTION_NAMES, state_names
+from ..sim.tasks import TASKS
 from .registration import GYM_IDS, NAMESPACE, gym_id, register_envs
 
 
@@ -24,6 +25,8 @@ class RtotSimEnvConfig(EnvConfig):
     image_size: int = 96
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
     trial_split: str | None = "paper"
+    state: str = "pose"  # observation.state layout, as --robot.state: pose | tcp
+    env_state: bool = False  # also observe observation.environment_state, as --robot.env_state
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -31,8 +34,12 @@ class RtotSimEnvConfig(EnvConfig):
         if self.task not in GYM_IDS:
             raise ValueError(f"--env.task={self.task!r} is not a task of this package; choose one of {sorted(GYM_IDS)}")
         self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
-                         "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(STATE_NAMES),))}
+                         "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(state_names(self.state)),))}
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        if self.env_state:
+            n = len(TASKS[self.task].env_state_names)
+            self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(n,))
+            self.features_map["environment_state"] = OBS_ENV_STATE
         for cam in self.cameras:
             self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL,
                                                            shape=(self.image_size, self.image_size, 3))
@@ -50,7 +57,8 @@ class RtotSimEnvConfig(EnvConfig):
     @property
     def gym_kwargs(self) -> dict:
         return {"embodiment": self.embodiment, "cameras": tuple(self.cameras), "image_size": self.image_size,
-                "fps": self.fps, "max_episode_steps": self.episode_length, "trial_split": self.trial_split}
+                "fps": self.fps, "max_episode_steps": self.episode_length, "trial_split": self.trial_split,
+                "state": self.state, "env_state": self.env_state}
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
         """Like the base class, but each sub-env takes its own slice of the trial list."""

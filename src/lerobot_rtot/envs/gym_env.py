@@ -1,6 +1,7 @@
 """The simulated tasks as gymnasium environments, in the observation layout `lerobot-eval` expects.
 
-Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": 17 floats (pose + gripper)}. The reward is
+Observations are {"pixels": {camera: HxWx3 uint8}, "agent_pos": the robot state (`state` layout: 17 floats of
+pose + gripper, or 6 of `tcp`)} and, with `env_state`, "environment_state": the task's object state. The reward is
 the change of the task score, so an episode's summed reward is the paper's score (grams for rice) and
 `info["is_success"]` carries the task's success criterion. With `trial_split`, resets walk a fixed trial
 list (see `reset`).
@@ -14,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..sim import CAMERAS, SimWorld, trial_configs
-from ..sim.features import STATE_NAMES
+from ..sim.features import state_names
 
 
 class RtotSimEnv(gym.Env):
@@ -23,8 +24,9 @@ class RtotSimEnv(gym.Env):
     def __init__(self, task: str, embodiment: str = "floating", cameras: tuple[str, ...] | list[str] = CAMERAS,
                  image_size: int = 96, fps: int = 10, max_episode_steps: int | None = None,
                  trial_split: str | None = None, trial_start: int = 0, trial_stride: int = 1,
-                 render_mode: str = "rgb_array") -> None:
+                 render_mode: str = "rgb_array", state: str = "pose", env_state: bool = False) -> None:
         self.world = SimWorld(task, embodiment, tuple(cameras), image_size, fps)
+        self.state_layout, self.with_env_state = state, env_state
         self.max_episode_steps = max_episode_steps or self.world.max_ticks
         self.trials = trial_configs(task, trial_split) if trial_split else None
         self._trial, self._stride = trial_start, trial_stride
@@ -34,15 +36,23 @@ class RtotSimEnv(gym.Env):
         high = np.array([lim.v_max] * 3 + [lim.w_max] * 3 + [1.0], np.float32)
         self.action_space = gym.spaces.Box(np.r_[-high[:6], 0.0].astype(np.float32), high, dtype=np.float32)
         img = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
-        self.observation_space = gym.spaces.Dict({
-            "pixels": gym.spaces.Dict({c: img for c in cameras}),
-            "agent_pos": gym.spaces.Box(-np.inf, np.inf, (len(STATE_NAMES),), np.float32),
-        })
+        spaces = {"agent_pos": gym.spaces.Box(-np.inf, np.inf, (len(state_names(state)),), np.float32)}
+        if cameras:
+            spaces["pixels"] = gym.spaces.Dict({c: img for c in cameras})
+        if env_state:
+            n = len(self.world.task.env_state_names)
+            spaces["environment_state"] = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
+        self.observation_space = gym.spaces.Dict(spaces)
         self._score = 0.0
 
     def _obs(self) -> dict[str, Any]:
-        o = self.world.observe()
-        return {"pixels": o.images, "agent_pos": np.r_[o.pose, o.gripper].astype(np.float32)}
+        w = self.world
+        obs = {"agent_pos": w.state(self.state_layout)}
+        if w.cameras.names:
+            obs["pixels"] = w.cameras.render(w.data)
+        if self.with_env_state:
+            obs["environment_state"] = w.env_state()
+        return obs
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -2,8 +2,24 @@
 
 LeRobot's rollout passes only scalar features ending in `.pos` or `.vel` to a policy, so the pose matrix
 entries are `.pos` and the twist components `.vel`; the gripper is a position in both.
+
+`observation.state` comes in two layouts: `pose`, the paper's (the tcp pose as a flattened 4x4 matrix and the
+gripper), and `tcp`, for small state-based policies: position, heading (the tool's x axis in the table plane,
+unit length) and gripper. On a top-down tool six of the pose's entries are constant up to contact jitter, and
+min-max normalization stretches that jitter to [-1, 1]: noise inputs a small policy must learn to ignore.
 """
 
-STATE_NAMES: tuple[str, ...] = (*(f"ee.m{r}{c}.pos" for r in range(4) for c in range(4)), "gripper.pos")
+POSE_NAMES: tuple[str, ...] = (*(f"ee.m{r}{c}.pos" for r in range(4) for c in range(4)), "gripper.pos")
+TCP_NAMES: tuple[str, ...] = ("ee.x.pos", "ee.y.pos", "ee.z.pos", "ee.heading_x.pos", "ee.heading_y.pos",
+                              "gripper.pos")
+STATE_LAYOUTS: dict[str, tuple[str, ...]] = {"pose": POSE_NAMES, "tcp": TCP_NAMES}
+STATE_NAMES = POSE_NAMES  # the default layout
 ACTION_NAMES: tuple[str, ...] = ("ee.vx.vel", "ee.vy.vel", "ee.vz.vel", "ee.wx.vel", "ee.wy.vel", "ee.wz.vel",
                                  "gripper.pos")
+
+
+def state_names(layout: str) -> tuple[str, ...]:
+    try:
+        return STATE_LAYOUTS[layout]
+    except KeyError:
+        raise ValueError(f"state layout {layout!r} is not known; choose one of {sorted(STATE_LAYOUTS)}") from None

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import geometry as geo
 from .embodiments import MotionLimits, make_embodiment
+from .features import STATE_LAYOUTS
 from .mjcf import TABLE, compose
 from .tasks import Task, TaskScore, TrialConfig, make_task
 
@@ -135,6 +136,21 @@ class SimWorld:
 
     def pose(self) -> np.ndarray:
         return geo.pose_matrix(self.robot.tcp_pos(), self.robot.tcp_quat()).reshape(-1).astype(np.float32)
+
+    def state(self, layout: str = "pose") -> np.ndarray:
+        """`observation.state` in one of `features.STATE_LAYOUTS` (float32)."""
+        grip = self.robot.gripper_closure()
+        if layout == "pose":
+            return np.r_[self.pose(), grip].astype(np.float32)
+        if layout == "tcp":
+            x_axis = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)[:2, 0]
+            heading = x_axis / max(float(np.linalg.norm(x_axis)), 1e-9)
+            return np.r_[self.robot.tcp_pos(), heading, grip].astype(np.float32)
+        raise ValueError(f"state layout {layout!r} is not known; choose one of {sorted(STATE_LAYOUTS)}")
+
+    def env_state(self) -> np.ndarray:
+        """`observation.environment_state`: the task's privileged object state (its `env_state_names`)."""
+        return np.asarray(self.task.env_state(self), np.float32)
 
     def observe(self, render: bool = True) -> Observation:
         images = self.cameras.render(self.data) if render else {}

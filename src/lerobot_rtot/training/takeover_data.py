@@ -5,7 +5,8 @@ each sample's action chunk are marked in `action_is_pad`, the mask LeRobot's pol
 action loss (copy-padding at episode ends; diffusion with `do_mask_loss_for_padding`). Their observations
 still condition the chunks that follow. Optionally, samples are drawn so that a set share comes from
 takeover episodes (IWR's balance); with LeRobot 0.6.1's diffusion policy, whose `forward` has no per-sample
-`reduction`, drawing is how a weight reaches its loss (in expectation, the same).
+`reduction`, drawing is how a weight reaches its loss (in expectation, the same). A dataset without cameras
+is read from memory (`FrameTable`), so training a state-based policy is bound by the policy, not the reads.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from torch.utils.data import Dataset
 
 from ..episode_meta import read_episode_meta
 from ..schema import CONTEXT
+from .frame_table import FrameTable
 
 
 class TakeoverTrainingData(Dataset):
@@ -27,6 +29,7 @@ class TakeoverTrainingData(Dataset):
     def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
                  takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0) -> None:
         self._base = base
+        self._frames = FrameTable(base) if FrameTable.fits(base) else base
         cols = base.hf_dataset.select_columns(["index", "episode_index", CONTEXT]).with_format("numpy")
         index = np.asarray(cols["index"]).astype(np.int64)
         episode = np.asarray(cols["episode_index"]).astype(np.int64)
@@ -63,7 +66,7 @@ class TakeoverTrainingData(Dataset):
         return len(self._base)
 
     def __getitem__(self, idx: int) -> dict[str, Any]:
-        item = self._base[int(self._order[idx]) if self._order is not None else idx]
+        item = self._frames[int(self._order[idx]) if self._order is not None else idx]
         if self._mask and "action_is_pad" in item:
             i, e = int(item["index"]), int(item["episode_index"])
             window = np.clip(i + self._deltas, self._start[e], self._stop[e] - 1)

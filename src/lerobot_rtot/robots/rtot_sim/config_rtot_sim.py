@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 from lerobot.robots.config import RobotConfig
 
 from ...sim.embodiments import EMBODIMENTS
+from ...sim.features import STATE_LAYOUTS
 from ...sim.tasks import TASKS
 from ...sim.trials import SPLITS
 from ...sim.world import CAMERAS
@@ -23,11 +24,15 @@ class RtotSimConfig(RobotConfig):
     fps: int = 10
     trial_split: str = "train"  # where each new episode's initial conditions come from
     first_trial: int = 0
+    # observation.state layout: pose (the paper's 4x4 tcp pose + gripper) or tcp (position, heading, gripper)
+    state: str = "pose"
+    # also observe observation.environment_state, the task's privileged object state (the state lane)
+    env_state: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
         checks = [("task", self.task, TASKS), ("embodiment", self.embodiment, EMBODIMENTS),
-                  ("trial_split", self.trial_split, SPLITS)]
+                  ("trial_split", self.trial_split, SPLITS), ("state", self.state, STATE_LAYOUTS)]
         for name, value, allowed in checks:
             if value not in allowed:
                 raise ValueError(f"--robot.{name}={value!r} is not known; choose one of {sorted(allowed)}")
@@ -36,7 +41,11 @@ class RtotSimConfig(RobotConfig):
 
     @classmethod
     def for_policy(cls, policy, **kw) -> RtotSimConfig:
-        """The robot rendering only the cameras a policy (its PreTrainedConfig) sees, at its image size."""
+        """The robot observing what a policy (its PreTrainedConfig) reads: only its cameras, at its image size,
+        its state layout, and the environment state if it reads one."""
         images = policy.image_features
         size = next(iter(images.values())).shape[-1] if images else cls.image_size
-        return cls(camera_names=[k.removeprefix("observation.images.") for k in images], image_size=size, **kw)
+        state = policy.robot_state_feature
+        layout = next((k for k, names in STATE_LAYOUTS.items() if state and len(names) == state.shape[0]), "pose")
+        return cls(camera_names=[k.removeprefix("observation.images.") for k in images], image_size=size,
+                   state=layout, env_state=policy.env_state_feature is not None, **kw)

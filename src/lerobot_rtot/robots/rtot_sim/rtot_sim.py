@@ -9,7 +9,8 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.decorators import check_if_already_connected, check_if_not_connected
 
 from ...sim import SimWorld, trial_configs
-from ...sim.features import ACTION_NAMES, STATE_NAMES
+from ...sim.features import ACTION_NAMES, state_names
+from ...sim.tasks import TASKS
 from ...threads import limit_renderer_threads
 from .config_rtot_sim import RtotSimConfig
 
@@ -20,7 +21,8 @@ LIVE_ROBOTS: dict[str | None, RtotSim] = {}
 
 
 class RtotSim(Robot):
-    """Observations: the 16-D tcp pose and gripper closure (`observation.state`) and the rendered cameras.
+    """Observations: the tcp pose and gripper closure (`observation.state`, in the configured layout), the
+    rendered cameras and, with `env_state`, the task's object state (`environment_state_names`).
     Actions: the 6-D end-effector twist and the gripper command. One `send_action` is one control tick."""
 
     config_class = RtotSimConfig
@@ -32,11 +34,15 @@ class RtotSim(Robot):
         self.world: SimWorld | None = None
         self.cameras = {c: None for c in config.camera_names}  # LeRobot sizes its image writers by this
         self.episode = 0
+        self.state_names = state_names(config.state)
+        # the scalar observations that form `observation.environment_state` (see schema.robot_dataset_features)
+        self.environment_state_names = TASKS[config.task].env_state_names if config.env_state else ()
 
     @cached_property
     def observation_features(self) -> dict[str, Any]:
         size = self.config.image_size
-        return {**dict.fromkeys(STATE_NAMES, float), **{c: (size, size, 3) for c in self.config.camera_names}}
+        return {**dict.fromkeys(self.state_names + self.environment_state_names, float),
+                **{c: (size, size, 3) for c in self.config.camera_names}}
 
     @cached_property
     def action_features(self) -> dict[str, type]:
@@ -77,8 +83,11 @@ class RtotSim(Robot):
 
     @check_if_not_connected
     def get_observation(self) -> dict[str, Any]:
-        o = self.world.observe()
-        return {**dict(zip(STATE_NAMES, map(float, np.r_[o.pose, o.gripper]), strict=True)), **o.images}
+        w = self.world
+        obs = dict(zip(self.state_names, map(float, w.state(self.config.state)), strict=True))
+        if self.environment_state_names:
+            obs.update(zip(self.environment_state_names, map(float, w.env_state()), strict=True))
+        return {**obs, **w.cameras.render(w.data)}
 
     @check_if_not_connected
     def send_action(self, action: dict[str, Any]) -> dict[str, Any]:

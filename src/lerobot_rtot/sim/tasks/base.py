@@ -15,6 +15,10 @@ if TYPE_CHECKING:
     from ..world import SimWorld
 
 TrialConfig = dict[str, float]
+# rad/s: a rate component below this is sent as zero, as a teleop device's deadband does. Without it a top-down
+# expert's wx, wy are the soft weld's contact jitter (±0.008 rad/s), which min-max normalization makes noise
+# spanning [-1, 1] in two of seven action dimensions.
+RATE_DEADBAND = 0.02
 
 
 @dataclass
@@ -54,6 +58,7 @@ class Expert(abc.ABC):
         v = np.clip(v, -lim.v_max, lim.v_max)
         if (wn := np.linalg.norm(w)) > lim.w_max:
             w *= lim.w_max / wn
+        w[np.abs(w) < RATE_DEADBAND] = 0.0
         return np.concatenate([v, w, [grip]])
 
 
@@ -63,6 +68,8 @@ class Task(abc.ABC):
     episode_s: ClassVar[float]  # evaluation horizon
     option: ClassVar[str]  # the <option> element: integrator, solver and timestep suit the material
     size: ClassVar[str] = ""
+    # names of `env_state`'s entries (`observation.environment_state`), `.pos`-suffixed as LeRobot expects
+    env_state_names: ClassVar[tuple[str, ...]]
 
     def limits(self) -> MotionLimits:
         """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""
@@ -90,6 +97,11 @@ class Task(abc.ABC):
 
     @abc.abstractmethod
     def evaluate(self, world: SimWorld) -> TaskScore: ...
+
+    @abc.abstractmethod
+    def env_state(self, world: SimWorld) -> np.ndarray:
+        """The privileged object state a state-based policy observes, in the order of `env_state_names`:
+        what a camera would have to show it (objects' poses, the material's whereabouts)."""
 
     @abc.abstractmethod
     def progress(self, world: SimWorld) -> float:

@@ -44,6 +44,9 @@ class RiceScoop(Task):
     option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
+    # both bowls' centres, grams in each bowl and in the scoop, the centroid of all grains
+    env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
+                       "bowl_b.grams.pos", "scoop.grams.pos", "rice.x.pos", "rice.y.pos", "rice.z.pos")
 
     def limits(self) -> MotionLimits:
         return MotionLimits(w_max=2.5)  # pouring tips the spoon quickly
@@ -110,6 +113,10 @@ class RiceScoop(Task):
         """Grains riding in the scoop: near the lip and off the bowls' floors."""
         g = self.grains(world)
         return int(np.sum((np.linalg.norm(g - world.robot.tcp_pos(), axis=1) < 0.08) & (g[:, 2] > 0.03)))
+
+    def env_state(self, world) -> np.ndarray:
+        grams = [self.count_in(world, BOWL_A), self.count_in(world, self.bowl_b_xy), self.in_spoon(world)]
+        return np.r_[BOWL_A, self.bowl_b_xy, np.multiply(grams, GRAIN_G), self.grains(world).mean(0)]
 
     def evaluate(self, world) -> TaskScore:
         a, b = self.count_in(world, BOWL_A), self.count_in(world, self.bowl_b_xy)

@@ -21,6 +21,7 @@ from .base import Expert, Task, TaskScore, TrialConfig
 SP = 0.03  # grid spacing
 NX, NY = 11, 15  # columns across, rows from hem (0) to waist (NY-1)
 LEG_ROWS = 9  # rows below this are legs: the middle column is cut away there
+KNEE_ROW = LEG_ROWS // 2  # the landmark row halfway up a leg
 ORIGIN = np.array([0.0, -0.22, 0.0])
 GRASP_R = 0.035
 PLACE_TOL = 0.06  # hem centroid within this of the waist centroid (xy): placed
@@ -54,12 +55,16 @@ class TrousersFold(Task):
     option = ('<option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"'
               ' tolerance="1e-6"/>')
     size = 'memory="64M"'
+    # per leg: the hem's centre (xyz), the knee row's centre (xyz) and the waist's centre above it (xy)
+    env_state_names = tuple(f"{leg}.{part}.{c}.pos" for leg in ("left", "right")
+                            for part, axes in (("hem", "xyz"), ("knee", "xyz"), ("waist", "xy")) for c in axes)
 
     def __init__(self) -> None:
         self.points, self.tris, idx = trousers_mesh()
         half = NX // 2
         self.hems = [[idx[(i, 0)] for i in range(half)], [idx[(i, 0)] for i in range(half + 1, NX)]]
         self.waists = [[idx[(i, NY - 1)] for i in range(half)], [idx[(i, NY - 1)] for i in range(half + 1, NX)]]
+        self.knees = [[idx[(i, KNEE_ROW)] for i in range(half)], [idx[(i, KNEE_ROW)] for i in range(half + 1, NX)]]
         self.leg_vertices = [{idx[k] for k in idx if k[1] < LEG_ROWS and k[0] < half},
                              {idx[k] for k in idx if k[1] < LEG_ROWS and k[0] > half}]
 
@@ -112,6 +117,11 @@ class TrousersFold(Task):
     def hem_to_waist(self, world, leg: int) -> float:
         h, w = self.vpos(world, self.hems[leg]), self.vpos(world, self.waists[leg])
         return float(np.linalg.norm(h[:, :2].mean(0) - w[:, :2].mean(0)))
+
+    def env_state(self, world) -> np.ndarray:
+        x = self.vpos(world)
+        return np.concatenate([np.r_[x[self.hems[leg]].mean(0), x[self.knees[leg]].mean(0),
+                                     x[self.waists[leg], :2].mean(0)] for leg in range(2)])
 
     def held_leg(self) -> int | None:
         """The leg whose hem the gripper holds, if any."""
