@@ -1,12 +1,14 @@
-"""Training throughput of `rtot-train` (context masking on) against plain `lerobot-train`, and merge time.
+"""Training throughput: `rtot-train` against the bare forward + backward + AdamW step of the same policy on
+the same batches, and plain `lerobot-train` on the same dataset, per lane.
 
-Records 60 + 40 expert episodes of pen-in-box (the second set stands in for takeovers: merge time and the
-masking view's per-sample cost do not depend on which frames are flagged), merges them with `rtot-dataset`'s
-merge, then trains both entries on the merged dataset with the same preset, alternating, and reads LeRobot's
-own per-step timing (update + data loading) from the last logging window of each run. Budget: rtot-train
->= 0.95x plain lerobot-train samples/s.
+Records pen-in-box expert demos for each lane (state: `tcp` state + environment state, no cameras; visuomotor:
+the EE camera at 64 px), then for each lane: `rtot-train` and `lerobot-train` with the lane's preset (LeRobot's
+own per-step timing, update + data loading, from its last logging window), and the bare step in this process
+after they finish (the policy built from the trained checkpoint's config, a batch of the dataset preprocessed
+once, `update_policy`'s work: forward, backward, clip, AdamW). One heavy job at a time, torch's default pool of
+two threads in each. Budget: rtot-train >= 0.8x the bare step's samples/s.
 
-    MUJOCO_GL=egl python benchmarks/train_throughput.py [--preset configs/train/cpu.yaml] [--steps 30]
+    MUJOCO_GL=egl python benchmarks/train_throughput.py [--lanes state visuomotor] [--steps 300]
 """
 
 import argparse
@@ -23,58 +25,89 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from lerobot_rtot.datasets import DatasetRef, merge
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDataset
+from lerobot.datasets.factory import resolve_delta_timestamps
+from lerobot.policies import make_pre_post_processors
+from lerobot.policies.factory import make_policy
+
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.sim.demos import record_expert_demos
 
 logger = logging.getLogger("train_throughput")
 ROOT = Path(__file__).parents[1]
 TIMING = re.compile(r"updt_s:([\d.]+) data_s:([\d.]+)")
+LANES = {  # robot, preset, extra training flags
+    "state": (dict(camera_names=[], state="tcp", env_state=True), "state", ()),
+    "visuomotor": (dict(camera_names=["ee_cam"], image_size=64), "cpu", ("--num_workers=0",)),
+}
 
 
-def samples_per_s(tool: str, merged: DatasetRef, out: Path, preset: Path, steps: int, batch: int) -> float:
-    cmd = [str(Path(sys.executable).parent / tool), f"--config_path={preset}", f"--dataset.repo_id={merged.repo_id}",
-           f"--dataset.root={merged.path}", f"--output_dir={out}", f"--steps={steps}", f"--batch_size={batch}",
-           f"--log_freq={steps // 3}", f"--save_freq={steps}", "--save_checkpoint=false"]
+def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, steps: int, extra) -> float:
+    cmd = [str(Path(sys.executable).parent / tool), f"--config_path={preset}", f"--dataset.repo_id={repo_id}",
+           f"--dataset.root={root}", f"--output_dir={out}", f"--steps={steps}", f"--log_freq={steps // 3}",
+           f"--save_freq={steps}", *extra]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
     p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     if p.returncode:
         raise RuntimeError(f"{tool} failed:\n{p.stderr[-3000:]}")
     update, data = (float(v) for v in TIMING.findall(p.stdout + p.stderr)[-1])
+    batch = int(re.search(r"batch size: (\d+)", p.stdout + p.stderr).group(1))
     return batch / (update + data)
+
+
+def bare_rate(ckpt: Path, repo_id: str, root: Path, batch_size: int, steps: int = 30) -> float:
+    """The policy's own step on one preprocessed batch of the dataset, nothing else."""
+    cfg = PreTrainedConfig.from_pretrained(ckpt)
+    meta = LeRobotDataset(repo_id, root=root).meta
+    policy = make_policy(cfg, ds_meta=meta)
+    policy.train()
+    pre, _ = make_pre_post_processors(cfg, dataset_stats=meta.stats)
+    ds = LeRobotDataset(repo_id, root=root, delta_timestamps=resolve_delta_timestamps(cfg, meta))
+    batch = next(iter(torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=True)))
+    for key in meta.camera_keys:
+        batch[key] = batch[key].float() / 255.0
+    batch = pre(batch)
+    optimizer = cfg.get_optimizer_preset().build(policy.parameters())
+    times = []
+    for i in range(steps + 5):
+        t0 = time.perf_counter()
+        loss, _ = policy.forward(batch)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)
+        optimizer.step()
+        optimizer.zero_grad()
+        if i >= 5:
+            times.append(time.perf_counter() - t0)
+    return batch_size / float(np.median(times))
 
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", type=Path, default=ROOT / "configs" / "train" / "cpu.yaml")
-    ap.add_argument("--steps", type=int, default=30)
-    ap.add_argument("--batch", type=int, default=16)
-    ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--lanes", nargs="+", default=list(LANES), choices=list(LANES))
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--episodes", type=int, default=60)
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rtot_train_bench_"))
-    parts = []
-    for name, first, n in (("initial", 0, 60), ("takeovers", 60, 40)):
-        cfg = RtotSimConfig(id=name, task="pen_in_box", image_size=args.image_size, first_trial=first)
-        record_expert_demos(cfg, f"local/{name}", work / name, episodes=n)
-        parts.append(DatasetRef(f"local/{name}", work / name))
-    t0 = time.perf_counter()
-    merged = merge(parts, DatasetRef("local/merged", work / "merged"))
-    merge_s = time.perf_counter() - t0
-    frames = merged.load().num_frames
-
-    rates: dict[str, list[float]] = {"lerobot-train": [], "rtot-train": []}
-    for r in range(args.repeats):
-        for tool in rates:
-            rates[tool].append(samples_per_s(tool, merged, work / f"{tool}_{r}", args.preset, args.steps, args.batch))
-            logger.info("%s run %d: %.1f samples/s", tool, r, rates[tool][-1])
-    plain, ours = (float(np.median(rates[t])) for t in ("lerobot-train", "rtot-train"))
-    rows = [("merge 60 + 40 episodes, s", f"{merge_s:.1f}", f"{frames} frames"),
-            ("samples/s: rtot-train | lerobot-train", f"{ours:.1f} | {plain:.1f}", f"ratio {ours / plain:.3f} >= 0.95")]
-    logger.info("\n%s, batch %d, %d steps, %d px, median of %d runs each\n%s", args.preset.name, args.batch,
-                args.steps, args.image_size, args.repeats,
-                "\n".join(f"{name:<40} {value:>16}   {ref}" for name, value, ref in rows))
+    rows = []
+    for lane in args.lanes:
+        robot, preset_name, extra = LANES[lane]
+        preset = ROOT / "configs" / "train" / f"{preset_name}.yaml"
+        repo_id, root = f"local/bench_{lane}", work / lane
+        record_expert_demos(RtotSimConfig(id=lane, task="pen_in_box", **robot), repo_id, root, args.episodes)
+        rates = {tool: train_rate(tool, repo_id, root, work / f"{lane}_{tool}", preset, args.steps, extra)
+                 for tool in ("rtot-train", "lerobot-train")}
+        ckpt = work / f"{lane}_rtot-train" / "checkpoints" / "last" / "pretrained_model"
+        batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
+        bare = bare_rate(ckpt, repo_id, root, batch)
+        ours, plain = rates["rtot-train"], rates["lerobot-train"]
+        rows += [(f"{lane} ({preset.name}, batch {batch}): rtot-train | bare step", f"{ours:.0f} | {bare:.0f}",
+                  f"ratio {ours / bare:.2f} >= 0.8"),
+                 (f"{lane}: rtot-train | lerobot-train", f"{ours:.0f} | {plain:.0f}", f"ratio {ours / plain:.2f}")]
+    logger.info("\nsamples/s, pen-in-box, %d expert episodes, %d training steps per run, one job at a time\n%s",
+                args.episodes, args.steps, "\n".join(f"{n:<62} {v:>12}   {r}" for n, v, r in rows))
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import draccus
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.experiment import ExperimentConfig, run_protocol
+from lerobot_rtot.experiment import ExperimentConfig, SeedsReport, run_protocol
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages
@@ -61,6 +62,8 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
     assert state.cameras == [] and state.output_dir == Path("outputs/experiment/cpu/rice_scoop_state")
     assert not any(a.startswith("--camera") for a in Protocol(state).train_args("pi_I_20"))
     assert Protocol(state).hub_ref("D_I_60").path == Path("outputs/hub/local/rtot_cpu_rice_scoop_state_D_I_60")
+    lane = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True)).robot("x")
+    assert (lane.camera_names, lane.state, lane.env_state) == ([], "tcp", True)
 
 
 def test_bootstrap_interval_covers_the_mean_and_narrows_with_more_trials():
@@ -69,6 +72,55 @@ def test_bootstrap_interval_covers_the_mean_and_narrows_with_more_trials():
     lo, hi = bootstrap_ci(x, 2000, rng)
     lo20, hi20 = bootstrap_ci(x[:20], 2000, rng)
     assert lo < x.mean() < hi and hi - lo < hi20 - lo20
+
+
+def test_intervals_over_seeds_hold_the_spread_between_training_runs():
+    """Three seeds on the same 40 trials: one seed's policy is much better. Resampling seeds widens the interval
+    beyond the one over the 120 pooled trials, which treats them as independent."""
+    rng = np.random.default_rng(1)
+    grid = np.stack([rng.binomial(1, p, 40) for p in (0.2, 0.3, 0.9)]).astype(float)
+    lo, hi = bootstrap_ci(grid, 4000, rng)
+    flat_lo, flat_hi = bootstrap_ci(grid.ravel(), 4000, rng)
+    assert lo < grid.mean() < hi and hi - lo > 1.5 * (flat_hi - flat_lo)
+
+
+def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_trials(tmp_path):
+    cfg = ExperimentConfig(name="state", state_only=True, seeds=[1, 2, 3], output_dir=tmp_path)
+    one = cfg.for_seed(2)
+    assert (one.seed, one.seeds, one.output_dir) == (2, [2], tmp_path / "seed_2")
+    assert one.repo_prefix == "local/rtot_state_pen_in_box_state_s2" and Protocol(one).train_args("x")[1] == "--seed=2"
+    single = ExperimentConfig(seed=7)
+    assert single.seeds == [7] and single.for_seed(7) is single  # a one-seed run keeps its layout
+    with pytest.raises(ValueError, match="repeats"):
+        ExperimentConfig(seeds=[1, 1])
+    # the pooled report over three planted runs: pen-like 0/1 scores on the same trials
+    rng = np.random.default_rng(0)
+    names = [("pi_I_40", "π_I^40", 40), ("pi_IT_a", "π_IT^a", 40)]
+    runs = []
+    for seed in cfg.seeds:
+        evals = {(n, split): {"seeds": list(range(k)), "scores": rng.binomial(1, 0.3 + 0.4 * (n == "pi_IT_a"),
+                                                                               k).tolist()}
+                 for n, _, _ in names for split, k in (("paper", 10), ("extended", 40))}
+        policies = [SimpleNamespace(name=n, label=lab, demos=d) for n, lab, d in names]
+        runs.append(SimpleNamespace(cfg=SimpleNamespace(seed=seed), evals=evals, policies=policies,
+                                    fmt=lambda m, std=None: f"{100 * m:.0f} %"))
+    text = SeedsReport(cfg, runs).write().read_text()
+    results = json.loads((tmp_path / "report" / "results.json").read_text())
+    for n, label, _ in names:
+        ext = np.array([r.evals[n, "extended"]["scores"] for r in runs], float)
+        got = results["policies"][n]
+        assert got["trials"]["extended"]["scores_by_seed"]["2"] == ext[1].tolist()
+        assert got["extended_mean"] == pytest.approx(ext.mean())
+        assert got["extended_ci"][0] < ext.mean() < got["extended_ci"][1]
+        assert re.search(rf"\| {re.escape(label)} \| 40 \|.* {100 * ext.mean():.0f} % \[", text)
+    diff = (np.array([r.evals["pi_IT_a", "extended"]["scores"] for r in runs], float)
+            - np.array([r.evals["pi_I_40", "extended"]["scores"] for r in runs], float))
+    comp = results["comparisons"][0]
+    assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^40")
+    assert comp["per_seed"] == pytest.approx(diff.mean(axis=1).tolist()) and comp["ci"][0] < diff.mean()
+    runs[1].evals["pi_I_40", "paper"]["seeds"] = list(range(1, 11))
+    with pytest.raises(ValueError, match="different trials"):
+        SeedsReport(cfg, runs).write()
 
 
 @pytest.fixture(scope="module")

@@ -13,4 +13,5 @@ takeover_rollouts: 200
 train_config: gpu
 eval_paper: 10
 eval_extended: 50
+eval_device: cuda
 estimators: [mcd, oas, ledoit_wolf]

@@ -13,7 +13,7 @@ policy:
   down_dims: [32, 64, 128]
   noise_scheduler_type: DDPM
   num_train_timesteps: 100
-  num_inference_steps: 20
+  num_inference_steps: 100
   optimizer_lr: 3.0e-4
   scheduler_warmup_steps: 200
 steps: 6000

@@ -3,5 +3,6 @@
 from .config import ExperimentConfig
 from .protocol import run_protocol
 from .report import Report
+from .seeds_report import SeedsReport
 
-__all__ = ["ExperimentConfig", "Report", "run_protocol"]
+__all__ = ["ExperimentConfig", "Report", "SeedsReport", "run_protocol"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..ood.estimators import ESTIMATORS
@@ -15,7 +15,9 @@ class ExperimentConfig:
     name: str = "custom"  # the preset (smoke, cpu, gpu): names the output folder and the datasets
     task: str = "pen_in_box"
     camera: str = "ee_cam"  # the one camera the policies see (the paper: EE or scene, one per policy)
-    state_only: bool = False  # no camera at all: a fast sanity run of the protocol (the policies cannot see the task)
+    state_only: bool = False  # no camera at all: the state lane (with env_state, the policies see the objects)
+    state: str = "pose"  # observation.state layout (--robot.state): pose (the paper's) or tcp
+    env_state: bool = False  # observe the task's object state (--robot.env_state): what the state lane learns from
     embodiment: str = "floating"
     image_size: int = 64
     demos: int = 60  # D_I^60, by the scripted expert
@@ -30,11 +32,14 @@ class ExperimentConfig:
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--batch_size=16']
     eval_paper: int = 10  # the paper's trials
     eval_extended: int = 50  # the extended list, for intervals
+    eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
+    eval_device: str = "cpu"  # where evaluation runs the policy (cuda with the gpu preset); the sim is on the CPU
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
     ood_alpha: float = 0.05
     ood_ridge: float = 1e-3  # MCD's regularized path where a policy's data has fewer frames than dimensions
     bootstrap: int = 2000  # resamples for the 95 % intervals
-    seed: int = 1000
+    seed: int = 1000  # training seed (initialization, data order) of a one-seed run; the bootstrap's seed
+    seeds: list[int] = field(default_factory=list)  # every policy once per seed, each under seed_<s>/ (default [seed])
     output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>
     hub: Path = Path("outputs/hub")  # the local hub folder every dataset lands in
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
@@ -52,8 +57,18 @@ class ExperimentConfig:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
         if min(self.eval_paper, self.eval_extended) < 1 or self.takeovers < 1:
             raise ValueError("--eval_paper, --eval_extended and --takeovers must each be at least 1")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ValueError(f"--seeds={self.seeds} repeats a seed")
+        self.seeds = self.seeds or [self.seed]
         self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{self.task}_{self.view}"
         self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}"
+
+    def for_seed(self, seed: int) -> ExperimentConfig:
+        """One seed's protocol: this run itself if it has one seed, else a run in its own folder and datasets."""
+        if self.seeds == [seed]:
+            return self
+        return replace(self, seed=seed, seeds=[seed], output_dir=self.output_dir / f"seed_{seed}",
+                       repo_prefix=f"{self.repo_prefix}_s{seed}")
 
     @property
     def view(self) -> str:

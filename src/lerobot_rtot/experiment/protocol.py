@@ -61,7 +61,7 @@ class Protocol:
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
         c = self.cfg
         return RtotSimConfig(id=id, task=c.task, embodiment=c.embodiment, camera_names=c.cameras,
-                             image_size=c.image_size, **kw)
+                             image_size=c.image_size, state=c.state, env_state=c.env_state, **kw)
 
     def hub_ref(self, name: str) -> DatasetRef:
         repo_id = f"{self.cfg.repo_prefix}_{name}"
@@ -89,7 +89,7 @@ class Protocol:
                     "expert_score": sum(e.score for e in eps) / len(eps)}
 
         inputs = {"task": c.task, "embodiment": c.embodiment, "cameras": c.cameras, "image_size": c.image_size,
-                  "demos": c.demos}
+                  "demos": c.demos, "state": c.state, "env_state": c.env_state}
         return self.stages.run("collect", inputs, run)
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
@@ -147,7 +147,8 @@ class Protocol:
         def run(resume: bool) -> dict[str, Any]:
             shutil.rmtree(ref.path, ignore_errors=True)
             robot = self.robot(f"eval_{policy.name}", trial_split=split, first_trial=0)
-            eps = record_policy_rollouts(policy.path, robot, ref.repo_id, ref.path, n)
+            eps = record_policy_rollouts(policy.path, robot, ref.repo_id, ref.path, n,
+                                         batch_size=self.cfg.eval_batch_size, device=self.cfg.eval_device)
             return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
                     "frames": [e.frames for e in eps]}
 

@@ -40,8 +40,13 @@ PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shor
 
 
 def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
-    """95 % percentile interval of the mean."""
-    means = x[rng.integers(0, len(x), (n, len(x)))].mean(axis=1)
+    """95 % percentile interval of the mean of `x`: trials, or (seeds, trials) on the same trials. Seeds are
+    resampled, then trials (the same trials in every seed, so a paired difference stays paired): the interval
+    holds both the trials' and the training runs' variation."""
+    x = np.atleast_2d(np.asarray(x, float))
+    k, t = x.shape
+    rows, cols = rng.integers(0, k, (n, k, 1)), rng.integers(0, t, (n, 1, t))
+    means = x[rows, cols].mean(axis=(1, 2))
     return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
@@ -81,6 +86,11 @@ class Report:
                            "paper_mean": paper.mean(), "paper_std": paper.std(), "extended_mean": ext.mean(),
                            "extended_ci": bootstrap_ci(ext, self.cfg.bootstrap, self.rng), "n_extended": len(ext)}
         return out
+
+    def trials(self) -> dict[str, dict[str, dict[str, list]]]:
+        """Every trial's score by policy and split, with the trial seeds: every table recomputes from these."""
+        return {p.name: {split: {k: self.evals[p.name, split][k] for k in ("seeds", "scores", "frames")}
+                         for split in SPLITS} for p in self.policies}
 
     def comparisons(self) -> list[dict[str, Any]]:
         """Each π_IT against the π_I trained on as many demonstrations: the paired difference over the same
@@ -225,7 +235,8 @@ class Report:
         path = self.out / "report.md"
         path.write_text("\n".join(lines) + "\n")
         (self.out / "results.json").write_text(json.dumps(
-            {"scores": scores, "comparisons": comps, "demo_seconds": {n: v.tolist() for n, v in sets.items()},
+            {"scores": scores, "comparisons": comps, "trials": self.trials(),
+             "demo_seconds": {n: v.tolist() for n, v in sets.items()},
              "operator_seconds": operator,
              "failure_prediction": fails, "stage_seconds": self.proto.stages.seconds()}, indent=2, default=float))
         logger.info("report: %s", path)

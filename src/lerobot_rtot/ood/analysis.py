@@ -118,15 +118,16 @@ def _peaks(d: np.ndarray, k: int) -> list[int]:
 
 def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str | None = None, peaks: int = 3,
                 max_episodes: int = 6) -> list[Path]:
-    """Per episode of `rollout`: distance over time under every model, and the frames at the first model's peaks."""
+    """Per episode of `rollout`: distance over time under every model, and the frames at the first model's peaks
+    (the peaks alone where the rollout has no camera: the state lane)."""
     ds = LeRobotDataset(rollout.repo_id, root=rollout.root)
-    camera = camera or ds.meta.camera_keys[0]
+    camera = camera or next(iter(ds.meta.camera_keys), None)
     sub = df[df["rollout"] == rollout.label]
     paths = []
     for e in sorted(sub["episode_index"].unique())[:max_episodes]:
         ep = sub[sub["episode_index"] == e]
         fig = plt.figure(figsize=(9, 4.8))
-        ax = fig.add_axes((0.08, 0.47, 0.9, 0.45))
+        ax = fig.add_axes((0.08, 0.47, 0.9, 0.45) if camera else (0.08, 0.12, 0.9, 0.8))
         first = None
         for m, g in ep.groupby("model", sort=False):
             line, = ax.plot(g["t"], g["distance"], label=m)
@@ -137,6 +138,8 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
         start = int(ds.meta.episodes["dataset_from_index"][int(e)])
         for j, i in enumerate(top):
             ax.axvline(first["t"].iloc[i], color="k", lw=0.5)
+            if camera is None:
+                continue
             img = ds[start + int(first["frame_index"].iloc[i])][camera].permute(1, 2, 0).numpy()
             iax = fig.add_axes((0.08 + j * 0.9 / max(1, len(top)), 0.02, 0.9 / max(1, len(top)) - 0.01, 0.27))
             iax.imshow(img)

@@ -47,10 +47,11 @@ class PolicyEmbedder:
     @torch.no_grad()
     def embed_live(self) -> np.ndarray:
         """The embedding of the policy's current observation history (its queues, filled by `select_action`):
-        what it would condition on if it planned now."""
+        what it would condition on if it planned now. One row per robot of the batch it acts for ((D,) for one)."""
         queues = self.policy._queues
         b = {k: torch.stack(list(q), dim=1) for k, q in queues.items() if k != "action" and len(q)}
-        return self.policy.diffusion._prepare_global_conditioning(b)[0].cpu().numpy()
+        x = self.policy.diffusion._prepare_global_conditioning(b).cpu().numpy()
+        return x[0] if len(x) == 1 else x
 
     def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
         """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""

@@ -5,7 +5,8 @@ and a Markdown report with the paper's tables and figures.
     rtot-experiment --config_path=configs/experiment/smoke.yaml          # minutes: the plumbing end to end
     rtot-experiment --config_path=configs/experiment/cpu.yaml --task=pen_in_box --camera=ee_cam
     rtot-experiment --config_path=configs/experiment/cpu.yaml --context=include   # ablation: context actions
-    rtot-experiment --config_path=configs/experiment/cpu.yaml --state_only=true   # no cameras: a sanity run
+    rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop  # the state lane: no cameras
+    rtot-experiment --config_path=configs/experiment/state.yaml --seeds='[1, 2, 3]'  # each policy once per seed
 
 Every stage is cached in <output_dir>/stages.json: run it again and it goes on where it stopped; a stage whose
 inputs changed (a flag, the preset, an earlier stage) is redone with everything after it.
@@ -18,7 +19,7 @@ from lerobot.configs import parser
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.utils import init_logging
 
-from ..experiment import ExperimentConfig, Report, run_protocol
+from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol
 
 logger = logging.getLogger(__name__)
 
@@ -26,12 +27,18 @@ logger = logging.getLogger(__name__)
 @parser.wrap()
 def experiment_cli(cfg: ExperimentConfig) -> None:
     t0 = time.perf_counter()
-    parts = run_protocol(cfg)
-    path = Report(*parts).write()
-    stages = parts[0].stages
-    spent = "\n".join(f"  {name:<28} {s:>8.0f} s{'' if name in stages.ran else ' (cached)'}"
-                      for name, s in stages.seconds().items())
-    logger.info("time per stage:\n%s\nthis run: %.0f s. The report: %s", spent, time.perf_counter() - t0, path)
+    reports = []
+    for seed in cfg.seeds:
+        parts = run_protocol(cfg.for_seed(seed))
+        reports.append(Report(*parts))
+        path = reports[-1].write()
+        stages = parts[0].stages
+        spent = "\n".join(f"  {name:<28} {s:>8.0f} s{'' if name in stages.ran else ' (cached)'}"
+                          for name, s in stages.seconds().items())
+        logger.info("seed %d, time per stage:\n%s", seed, spent)
+    if len(reports) > 1:
+        path = SeedsReport(cfg, reports).write()
+    logger.info("this run: %.0f s. The report: %s", time.perf_counter() - t0, path)
 
 
 def main() -> None:

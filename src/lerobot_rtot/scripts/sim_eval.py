@@ -32,6 +32,8 @@ class SimEvalConfig:
     image_size: int = 0  # 0: the policy's training image size (the cameras are the policy's too)
     split: str = "paper"  # paper (10), extended (50) or train
     episodes: int = 10
+    batch_size: int = 10  # robots in lockstep on one policy call per tick (as lerobot-eval's --eval.batch_size)
+    device: str = "cpu"  # where the policy runs (cuda on a GPU machine); the simulator is on the CPU
     ood_detector: Path | None = None
 
     def __post_init__(self) -> None:
@@ -51,7 +53,7 @@ def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
         robot.image_size = cfg.image_size
     detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
     return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.root, cfg.episodes,
-                                  detector)
+                                  detector, batch_size=cfg.batch_size, device=cfg.device)
 
 
 @parser.wrap()

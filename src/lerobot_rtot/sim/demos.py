@@ -9,7 +9,7 @@ the physics is deterministic, so the score must repeat.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +24,7 @@ from ..schema import robot_dataset_features, rtot_frame
 from ..takeover.policy_runner import PolicyRunner
 from ..teleoperators.sim_expert import SimExpert, SimExpertConfig
 from .features import ACTION_NAMES
+from .trials import trial_configs
 
 logger = logging.getLogger(__name__)
 
@@ -40,7 +41,7 @@ class RecordedEpisode:
 
 
 class _ExpertDriver:
-    """The scripted expert through its teleoperator; an episode ends when it lets go."""
+    """The scripted expert through its teleoperator (one robot); an episode ends when it lets go."""
 
     source = "scripted_expert"
 
@@ -51,10 +52,10 @@ class _ExpertDriver:
     def reset(self) -> None:
         """The expert is rebuilt by the teleop when the trial changes."""
 
-    def act(self, frame: dict[str, np.ndarray]) -> dict[str, float]:
-        return self.teleop.get_action()
+    def act(self, frames: list[dict[str, np.ndarray]]) -> list[dict[str, float]]:
+        return [self.teleop.get_action()]
 
-    def columns(self, action: np.ndarray) -> dict[str, np.ndarray]:
+    def columns(self, k: int, action: np.ndarray) -> dict[str, np.ndarray]:
         return rtot_frame(len(action), intervention=True)
 
     def finished(self, world) -> bool:
@@ -65,7 +66,8 @@ class _ExpertDriver:
 
 
 class _PolicyDriver:
-    """A policy checkpoint alone (an evaluation rollout); an episode ends with the task."""
+    """A policy checkpoint alone (evaluation rollouts), one batched call for all robots; an episode ends with the
+    task."""
 
     source = "policy_rollout"
 
@@ -75,12 +77,12 @@ class _PolicyDriver:
     def reset(self) -> None:
         self.runner.reset()
 
-    def act(self, frame: dict[str, np.ndarray]) -> dict[str, float]:
-        return self.runner.act(frame)
+    def act(self, frames: list[dict[str, np.ndarray]]) -> list[dict[str, float]]:
+        return self.runner.act_batch(frames)
 
-    def columns(self, action: np.ndarray) -> dict[str, np.ndarray]:
+    def columns(self, k: int, action: np.ndarray) -> dict[str, np.ndarray]:
         return rtot_frame(len(action), intervention=False, policy_action=action,
-                          ood_distance=self.runner.ood_distance)
+                          ood_distance=self.runner.ood_distances[k])
 
     def finished(self, world) -> bool:
         return world.is_done()
@@ -89,38 +91,63 @@ class _PolicyDriver:
         """Nothing to release."""
 
 
-def _record(robot: RtotSim, driver, repo_id: str, root: Path, episodes: int, use_videos: bool,
+def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: int, use_videos: bool,
             **meta) -> list[RecordedEpisode]:
-    """`episodes` episodes of `driver` on the connected `robot`, each from the next trial configuration, each
-    saved with its trial configuration and task score in `meta/rtot_episodes.jsonl`."""
-    cfg = robot.config
-    dataset = LeRobotDataset.create(repo_id, fps=cfg.fps, features=robot_dataset_features(robot, use_videos),
-                                    root=root, robot_type=robot.name, use_videos=use_videos)
+    """`episodes` episodes of `driver` on the connected `robots` in lockstep, one per robot at a time, each
+    from the next trial configuration of the first robot's split (from its `first_trial`), each saved with its
+    trial configuration and task score in `meta/rtot_episodes.jsonl`, in trial order."""
+    cfg = robots[0].config
+    dataset = LeRobotDataset.create(repo_id, fps=cfg.fps, features=robot_dataset_features(robots[0], use_videos),
+                                    root=root, robot_type=robots[0].name, use_videos=use_videos)
     text = TASK_TEXT[cfg.task]
+    trials = trial_configs(cfg.task, cfg.trial_split, cfg.first_trial + episodes)[cfg.first_trial:]
     out = []
     try:
-        for i in tqdm(range(episodes), desc=f"{driver.source} {cfg.task}", unit="episode"):
-            # connecting set up the first trial (first_trial); each later episode takes the next one
-            config = robot.world.config if i == 0 else robot.reset_episode()
-            driver.reset()
-            world = robot.world
-            for frames in range(1, world.max_ticks + 1):  # noqa: B007 (the count is the episode length)
-                frame = build_dataset_frame(dataset.features, robot.get_observation(), "observation")
-                action = build_dataset_frame(dataset.features, robot.send_action(driver.act(frame)), "action")
-                dataset.add_frame({**frame, **action, **driver.columns(action["action"]), "task": text})
-                if driver.finished(world):
-                    break
-            score = world.evaluate()
-            index = dataset.num_episodes
-            dataset.save_episode()
-            append_episode_meta(root, index, source=driver.source, trial=config, score=score.score,
-                                success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
-            out.append(RecordedEpisode(index, frames, score.score, config))
+        with tqdm(total=episodes, desc=f"{driver.source} {cfg.task}", unit="episode") as bar:
+            for start in range(0, episodes, len(robots)):
+                group = trials[start:start + len(robots)]  # the last group may be smaller: a new batch size
+                for robot, config in zip(robots, group, strict=False):
+                    robot.reset_episode(config)
+                driver.reset()
+                frames = _run_group(robots[:len(group)], driver, dataset.features, text)
+                for k in range(len(group)):
+                    for frame in frames[k]:
+                        dataset.add_frame(frame)
+                    score = robots[k].world.evaluate()
+                    index = dataset.num_episodes
+                    dataset.save_episode()
+                    append_episode_meta(root, index, source=driver.source, trial=group[k], score=score.score,
+                                        success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
+                    out.append(RecordedEpisode(index, len(frames[k]), score.score, group[k]))
+                    bar.update()
     finally:
         dataset.finalize()
         driver.close()
-        robot.disconnect()
+        for robot in robots:
+            robot.disconnect()
     return out
+
+
+def _run_group(robots: list[RtotSim], driver, features: dict, text: str) -> list[list[dict]]:
+    """One episode on each robot, all acting on one driver call per tick; a robot whose episode ended keeps
+    showing its last observation to the driver and no longer moves. Returns each robot's frames."""
+    frames: list[list[dict]] = [[] for _ in robots]
+    obs = [build_dataset_frame(features, r.get_observation(), "observation") for r in robots]
+    running = [True] * len(robots)
+    for _ in range(robots[0].world.max_ticks):
+        actions = driver.act(obs)
+        for k, (robot, action) in enumerate(zip(robots, actions, strict=True)):
+            if not running[k]:
+                continue
+            sent = build_dataset_frame(features, robot.send_action(action), "action")
+            frames[k].append({**obs[k], **sent, **driver.columns(k, sent["action"]), "task": text})
+            if driver.finished(robot.world):
+                running[k] = False
+            else:
+                obs[k] = build_dataset_frame(features, robot.get_observation(), "observation")
+        if not any(running):
+            break
+    return frames
 
 
 def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, episodes: int,
@@ -128,21 +155,25 @@ def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, epis
     """`episodes` expert demonstrations, each from the next trial configuration, each ended by the expert."""
     robot = RtotSim(robot_cfg)
     robot.connect()
-    return _record(robot, _ExpertDriver(robot_cfg), repo_id, root, episodes, use_videos)
+    return _record([robot], _ExpertDriver(robot_cfg), repo_id, root, episodes, use_videos)
 
 
 def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id: str, root: Path, episodes: int,
-                           detector: MahalanobisDetector | None = None) -> list[RecordedEpisode]:
+                           detector: MahalanobisDetector | None = None, batch_size: int = 1,
+                           device: str = "cpu") -> list[RecordedEpisode]:
     """The policy alone on the next `episodes` trial configurations (set `robot_cfg.trial_split` /
     `first_trial` for a fixed evaluation list): every frame recorded, the outcome per episode, and with a
-    `detector` the live OOD distance per frame."""
-    robot = RtotSim(robot_cfg)
-    robot.connect()
-    features = robot_dataset_features(robot)
-    runner = PolicyRunner(policy_path, features, task=TASK_TEXT[robot_cfg.task], robot_type=robot.name)
+    `detector` the live OOD distance per frame. `batch_size` robots run in lockstep on one policy call per
+    tick (as `lerobot-eval --eval.batch_size`); the episodes are the same whatever the batch size."""
+    robots = [RtotSim(replace(robot_cfg, id=f"{robot_cfg.id}_{k}")) for k in range(min(batch_size, episodes))]
+    for robot in robots:
+        robot.connect()
+    features = robot_dataset_features(robots[0])
+    runner = PolicyRunner(policy_path, features, device=device, task=TASK_TEXT[robot_cfg.task],
+                          robot_type=robots[0].name)
     if detector is not None:
         runner.attach_detector(detector)
-    return _record(robot, _PolicyDriver(runner), repo_id, root, episodes, True, policy=str(policy_path))
+    return _record(robots, _PolicyDriver(runner), repo_id, root, episodes, True, policy=str(policy_path))
 
 
 @dataclass

@@ -6,14 +6,14 @@ robot moves, with the flag that fixes it.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
 import torch
-from lerobot.common.control_utils import predict_action
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies import get_policy_class, make_pre_post_processors
-from lerobot.policies.utils import make_robot_action
+from lerobot.policies.utils import make_robot_action, prepare_observation_for_inference
 
 from ..ood.detector import MahalanobisDetector
 from ..ood.embeddings import PolicyEmbedder
@@ -60,7 +60,12 @@ class PolicyRunner:
         self.use_amp = bool(getattr(cfg, "use_amp", False))
 
         self.detector: MahalanobisDetector | None = None
-        self.ood_distance = float("nan")  # of the last observation the policy acted on
+        self.ood_distances = np.full(1, np.nan)  # per batch row, of the last observations the policy acted on
+
+    @property
+    def ood_distance(self) -> float:
+        """The live loop's case: one robot."""
+        return float(self.ood_distances[0])
 
     def attach_detector(self, detector: MahalanobisDetector) -> None:
         """Score every observation the policy acts on (its own embedding, the paper's signal)."""
@@ -68,11 +73,21 @@ class PolicyRunner:
         self.detector = detector
 
     def act(self, obs_frame: dict[str, np.ndarray]) -> dict[str, float]:
-        action = predict_action(obs_frame, self.policy, self.device, self.pre, self.post, self.use_amp,
-                                task=self.task, robot_type=self.robot_type)
-        if self.detector is not None:
-            self.ood_distance = self.detector.distance(self._embedder.embed_live())
-        return make_robot_action(action, self.ds_features)
+        return self.act_batch([obs_frame])[0]
+
+    @torch.inference_mode()
+    def act_batch(self, obs_frames: list[dict[str, np.ndarray]]) -> list[dict[str, float]]:
+        """One policy call for several robots in lockstep (LeRobot's `predict_action`, batched as
+        `lerobot-eval` batches its vector of envs): the batch size must stay the same until `reset`."""
+        rows = [prepare_observation_for_inference(dict(f), self.device) for f in obs_frames]
+        batch = {k: torch.cat([r[k] for r in rows]) for k, v in rows[0].items() if isinstance(v, torch.Tensor)}
+        batch |= {"task": [self.task or ""] * len(rows), "robot_type": [self.robot_type or ""] * len(rows)}
+        amp = torch.autocast(self.device.type) if self.device.type == "cuda" and self.use_amp else nullcontext()
+        with amp:
+            actions = self.post(self.policy.select_action(self.pre(batch))).cpu()
+        self.ood_distances = (np.atleast_1d(self.detector.distance(self._embedder.embed_live()))
+                              if self.detector is not None else np.full(len(rows), np.nan))
+        return [make_robot_action(a[None], self.ds_features) for a in actions]
 
     def reset(self) -> None:
         """Forget observation history and queued actions: after a takeover no stale chunk is replayed."""

@@ -29,9 +29,10 @@ class PenInBox(Task):
     tool = GRIPPER
     episode_s = 20.0
     option = '<option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>'
-    # the pen's centre and its axis in the table plane (towards the red tip), the box's centre
+    # the pen's centre and its axis in the table plane (towards the red tip), the box's centre, and the pen's
+    # centre relative to the tcp (what the EE camera shows; a FiLM-conditioned policy does not subtract well)
     env_state_names = ("pen.x.pos", "pen.y.pos", "pen.z.pos", "pen.axis_x.pos", "pen.axis_y.pos", "box.x.pos",
-                       "box.y.pos")
+                       "box.y.pos", "pen.dx.pos", "pen.dy.pos", "pen.dz.pos")
 
     def fragment(self, grasp_body: str) -> Fragment:
         hx, hy, t, h = *BOX_HALF, WALL, BOX_H
@@ -93,7 +94,8 @@ class PenInBox(Task):
         return bool(np.all(np.abs(p[:2] - box[:2]) < BOX_HALF + WALL) and p[2] < BOX_H + 3 * PEN_R)
 
     def env_state(self, world) -> np.ndarray:
-        return np.r_[self.pen_pos(world), self.pen_axis(world)[:2], world.data.xpos[self.box_body][:2]]
+        pen = self.pen_pos(world)
+        return np.r_[pen, self.pen_axis(world)[:2], world.data.xpos[self.box_body][:2], pen - world.robot.tcp_pos()]
 
     def after_step(self, world) -> None:
         p = self.pen_pos(world)

@@ -1,0 +1,19 @@
+# The state lane: the paper's protocol with policies that see the robot's tcp state and the task's object state
+# (no cameras), at the scale chosen by training π_I^60 alone (docs/results/README.md, "the scale"). Pick the task
+# on the command line:
+#   rtot-experiment --config_path=configs/experiment/state.yaml --task=pen_in_box
+name: state
+task: pen_in_box
+state_only: true
+state: tcp
+env_state: true
+demos: 60
+subsets: [20, 40]
+rounds: [a, b]
+takeovers: 20
+takeover_rollouts: 100
+train_config: state
+eval_paper: 10
+eval_extended: 40
+eval_batch_size: 10
+estimators: [mcd, oas]

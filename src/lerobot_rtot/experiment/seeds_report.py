@@ -1,0 +1,74 @@
+"""The report over seeds: every policy trained once per seed on the same data and evaluated on the same trials;
+per-seed rows, trials pooled across seeds, intervals and paired differences that resample seeds and trials."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import ExperimentConfig
+from .report import Report, bootstrap_ci
+
+logger = logging.getLogger(__name__)
+
+
+class SeedsReport:
+    def __init__(self, cfg: ExperimentConfig, runs: list[Report]) -> None:
+        self.cfg, self.runs = cfg, runs
+        self.out = Path(cfg.output_dir) / "report"
+        self.rng = np.random.default_rng(cfg.seed)
+        self.first = runs[0]
+
+    def grid(self, policy: str, split: str) -> np.ndarray:
+        """(seeds, trials) scores; every seed's run evaluates the same trials, in the same order."""
+        rows = [r.evals[policy, split] for r in self.runs]
+        if any(row["seeds"] != rows[0]["seeds"] for row in rows):
+            raise ValueError(f"{policy} on {split}: the seeds' runs evaluated different trials")
+        return np.array([row["scores"] for row in rows], float)
+
+    def write(self) -> Path:
+        c, fmt = self.cfg, self.first.fmt
+        self.out.mkdir(parents=True, exist_ok=True)
+        policies = self.first.policies
+        seeds = [r.cfg.seed for r in self.runs]
+        lines = [f"# RTOT in simulation: {c.task}, {c.view}, {len(seeds)} seeds", "",
+                 f"Every policy trained once per seed ({', '.join(map(str, seeds))}: initialization and data order; "
+                 "the takeover rounds run each seed's own policies) and evaluated on the same trials. Per-seed "
+                 f"reports: {', '.join(f'[seed {s}](../seed_{s}/report/report.md)' for s in seeds)}.", "",
+                 "## Task score", "",
+                 f"| model | # demos | {' | '.join(f'seed {s}: paper / extended' for s in seeds)} | "
+                 f"all seeds, paper ({c.eval_paper} × {len(seeds)}) | all seeds, extended ({c.eval_extended} × "
+                 f"{len(seeds)}), 95 % CI |", "|---|---|" + "---|" * (len(seeds) + 2)]
+        results: dict[str, Any] = {"seeds": seeds, "policies": {}, "comparisons": []}
+        for p in policies:
+            paper, ext = self.grid(p.name, "paper"), self.grid(p.name, "extended")
+            lo, hi = bootstrap_ci(ext, c.bootstrap, self.rng)
+            per_seed = " | ".join(f"{fmt(a.mean())} / {fmt(b.mean())}" for a, b in zip(paper, ext, strict=True))
+            lines.append(f"| {p.label} | {p.demos} | {per_seed} | {fmt(paper.mean())} | "
+                         f"{fmt(ext.mean())} [{fmt(lo)}, {fmt(hi)}] |")
+            results["policies"][p.name] = {
+                "label": p.label, "demos": p.demos, "paper_mean": paper.mean(), "extended_mean": ext.mean(),
+                "extended_ci": (lo, hi),
+                "trials": {split: {"seeds": self.runs[0].evals[p.name, split]["seeds"],
+                                   "scores_by_seed": dict(zip(map(str, seeds), grid.tolist(), strict=True))}
+                           for split, grid in (("paper", paper), ("extended", ext))}}
+        lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
+                  "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
+        by_demos = {p.demos: p for p in policies if p.name.startswith("pi_I_")}
+        for p in policies:
+            if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos)):
+                d = self.grid(p.name, "extended") - self.grid(ref.name, "extended")
+                lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
+                lines.append(f"| {p.label} | {ref.label} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
+                             f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
+                results["comparisons"].append({"policy": p.label, "against": ref.label, "diff": d.mean(),
+                                               "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
+        path = self.out / "report.md"
+        path.write_text("\n".join(lines) + "\n")
+        (self.out / "results.json").write_text(json.dumps(results, indent=2, default=float))
+        logger.info("report over %d seeds: %s", len(seeds), path)
+        return path

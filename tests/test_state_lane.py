@@ -1,0 +1,158 @@
+"""The state lane: each task's object state as `observation.environment_state`, the `tcp` state layout, and a
+state-based diffusion policy through training, `rtot-sim-eval`, `lerobot-eval` and the OOD embedding."""
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from lerobot.datasets import LeRobotDataset
+
+from lerobot_rtot.datasets import DatasetRef
+from lerobot_rtot.envs import gym_id, register_envs
+from lerobot_rtot.envs.configs import RtotSimEnvConfig
+from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
+from lerobot_rtot.schema import robot_dataset_features
+from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
+from lerobot_rtot.sim.features import TCP_NAMES
+from lerobot_rtot.sim.tasks import TASKS
+from lerobot_rtot.training.presets import train_policy
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
+
+
+def test_pen_state_is_where_the_trial_put_the_pen(worlds, paper_trial):
+    w = worlds("pen_in_box")
+    config = paper_trial("pen_in_box", 3)
+    w.reset(config)
+    s = dict(zip(TASKS["pen_in_box"].env_state_names, w.env_state(), strict=True))
+    assert s["pen.x.pos"] == pytest.approx(config["pen_x"], abs=2e-3)
+    assert s["pen.y.pos"] == pytest.approx(config["pen_y"], abs=2e-3)
+    axis_yaw = np.arctan2(s["pen.axis_y.pos"], s["pen.axis_x.pos"])
+    assert np.cos(axis_yaw - config["pen_yaw"]) == pytest.approx(1.0, abs=1e-3)
+    assert (s["box.x.pos"], s["box.y.pos"]) == pytest.approx((0.12, 0.20), abs=1e-3)
+    offset = [s[f"pen.{k}.pos"] - s[f"pen.d{k}.pos"] for k in "xyz"]  # pen − (pen − tcp)
+    assert offset == pytest.approx(w.robot.tcp_pos().tolist(), abs=1e-6)
+
+
+def test_rice_state_counts_the_grams_and_follows_the_bowl(worlds, paper_trial):
+    w = worlds("rice_scoop")
+    config = paper_trial("rice_scoop", 1)
+    w.reset(config)
+    s = dict(zip(TASKS["rice_scoop"].env_state_names, w.env_state(), strict=True))
+    assert (s["bowl_b.x.pos"], s["bowl_b.y.pos"]) == pytest.approx((config["bowl_b_x"], config["bowl_b_y"]))
+    assert s["bowl_a.grams.pos"] == pytest.approx(w.evaluate().details["grams_in_source"])
+    assert s["bowl_b.grams.pos"] == 0 and s["scoop.grams.pos"] == 0
+
+
+def test_trousers_landmarks_move_with_the_garment(worlds):
+    w = worlds("trousers_fold")
+    names = TASKS["trousers_fold"].env_state_names
+    w.reset({"dx": 0.0, "dy": 0.0, "yaw": 0.0})
+    still = w.env_state()
+    w.reset({"dx": 0.02, "dy": -0.01, "yaw": 0.0})
+    shift = w.env_state() - still
+    for name, d in zip(names, shift, strict=True):
+        axis = name.split(".")[-2]
+        assert d == pytest.approx({"x": 0.02, "y": -0.01, "z": 0.0}[axis], abs=2e-3), name
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_robot_observes_tcp_state_and_env_state_as_separate_features(task):
+    robot = RtotSim(RtotSimConfig(id=f"state_{task}", task=task, camera_names=[], state="tcp", env_state=True))
+    features = robot_dataset_features(robot)
+    assert features["observation.state"]["names"] == list(TCP_NAMES)
+    assert features["observation.environment_state"]["names"] == list(TASKS[task].env_state_names)
+    assert not any(k.startswith("observation.images") for k in features)
+    robot.connect()
+    try:
+        obs = robot.get_observation()
+        w = robot.world
+        assert [obs[k] for k in TCP_NAMES[:3]] == pytest.approx(w.robot.tcp_pos().tolist(), abs=1e-6)
+        assert np.hypot(obs["ee.heading_x.pos"], obs["ee.heading_y.pos"]) == pytest.approx(1.0, abs=1e-6)
+        env = [obs[k] for k in TASKS[task].env_state_names]
+        assert env == pytest.approx(w.env_state().tolist())
+    finally:
+        robot.disconnect()
+    with pytest.raises(ValueError, match=r"--robot\.state"):
+        RtotSimConfig(state="joints")
+
+
+def test_gym_env_and_env_config_carry_the_environment_state(paper_trial):
+    register_envs()
+    env = gym.make(gym_id("pen_in_box"), cameras=(), state="tcp", env_state=True, trial_split="paper")
+    try:
+        obs, _ = env.reset(seed=0)
+        assert set(obs) == {"agent_pos", "environment_state"} and obs["agent_pos"].shape == (6,)
+        assert env.observation_space.contains(obs)
+        assert obs["environment_state"][:2] == pytest.approx(
+            [paper_trial("pen_in_box")["pen_x"], paper_trial("pen_in_box")["pen_y"]], abs=2e-3)
+    finally:
+        env.close()
+    cfg = RtotSimEnvConfig(cameras=[], state="tcp", env_state=True)
+    assert cfg.features["environment_state"].shape == (10,)
+    assert cfg.features_map["environment_state"] == "observation.environment_state"
+
+
+@pytest.fixture(scope="module")
+def state_policy(tmp_path_factory):
+    """Pen demos in the state lane and a tiny diffusion policy trained on them by rtot-train."""
+    base = tmp_path_factory.mktemp("state_lane")
+    cfg = RtotSimConfig(id="state_demo", task="pen_in_box", camera_names=[], state="tcp", env_state=True)
+    record_expert_demos(cfg, "local/pen_state", base / "demos", episodes=3)
+    ckpt = train_policy(DatasetRef("local/pen_state", base / "demos"), base / "train", "tiny", "--num_workers=0")
+    return base, ckpt
+
+
+def test_expert_demos_send_no_rate_jitter(state_policy):
+    """The deadband: a top-down expert's wx, wy are exact zeros, not contact jitter for min-max to stretch."""
+    base, _ = state_policy
+    ds = LeRobotDataset("local/pen_state", root=base / "demos")
+    actions = np.stack(ds.hf_dataset.with_format("numpy")["action"])
+    names = ds.features["action"]["names"]
+    assert not actions[:, [names.index("ee.wx.vel"), names.index("ee.wy.vel")]].any()
+    assert actions[:, names.index("ee.wz.vel")].any()  # the yaw to the pen is still sent
+    assert ds.meta.stats["observation.environment_state"]["max"].shape == (10,)
+
+
+def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_policy):
+    base, ckpt = state_policy
+    subprocess.run([str(BIN / "rtot-sim-eval"), f"--policy.path={ckpt}", "--episodes=1", "--repo_id=local/st_eval",
+                    f"--root={base / 'eval'}"], env=ENV, capture_output=True, text=True, check=True)
+    rollout = LeRobotDataset("local/st_eval", root=base / "eval")
+    assert rollout.features["observation.environment_state"]["shape"] == (7,)
+    assert read_episode_meta(base / "eval")[0]["trial"]["seed"] == 1_000_000
+    x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/st_eval", base / "eval")
+    assert x.shape == (rollout.num_frames, 2 * (6 + 10)) and np.isfinite(x).all()  # 2 steps x (state + env)
+    ev = base / "lerobot_eval"
+    p = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",
+                        "--env.type=rtot_sim", "--env.task=pen_in_box", "--env.cameras=[]", "--env.state=tcp",
+                        "--env.env_state=true", "--env.episode_length=10", "--eval.n_episodes=2",
+                        "--eval.batch_size=2", "--eval.use_async_envs=false", f"--output_dir={ev}"],
+                       env=ENV, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    info = json.loads(next(ev.rglob("eval_info.json")).read_text())
+    assert info["overall"]["n_episodes"] == 2
+
+
+def test_batched_rollouts_record_each_robot_on_its_own_trial(state_policy, tmp_path):
+    """Three robots on one policy call per tick: the episodes come in trial order, and replaying each one's
+    recorded actions from its trial reproduces its recorded states exactly (no row of the batch mixed up)."""
+    _, ckpt = state_policy
+    cfg = RtotSimConfig(id="batched", task="pen_in_box", camera_names=[], state="tcp", env_state=True,
+                        trial_split="paper", first_trial=2)
+    recorded = record_policy_rollouts(ckpt, cfg, "local/batched", tmp_path / "b", episodes=4, batch_size=3)
+    assert [r.config["seed"] for r in recorded] == [1_000_002, 1_000_003, 1_000_004, 1_000_005]
+    ds = LeRobotDataset("local/batched", root=tmp_path / "b")
+    assert ds.num_episodes == 4 and ds.num_frames == sum(r.frames for r in recorded)
+    replayed = replay_demos(replace(cfg, id="replay"), "local/batched", tmp_path / "b")
+    assert [r.max_state_error for r in replayed] == [0.0] * 4
+    assert [r.replayed_score for r in replayed] == [r.recorded_score for r in replayed]
