@@ -190,7 +190,8 @@ class Report:
         n_ext = c.eval_extended
         context = "masked" if c.context == "mask" else "included (the ablation)"
         lines = [f"# RTOT in simulation: {c.task}, {c.view}", "",
-                 f"{c.embodiment} gripper, {c.image_size} px, training preset `{self.proto.train_file.name}`"
+                 f"{c.embodiment} gripper, {f'{c.image_size} px' if c.cameras else 'no camera'}, training preset "
+                 f"`{self.proto.train_file.name}`"
                  f"{f' at {c.train_steps} steps' if c.train_steps else ''}, context actions {context}, "
                  f"{c.takeovers} takeovers per round. Datasets in the local hub `{c.hub}`.", "",
                  f"## Task score ({'grams of rice, mean ± std' if self.grams else 'aggregate score'})", "",

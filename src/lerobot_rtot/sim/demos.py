@@ -165,7 +165,9 @@ def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id:
     `first_trial` for a fixed evaluation list): every frame recorded, the outcome per episode, and with a
     `detector` the live OOD distance per frame. `batch_size` robots run in lockstep on one policy call per
     tick (as `lerobot-eval --eval.batch_size`); the episodes are the same whatever the batch size."""
-    robots = [RtotSim(replace(robot_cfg, id=f"{robot_cfg.id}_{k}")) for k in range(min(batch_size, episodes))]
+    if batch_size < 1:
+        raise ValueError(f"batch_size={batch_size}: pass at least 1 robot per policy call")
+    robots = [RtotSim(replace(robot_cfg, id=f"{robot_cfg.id}_{k}")) for k in range(max(1, min(batch_size, episodes)))]
     for robot in robots:
         robot.connect()
     features = robot_dataset_features(robots[0])

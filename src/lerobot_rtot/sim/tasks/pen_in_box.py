@@ -2,6 +2,11 @@
 
 Success (paper IV-A): the pen lies inside or on top of the box, it was never dropped elsewhere, and the box
 did not move significantly. The box is a free body, so pushing it is possible and detected.
+
+The pen's contacts have rolling friction (condim 6). With condim 4 MuJoCo ignores the rolling coefficient, and
+a round pen nudged at 10 cm/s rolled 13 cm in 2 s and on off the table: a failed grasp became a pen out of
+reach, and takeovers of it were demonstrations of nothing (a third of the first state-lane run's takeover
+frames). It now stops within 3 mm, as a real pen does.
 """
 
 from __future__ import annotations
@@ -50,7 +55,7 @@ class PenInBox(Task):
     <body name="pen" pos="0 -0.1 {PEN_R}">
       <freejoint name="pen_free"/>
       <geom name="pen" type="capsule" fromto="{-PEN_HALF} 0 0 {PEN_HALF} 0 0" size="{PEN_R}" rgba=".1 .3 .9 1"
-            mass="0.02" friction="1.2 0.01 0.001" condim="4"/>
+            mass="0.02" friction="1.2 0.01 0.001" condim="6"/>
       <geom type="capsule" fromto="{PEN_HALF - 0.02} 0 0 {PEN_HALF} 0 0" size="{PEN_R + 0.0005}"
             rgba=".9 .1 .1 1" mass="0.001" contype="0" conaffinity="0"/>
     </body>""")
