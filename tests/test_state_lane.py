@@ -128,7 +128,7 @@ def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_po
     subprocess.run([str(BIN / "rtot-sim-eval"), f"--policy.path={ckpt}", "--episodes=1", "--repo_id=local/st_eval",
                     f"--root={base / 'eval'}"], env=ENV, capture_output=True, text=True, check=True)
     rollout = LeRobotDataset("local/st_eval", root=base / "eval")
-    assert rollout.features["observation.environment_state"]["shape"] == (7,)
+    assert rollout.features["observation.environment_state"]["shape"] == (10,)
     assert read_episode_meta(base / "eval")[0]["trial"]["seed"] == 1_000_000
     x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/st_eval", base / "eval")
     assert x.shape == (rollout.num_frames, 2 * (6 + 10)) and np.isfinite(x).all()  # 2 steps x (state + env)
@@ -141,6 +141,8 @@ def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_po
     assert p.returncode == 0, p.stderr[-3000:]
     info = json.loads(next(ev.rglob("eval_info.json")).read_text())
     assert info["overall"]["n_episodes"] == 2
+    videos = info["per_task"][0]["metrics"]["video_paths"]  # the scene camera, rendered for viewing only
+    assert videos and all(Path(v).stat().st_size > 0 for v in videos)
 
 
 def test_batched_rollouts_record_each_robot_on_its_own_trial(state_policy, tmp_path):

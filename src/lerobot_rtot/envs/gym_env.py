@@ -16,6 +16,7 @@ import numpy as np
 
 from ..sim import CAMERAS, SimWorld, trial_configs
 from ..sim.features import state_names
+from ..sim.world import Cameras
 
 
 class RtotSimEnv(gym.Env):
@@ -27,6 +28,7 @@ class RtotSimEnv(gym.Env):
                  render_mode: str = "rgb_array", state: str = "pose", env_state: bool = False) -> None:
         self.world = SimWorld(task, embodiment, tuple(cameras), image_size, fps)
         self.state_layout, self.with_env_state = state, env_state
+        self.image_size, self._viewer = image_size, None
         self.max_episode_steps = max_episode_steps or self.world.max_ticks
         self.trials = trial_configs(task, trial_split) if trial_split else None
         self._trial, self._stride = trial_start, trial_stride
@@ -82,8 +84,15 @@ class RtotSimEnv(gym.Env):
         return self._obs(), float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray:
-        images = self.world.cameras.render(self.world.data)
-        return images.get("scene_cam", next(iter(images.values())))
+        """The scene camera (lerobot-eval's videos), rendered for viewing even when the policy sees no camera."""
+        w = self.world
+        if "scene_cam" in w.cameras.names:
+            return w.cameras.render(w.data)["scene_cam"]
+        if self._viewer is None:
+            self._viewer = Cameras(w.model, ("scene_cam",), self.image_size)
+        return self._viewer.render(w.data)["scene_cam"]
 
     def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
         self.world.close()
