@@ -44,7 +44,8 @@ LANES = {  # robot, preset, extra training flags
 }
 
 
-def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, steps: int, extra) -> float:
+def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, steps: int, batch: int,
+               extra) -> float:
     cmd = [str(Path(sys.executable).parent / tool), f"--config_path={preset}", f"--dataset.repo_id={repo_id}",
            f"--dataset.root={root}", f"--output_dir={out}", f"--steps={steps}", f"--log_freq={steps // 3}",
            f"--save_freq={steps}", *extra]
@@ -53,7 +54,6 @@ def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, ste
     if p.returncode:
         raise RuntimeError(f"{tool} failed:\n{p.stderr[-3000:]}")
     update, data = (float(v) for v in TIMING.findall(p.stdout + p.stderr)[-1])
-    batch = int(re.search(r"batch size: (\d+)", p.stdout + p.stderr).group(1))
     return batch / (update + data)
 
 
@@ -97,10 +97,10 @@ def main() -> None:
         preset = ROOT / "configs" / "train" / f"{preset_name}.yaml"
         repo_id, root = f"local/bench_{lane}", work / lane
         record_expert_demos(RtotSimConfig(id=lane, task="pen_in_box", **robot), repo_id, root, args.episodes)
-        rates = {tool: train_rate(tool, repo_id, root, work / f"{lane}_{tool}", preset, args.steps, extra)
+        batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
+        rates = {tool: train_rate(tool, repo_id, root, work / f"{lane}_{tool}", preset, args.steps, batch, extra)
                  for tool in ("rtot-train", "lerobot-train")}
         ckpt = work / f"{lane}_rtot-train" / "checkpoints" / "last" / "pretrained_model"
-        batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
         bare = bare_rate(ckpt, repo_id, root, batch)
         ours, plain = rates["rtot-train"], rates["lerobot-train"]
         rows += [(f"{lane} ({preset.name}, batch {batch}): rtot-train | bare step", f"{ours:.0f} | {bare:.0f}",

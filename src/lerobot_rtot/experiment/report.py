@@ -39,6 +39,12 @@ PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
 PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
 
 
+def paired(policies: list) -> list[tuple[Any, Any]]:
+    """Each π_IT with the π_I trained on as many demonstrations: the pairs the paired differences compare."""
+    by_demos = {p.demos: p for p in policies if p.name.startswith("pi_I_")}
+    return [(p, by_demos[p.demos]) for p in policies if p.name.startswith("pi_IT") and p.demos in by_demos]
+
+
 def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
     """95 % percentile interval of the mean of `x`: trials, or (seeds, trials) on the same trials. Seeds are
     resampled, then trials (the same trials in every seed, so a paired difference stays paired): the interval
@@ -95,14 +101,12 @@ class Report:
     def comparisons(self) -> list[dict[str, Any]]:
         """Each π_IT against the π_I trained on as many demonstrations: the paired difference over the same
         extended trials."""
-        by_demos = {p.demos: p for p in self.policies if p.name.startswith("pi_I_")}
         rows = []
-        for p in self.policies:
-            if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos)):
-                d = (np.array(self.evals[p.name, "extended"]["scores"], float)
-                     - np.array(self.evals[ref.name, "extended"]["scores"], float))
-                rows.append({"policy": p.label, "against": ref.label, "diff": d.mean(),
-                             "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)})
+        for p, ref in paired(self.policies):
+            d = (np.array(self.evals[p.name, "extended"]["scores"], float)
+                 - np.array(self.evals[ref.name, "extended"]["scores"], float))
+            rows.append({"policy": p.label, "against": ref.label, "diff": d.mean(),
+                         "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)})
         return rows
 
     @staticmethod

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .config import ExperimentConfig
-from .report import Report, bootstrap_ci
+from .report import Report, bootstrap_ci, paired
 
 logger = logging.getLogger(__name__)
 
@@ -58,15 +58,13 @@ class SeedsReport:
                            for split, grid in (("paper", paper), ("extended", ext))}}
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
-        by_demos = {p.demos: p for p in policies if p.name.startswith("pi_I_")}
-        for p in policies:
-            if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos)):
-                d = self.grid(p.name, "extended") - self.grid(ref.name, "extended")
-                lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
-                lines.append(f"| {p.label} | {ref.label} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
-                             f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
-                results["comparisons"].append({"policy": p.label, "against": ref.label, "diff": d.mean(),
-                                               "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
+        for p, ref in paired(policies):
+            d = self.grid(p.name, "extended") - self.grid(ref.name, "extended")
+            lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
+            lines.append(f"| {p.label} | {ref.label} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
+                         f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
+            results["comparisons"].append({"policy": p.label, "against": ref.label, "diff": d.mean(),
+                                           "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
         path = self.out / "report.md"
         path.write_text("\n".join(lines) + "\n")
         (self.out / "results.json").write_text(json.dumps(results, indent=2, default=float))
