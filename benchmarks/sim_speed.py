@@ -1,6 +1,6 @@
 """Simulator ticks per second (physics step + both cameras at 96 px) per task and embodiment, on one core.
 
-Prints each figure beside its DESIGN.md budget and, measured in the same run, the physics-only and
+Prints each figure beside its budget (docs/design.md) and, measured in the same run, the physics-only and
 render-only rates it is made of (this machine is noisy: read the ratios).
 
     MUJOCO_GL=egl python benchmarks/sim_speed.py [--ticks 150] [--image-size 96]

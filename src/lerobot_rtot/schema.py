@@ -1,4 +1,4 @@
-"""The per-frame columns RTOT adds to a LeRobotDataset (DESIGN.md, "Dataset schema").
+"""The per-frame columns RTOT adds to a LeRobotDataset (docs/design.md, "Dataset schema").
 
 None starts with `observation` or `action`, so policies never see them as inputs or targets. Initial demos
 carry them too (operator in control, no context, no policy action), so every dataset of a project merges
