@@ -11,9 +11,10 @@ setup:
 demo: setup
 	$(VENV)/bin/rtot-experiment --config_path=configs/experiment/smoke.yaml
 
+# both tiers (plain `pytest` runs only the fast one)
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks examples
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q -m "slow or not slow"
 
 bench: setup
 	$(VENV)/bin/python benchmarks/sim_speed.py

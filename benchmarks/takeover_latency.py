@@ -139,7 +139,7 @@ def run_rtot(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: Da
     ticks.controller = stats.controller
     ticks.sleeps = [max(0.0, 1.0 / fps - s) for s in stats.tick_s] if fps else []
     robot.disconnect()
-    return ticks, policy.calls, len(recorder.stats.saved)
+    return ticks, policy.calls, recorder.stats.saved
 
 
 def run_dagger(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: DatasetRecordConfig,

@@ -6,6 +6,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 import pytest
 
 from lerobot_rtot.sim import SimWorld, trial_configs
+from lerobot_rtot.threads import forbid_realtime
 
 
 @pytest.fixture(scope="module")
@@ -27,3 +28,8 @@ def worlds():
 @pytest.fixture
 def paper_trial():
     return lambda task, i=0: trial_configs(task, "paper")[i]
+
+
+# As root, LeRobot's default video encoder (libsvtav1) turns the thread that encodes real-time for good, and
+# every process the suite starts afterwards with it (threads.forbid_realtime): this process never may.
+forbid_realtime()

@@ -7,20 +7,24 @@ from lerobot.datasets import LeRobotDataset
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.episode_meta import append_episode_meta
-from lerobot_rtot.schema import rtot_features, rtot_frame
+from lerobot_rtot.schema import INTERVENTION, rtot_features, rtot_frame
 
 FPS, CAM = 10, "observation.images.cam"
 
 
 def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool = True, fps: int = FPS,
-         action_names=("x.vel",), source: str = "teleop", camera: bool = True) -> DatasetRef:
-    """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number."""
+         action_names=("x.vel",), source: str = "teleop", camera: bool = True, dagger: int | None = None) -> DatasetRef:
+    """Episodes whose state is (dataset tag, episode, frame) and whose camera shows the frame number. With
+    `dagger`, as LeRobot's DAgger strategy records them (no RTOT columns): the policy drove each episode's
+    first `dagger` frames (`intervention` false), the operator the rest."""
     feats = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["tag.pos", "ep.pos", "i.pos"]},
              "action": {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)}}
     if camera:
         feats[CAM] = {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}
     if rtot:
         feats |= rtot_features(list(action_names))
+    if dagger is not None:
+        feats[INTERVENTION] = {"dtype": "bool", "shape": (1,), "names": None}
     ds = LeRobotDataset.create(f"local/d{tag}", fps=fps, features=feats, root=root, robot_type="mock",
                                use_videos=True)
     for e, n in enumerate(lengths):
@@ -33,6 +37,8 @@ def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool 
                 ctx = i < context
                 frame |= rtot_frame(len(action_names), intervention=not ctx, context=ctx,
                                     policy_action=frame["action"] if ctx else None)
+            if dagger is not None:
+                frame[INTERVENTION] = np.array([i >= dagger])
             ds.add_frame(frame)
         ds.save_episode()
         if rtot:

@@ -52,6 +52,24 @@ def test_merge_keeps_every_frame_once_with_its_origin(sources):
     assert not list(base.glob(".*"))  # no scratch or partial folders left
 
 
+def test_a_lerobot_dagger_dataset_merges_with_its_policy_frames_as_context(sources):
+    """LeRobot's DAgger marks the policy's frames `intervention` false: they become the context of the
+    correction that follows (no action target under --context=mask), and each episode counts as a takeover."""
+    base, srcs = sources
+    dagger = make(base / "dagger", 4, [5, 4], rtot=False, dagger=2)
+    m = columns(merge([srcs[0], dagger], DatasetRef("local/with_dagger", base / "with_dagger")))
+    ours = m["observation.state"][:, 0] == 4
+    policy_frames = m["observation.state"][:, 2] < 2
+    np.testing.assert_array_equal(m[CONTEXT][ours, 0], policy_frames[ours])
+    np.testing.assert_array_equal(m[INTERVENTION][ours, 0], ~policy_frames[ours])
+    np.testing.assert_array_equal(m[POLICY_ACTION][ours & policy_frames], m["action"][ours & policy_frames])
+    assert np.isnan(m[POLICY_ACTION][ours & ~policy_frames]).all() and not m[CONTEXT][~ours].any()
+    info = {r.source: r for r in dataset_info(DatasetRef("local/with_dagger", base / "with_dagger"))}
+    assert info["local/d4 [unknown]"].takeovers == 2 and info["local/d4 [unknown]"].context_frames == 4
+    raw = {r.source: r for r in dataset_info(dagger)}  # the DAgger dataset as LeRobot wrote it
+    assert raw["all"].takeovers == 2 and raw["all"].context_frames == 4
+
+
 def test_subsets_of_first_n_and_a_list(sources):
     base, srcs = sources
     first = columns(subset(srcs[0], DatasetRef("local/first2", base / "first2"), first=2))
@@ -91,6 +109,7 @@ def test_an_interrupted_merge_leaves_nothing_at_the_destination(sources, tmp_pat
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_push_to_a_local_hub_and_load_from_it(sources, tmp_path):
     _, srcs = sources
     pushed = push_local(srcs[1], str(tmp_path / "hub"), repo_id="me/takeovers_a")
@@ -104,6 +123,7 @@ def test_push_to_a_local_hub_and_load_from_it(sources, tmp_path):
         push_local(srcs[1], str(tmp_path / "hub"), repo_id="me/takeovers_a")
 
 
+@pytest.mark.slow
 def test_cli_merges_and_summarizes(sources, tmp_path):
     _, srcs = sources
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}

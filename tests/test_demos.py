@@ -49,6 +49,7 @@ def test_replay_repeats_the_recorded_episodes(pen_demos):
     assert len(replayed[0].frames) == recorded[0].frames
 
 
+@pytest.mark.slow
 def test_demo_job_records_and_replays_every_task(tmp_path):
     lines = run_demo(DemoConfig(episodes=1, image_size=64, output_dir=tmp_path))
     assert len(lines) == 4  # header + one row per task
@@ -77,6 +78,7 @@ def test_expert_teleop_needs_its_robot_connected():
         teleop.get_action()
 
 
+@pytest.mark.slow
 def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_demos, tmp_path):
     cfg, root, _ = pen_demos
     ckpt = train_policy(DatasetRef("local/t_pen", root), tmp_path / "train", "tiny", tool="lerobot-train")

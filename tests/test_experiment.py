@@ -135,6 +135,7 @@ def smoke(tmp_path_factory):
     return out, args, run.stderr
 
 
+@pytest.mark.slow
 def test_smoke_preset_runs_every_stage_and_says_where_the_report_is(smoke):
     out, _, log = smoke
     stages = json.loads((out / "run" / "stages.json").read_text())
@@ -153,6 +154,7 @@ def test_smoke_preset_runs_every_stage_and_says_where_the_report_is(smoke):
         assert stages[f"eval_{p}_paper"]["seeds"] == stages[f"eval_{POLICIES[0]}_paper"]["seeds"]
 
 
+@pytest.mark.slow
 def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     out, _, _ = smoke
     report = out / "run" / "report"
@@ -182,6 +184,7 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     assert all(r["estimator"] in ("mcd", "oas") for r in results["failure_prediction"])
 
 
+@pytest.mark.slow
 def test_a_second_run_resumes_with_nothing_left_to_do(smoke):
     _, args, _ = smoke
     config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),

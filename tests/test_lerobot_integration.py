@@ -36,6 +36,7 @@ def test_lerobot_discovers_the_plugin_without_flags():
     assert out.stdout.split()[-3:] == ["True", "True", "True"], out.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_lerobot_teleoperate_drives_the_sim_robot(tmp_path):
     p = run([str(BIN / "lerobot-teleoperate"), "--robot.type=rtot_sim", "--robot.id=tele", "--robot.image_size=32",
              "--teleop.type=rtot_sim_expert", "--teleop.robot_id=tele", "--fps=10", "--teleop_time_s=1"],
@@ -72,6 +73,7 @@ def recorded(tmp_path_factory) -> Path:
     return root
 
 
+@pytest.mark.slow
 def test_lerobot_record_writes_a_dataset_that_loads(recorded):
     ds = LeRobotDataset("local/pen_rec", root=recorded)
     assert ds.num_episodes == 2 and ds.fps == 10
@@ -86,6 +88,7 @@ def test_lerobot_record_writes_a_dataset_that_loads(recorded):
     assert np.abs(actions[:, :3]).max() > 0.05  # the expert was really driving
 
 
+@pytest.mark.slow
 def test_lerobot_dataset_viz_saves_a_rerun_recording(recorded, tmp_path):
     run([str(BIN / "lerobot-dataset-viz"), "--repo-id=local/pen_rec", f"--root={recorded}", "--episode-index=1",
          "--save=1", f"--output-dir={tmp_path}", "--num-workers=0"], cwd=tmp_path)
@@ -93,6 +96,7 @@ def test_lerobot_dataset_viz_saves_a_rerun_recording(recorded, tmp_path):
     assert len(rrd) == 1 and rrd[0].stat().st_size > 10_000  # two camera streams and the scalars of 20 frames
 
 
+@pytest.mark.slow
 def test_lerobot_train_and_eval_run_on_the_sim(recorded, tmp_path):
     """A diffusion policy trained for two steps by `lerobot-train` is evaluated by `lerobot-eval` in the env."""
     out = tmp_path / "train"

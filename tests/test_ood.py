@@ -115,6 +115,7 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     np.testing.assert_allclose(emb.embed_live(), seen[-1][0].numpy(), rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_algorithm1_cli_writes_distances_and_figures(tiny_policy, tmp_path):
     data, ckpt = tiny_policy
     shifted = make(tmp_path / "shifted", 5, [10], action_names=("x.vel", "gripper.pos"))  # states and images off

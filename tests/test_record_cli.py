@@ -17,6 +17,7 @@ from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
 from lerobot_rtot.scripts.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.teleoperators.sim_expert import SimExpertConfig
 
+pytestmark = pytest.mark.slow  # every test here runs rtot-record, rtot-train or rtot-round
 BIN = Path(sys.executable).parent
 ENV = {**os.environ, "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
 TASK = "Put the pen into the box."

@@ -123,6 +123,7 @@ def test_expert_demos_send_no_rate_jitter(state_policy):
     assert ds.meta.stats["observation.environment_state"]["max"].shape == (10,)
 
 
+@pytest.mark.slow
 def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_policy):
     base, ckpt = state_policy
     subprocess.run([str(BIN / "rtot-sim-eval"), f"--policy.path={ckpt}", "--episodes=1", "--repo_id=local/st_eval",

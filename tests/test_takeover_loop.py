@@ -1,6 +1,7 @@
 """Takeover loop with a mock robot, teleop and policy: exact frame accounting and safe failure."""
 
 import shutil
+import time
 import wave
 from functools import cached_property
 
@@ -119,8 +120,8 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     with recording(rec):
         stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
                          trigger=Trigger("hold"), policy=policy)
-    assert [e.context_frames for e in rec.stats.saved] == [20, 5]  # min(buffer of 2 s, policy ticks before)
-    assert [e.operator_frames for e in rec.stats.saved] == [7, 4]  # every tick held
+    assert [e.context_frames for e in rec.stats.kept] == [20, 5]  # min(buffer of 2 s, policy ticks before)
+    assert [e.operator_frames for e in rec.stats.kept] == [7, 4]  # every tick held
     f = frames(tmp_path / "ds")
     ticks = f["observation.state"][:, 0].astype(int)
     expected = [*range(10, 37), *range(37, 46)]  # ep 0: ticks 10..36, ep 1: ticks 37..45
@@ -180,7 +181,7 @@ def test_toggle_trigger_and_short_presses(tmp_path):
     with recording(rec):
         run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
                  policy=CountingPolicy(robot))
-    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.saved] == [3]
+    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.kept] == [3]
     assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
 
 
@@ -194,7 +195,7 @@ def test_one_frame_episodes_are_never_saved(tmp_path):
     with recording(rec):
         run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
                  policy=CountingPolicy(robot))
-    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.saved] == [2]
+    assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.kept] == [2]
     assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
 
 
@@ -221,6 +222,30 @@ def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
     assert loaded.num_episodes == 1 and loaded.num_frames == 5 + 4
     assert loaded[0][INTERVENTION].item() is False  # the first frame is context
+
+
+def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
+    import os
+    import signal
+
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
+    trig = pattern((False, 10), (True, 4), (False, 200))
+
+    def kill_writer_once_saved(tick: dict) -> None:
+        if tick["tick"] == 30:
+            while not ds.on_disk:  # the takeover is on disk
+                ds.poll()
+                time.sleep(0.05)
+            os.kill(ds._proc.pid, signal.SIGKILL)
+            ds._proc.join()
+
+    with pytest.raises(RuntimeError, match="the dataset writer process died"), recording(rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot), on_tick=kill_writer_once_saved)
+    assert len(robot.sent) == 31  # the tick after the kill never reached the robot
+    assert ds.on_disk == [0]
 
 
 def test_context_buffer_holds_its_bounds_over_long_rollouts():
@@ -330,48 +355,114 @@ def test_ood_alert_plays_a_chime_through_the_audio_player_without_blocking(tmp_p
 
 
 KILLED_RECORDER = """
-import sys
+import sys, time
 from pathlib import Path
 import numpy as np
 from lerobot_rtot.takeover.writer import DatasetWriter
 
+# Flooding, frames carry an image (bigger than the pipe: a message is always half written). Queued, they are
+# small: what a killed recorder had put but its queue's feeder had not yet written to the pipe dies with it.
+flood = sys.argv[2] == "flood"
 feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
-         "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
-         "observation.images.cam": {"dtype": "image", "shape": (160, 160, 3), "names": ["height", "width", "channels"]}}
-writer = DatasetWriter(dict(repo_id="local/killed", fps=10, features=feats, root=Path(sys.argv[1]), robot_type="mock",
-                            use_videos=False))
+         "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]}}
+cam = {"observation.images.cam": {"dtype": "image", "shape": (160, 160, 3), "names": ["height", "width", "channels"]}}
+writer = DatasetWriter(dict(repo_id="local/killed", fps=10, features=feats | (cam if flood else {}),
+                            root=Path(sys.argv[1]), robot_type="mock", use_videos=False))
 rng = np.random.default_rng(0)
-frame = lambda: {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
-                 "observation.images.cam": rng.integers(0, 255, (160, 160, 3), dtype=np.uint8)}
-for e in range(2):
+frame = lambda: {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t"} | (
+    {"observation.images.cam": rng.integers(0, 255, (160, 160, 3), dtype=np.uint8)} if flood else {})
+if not flood:  # the test stops the writer, then these saves wait in its queue
+    print(writer._proc.pid, flush=True)
+    sys.stdin.readline()
+for e in range(int(sys.argv[3])):
     writer.add_frames([frame() for _ in range(4)])
     writer.save_episode(episode_index=e)
+if not flood:
+    time.sleep(1.0)  # the queue's feeder thread writes them to the pipe
+    print("queued", flush=True)
+    time.sleep(600)
+while len(writer.on_disk) < int(sys.argv[3]):
+    writer.poll()
+    time.sleep(0.05)
 print("saved", flush=True)
 while True:  # faster than the writer can take them: the pipe fills, a message is always half written
     writer.add_frame(frame())
 """
 
 
-def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path):
-    import signal
+def _killed_recorder(root, mode: str, episodes: int):
     import subprocess
     import sys
-    import time
 
-    proc = subprocess.Popen([sys.executable, "-c", KILLED_RECORDER, str(tmp_path / "ds")], stdout=subprocess.PIPE,
-                            text=True)
-    assert proc.stdout.readline().strip() == "saved"
+    return subprocess.Popen([sys.executable, "-c", KILLED_RECORDER, str(root), mode, str(episodes)],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+
+def _wait_for_episodes(root, n: int, timeout_s: float = 120.0) -> LeRobotDataset:
+    deadline = time.monotonic() + timeout_s
+    while True:  # the writer finalizes once it has written what its dead recorder sent
+        try:
+            ds = LeRobotDataset("local/killed", root=root)
+            if ds.num_episodes == n:
+                return ds
+        except Exception:
+            pass
+        assert time.monotonic() < deadline, f"the dataset did not hold {n} episodes after the recorder was killed"
+        time.sleep(0.5)
+
+
+def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path):
+    import signal
+
+    proc = _killed_recorder(tmp_path / "ds", "flood", 2)
+    assert proc.stdout.readline().strip() == "saved"  # on disk: the writer said so
     time.sleep(2.0)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    deadline = time.monotonic() + 60
-    while True:  # the writer's watchdog finalizes once it sees its recorder gone
-        try:
-            ds = LeRobotDataset("local/killed", root=tmp_path / "ds")
-            if ds.num_episodes == 2:
-                break
-        except Exception:
-            pass
-        assert time.monotonic() < deadline, "the dataset was not finalized after the recorder was killed"
-        time.sleep(0.5)
+    ds = _wait_for_episodes(tmp_path / "ds", 2)
     assert ds.num_frames == 8 and ds[7]["observation.images.cam"].shape == (3, 160, 160)
+
+
+def test_a_killed_recorders_queued_episodes_are_written_before_the_writer_finalizes(tmp_path):
+    """The writer runs behind the recorder (niced, one core); what was handed to it is still written."""
+    import os
+    import signal
+
+    proc = _killed_recorder(tmp_path / "ds", "queued", 3)
+    writer_pid = int(proc.stdout.readline())
+    os.kill(writer_pid, signal.SIGSTOP)
+    try:
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
+        assert proc.stdout.readline().strip() == "queued"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        os.kill(writer_pid, signal.SIGCONT)
+    ds = _wait_for_episodes(tmp_path / "ds", 3)
+    assert ds.num_frames == 12
+
+
+def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
+    """Run as root, libsvtav1 starts its encoder threads SCHED_FIFO 99; beside the niced writer on its one core
+    they starved it (minutes per episode, deaf to kill -9). The writer gives them no capability to."""
+    import os
+
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
+             "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
+             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
+                                        "names": ["height", "width", "channels"]}}
+    writer = DatasetWriter(dict(repo_id="local/rt", fps=FPS, features=feats, root=tmp_path / "ds", robot_type="mock",
+                                use_videos=True, streaming_encoding=True))
+    writer.add_frames([{"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
+                        "observation.images.cam": np.zeros((64, 64, 3), np.uint8)} for _ in range(3)])
+    tasks = f"/proc/{writer._proc.pid}/task"
+    deadline = time.monotonic() + 60
+    while len(os.listdir(tasks)) < 8:  # the encoder's thread pool is up once the first frames are encoding
+        assert time.monotonic() < deadline, "the video encoder never started"
+        time.sleep(0.1)
+    policies = {os.sched_getscheduler(int(tid)) for tid in os.listdir(tasks)}
+    writer.save_episode(episode_index=0)
+    writer.close()
+    assert policies <= {os.SCHED_OTHER, os.SCHED_BATCH, os.SCHED_IDLE}, policies
+    assert LeRobotDataset("local/rt", root=tmp_path / "ds").num_frames == 3

@@ -135,11 +135,13 @@ def act_once(ckpt: Path, merged: DatasetRef) -> torch.Tensor:
         return post(policy.select_action(pre(obs)))
 
 
+@pytest.mark.slow
 def test_plain_lerobot_train_on_a_merged_dataset(merged, tmp_path):
     ckpt = train("lerobot-train", merged, tmp_path / "plain")
     assert act_once(ckpt, merged).shape == (1, 2)
 
 
+@pytest.mark.slow
 def test_rtot_train_masks_balances_and_picks_a_camera(merged, tmp_path):
     ckpt = train("rtot-train", merged, tmp_path / "rtot", "--takeover_share=0.5", f"--camera={CAM.split('.')[-1]}")
     policy = get_policy_class("diffusion").from_pretrained(ckpt)
@@ -150,6 +152,24 @@ def test_rtot_train_masks_balances_and_picks_a_camera(merged, tmp_path):
                           f"--dataset.root={merged.path}", f"--output_dir={tmp_path / 'bad'}", "--camera=wrist"],
                          env=ENV, capture_output=True, text=True)
     assert bad.returncode != 0 and "the dataset has ['cam']" in bad.stderr
+
+
+@pytest.mark.parametrize("dagger", [None, 4], ids=["lerobot-record", "dagger"])
+def test_datasets_recorded_by_lerobot_as_they_are(tmp_path, dagger):
+    """No RTOT columns: a plain demonstration masks nothing; a DAgger dataset masks the policy's frames."""
+    ref = make(tmp_path / "ds", 5, [10, 12], rtot=False, dagger=dagger, action_names=ACTIONS)
+    base = LeRobotDataset(ref.repo_id, root=ref.path, delta_timestamps={"action": [i / 10 for i in range(8)]})
+    view = TakeoverTrainingData(base, list(range(8)))
+    item = view[2]  # a chunk of frames 2..9 of episode 0
+    expected = np.zeros(8, bool) if dagger is None else np.arange(2, 10) < dagger
+    np.testing.assert_array_equal(item["action_is_pad"].numpy(), expected)
+
+
+@pytest.mark.slow
+def test_rtot_train_trains_on_a_plain_lerobot_record_dataset(tmp_path):
+    ref = make(tmp_path / "ds", 5, [10, 12], rtot=False, action_names=ACTIONS)
+    ckpt = train("rtot-train", ref, tmp_path / "train")
+    assert act_once(ckpt, ref).shape == (1, 2)
 
 
 def test_takeover_share_draws_that_share(merged):

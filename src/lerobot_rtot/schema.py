@@ -7,10 +7,15 @@ without feature surgery.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from lerobot.robots.robot import Robot
 from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot.utils.feature_utils import hw_to_dataset_features
+
+if TYPE_CHECKING:
+    from lerobot.datasets import LeRobotDataset
 
 INTERVENTION = "intervention"  # the name LeRobot's DAgger strategy writes
 CONTEXT = "takeover.context"
@@ -33,6 +38,19 @@ def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
     pa = np.full(n_actions, np.nan, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
     return {INTERVENTION: np.array([intervention]), CONTEXT: np.array([context]), POLICY_ACTION: pa,
             OOD_DISTANCE: np.array([ood_distance], np.float32)}
+
+
+def context_flags(ds: LeRobotDataset) -> np.ndarray:
+    """Per frame, in row order: was it the policy's, kept as context (no action target)?
+
+    RTOT's own `takeover.context` where the dataset has it; else, in a LeRobot DAgger dataset, every frame
+    its `intervention` flag gives to the policy (its autonomous segments are the context of the corrections
+    that follow); else none (plain `lerobot-record` demonstrations are all the operator's)."""
+    name = CONTEXT if CONTEXT in ds.features else INTERVENTION if INTERVENTION in ds.features else None
+    if name is None:
+        return np.zeros(ds.num_frames, bool)
+    flags = np.asarray(ds.hf_dataset.select_columns([name]).with_format("numpy")[name]).reshape(-1).astype(bool)
+    return flags if name == CONTEXT else ~flags
 
 
 def robot_dataset_features(robot: Robot, use_videos: bool = True) -> dict[str, dict]:

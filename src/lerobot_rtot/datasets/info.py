@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..episode_meta import read_episode_meta
-from ..schema import CONTEXT
+from ..schema import context_flags
 from .staging import DatasetRef
 
 
@@ -38,11 +38,8 @@ def _source(row: dict, default: str) -> str:
 def dataset_info(ref: DatasetRef) -> list[SourceSummary]:
     """One summary per source in order of first appearance, then the whole dataset as the last row."""
     ds = ref.load()
-    cols = ds.hf_dataset.select_columns(["episode_index", *([CONTEXT] if CONTEXT in ds.features else [])])
-    cols = cols.with_format("numpy")
-    episode = np.asarray(cols["episode_index"])
-    context = (np.asarray(cols[CONTEXT]).reshape(-1).astype(bool) if CONTEXT in ds.features
-               else np.zeros(len(episode), bool))
+    episode = np.asarray(ds.hf_dataset.select_columns(["episode_index"]).with_format("numpy")["episode_index"])
+    context = context_flags(ds)
     meta = read_episode_meta(ref.path)
     frames = np.bincount(episode, minlength=ds.meta.total_episodes)
     ctx = np.bincount(episode, weights=context, minlength=ds.meta.total_episodes).astype(int)

@@ -17,7 +17,7 @@ import numpy as np
 from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_datasets
 
 from ..episode_meta import read_episode_meta, write_episode_meta
-from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, rtot_features
+from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, context_flags, rtot_features
 from .nan_floats import restore_nans
 from .staging import DatasetRef, staged
 
@@ -50,7 +50,8 @@ def check_mergeable(sources: list[DatasetRef]) -> list[LeRobotDatasetMetadata]:
 
 def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: Path) -> DatasetRef:
     """`src`, or a scratch copy with the RTOT columns it lacks: an operator drove every frame it did not mark
-    as the policy's (LeRobot's `intervention`), nothing was a context frame, no OOD distance was measured."""
+    as the policy's (LeRobot's `intervention`), the policy's frames are context (`context_flags`), no OOD
+    distance was measured."""
     missing = {k: v for k, v in rtot_features(meta.features["action"]["names"]).items() if k not in meta.features}
     if not missing:
         return src
@@ -60,7 +61,7 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: P
     action = np.asarray(cols["action"], np.float32).reshape(n, -1)
     operator = (np.asarray(cols[INTERVENTION]).reshape(n, 1).astype(bool) if INTERVENTION in meta.features
                 else np.ones((n, 1), bool))
-    values = {INTERVENTION: operator, CONTEXT: np.zeros((n, 1), bool),
+    values = {INTERVENTION: operator, CONTEXT: context_flags(ds).reshape(n, 1),
               POLICY_ACTION: np.where(operator, np.float32(np.nan), action),
               OOD_DISTANCE: np.full((n, 1), np.nan, np.float32)}
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))

@@ -102,7 +102,8 @@ def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, 
         image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
         image_writer_processes=dcfg.num_image_writer_processes,
         streaming_encoding=dcfg.streaming_encoding or (takeover and dcfg.video),
-        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads))
+        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads,
+        rgb_encoder=dcfg.rgb_encoder, depth_encoder=dcfg.depth_encoder))
 
 
 def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
@@ -141,7 +142,7 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
                          AlertSound(cfg.ood_sound))
 
     def enough() -> bool:
-        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.saved)
+        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
 
     def stop() -> bool:
         return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())

@@ -76,6 +76,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
     for tick in range(max_ticks):
         start = time.perf_counter()
         t = tick / fps
+        recorder.poll()  # a writer that died stops the recording now, not at the end
         obs = robot.get_observation()
         frame = build_dataset_frame(features, obs, "observation")
         ood = math.nan

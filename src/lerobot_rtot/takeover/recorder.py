@@ -1,8 +1,9 @@
 """Episode assembly: pre-takeover context from the ring buffer, then the operator's frames, as one episode.
 
 Frames go, through the `DatasetWriter` process, into LeRobot's episode buffer as they arrive, and an episode is
-written by `save_episode` when it ends. An episode that is cut short (shutdown, a teleop that disconnects) is
-dropped, never half-written, so every saved episode stays intact.
+written by `save_episode` when it ends; it is reported saved only once the writer has it on disk. An episode
+that is cut short (shutdown, a teleop that disconnects) is dropped, never half-written, so every saved episode
+stays intact.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ class SavedEpisode:
 
 @dataclass
 class RecorderStats:
-    saved: list[SavedEpisode] = field(default_factory=list)
+    kept: list[SavedEpisode] = field(default_factory=list)  # handed to the writer (saved once it says so)
+    saved: int = 0  # on disk
     discarded: int = 0  # shorter than the minimum
     dropped: int = 0  # cut short by a shutdown or a lost teleop
 
@@ -57,6 +59,7 @@ class TakeoverRecorder:
         self.min_frames = max(1, round(min_operator_s * writer.fps))
         self.meta = dict(meta or {})
         self.stats = RecorderStats()
+        self._kept: dict[int, SavedEpisode] = {}  # handed over, not yet on disk
         self._reset()
 
     def _reset(self) -> None:
@@ -97,11 +100,25 @@ class TakeoverRecorder:
                                  operator_frames=ep.operator_frames, takeover_start_s=ep.start_s,
                                  takeover_stop_s=ep.stop_s, **fields)
         self.next_index += 1
-        self.stats.saved.append(ep)
-        logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
-                    ep.operator_frames)
+        self.stats.kept.append(ep)
+        self._kept[ep.index] = ep
         self._reset()
         return ep
+
+    def _report(self, on_disk: list[int]) -> None:
+        for index in on_disk:
+            ep = self._kept.pop(index)
+            self.stats.saved += 1
+            logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
+                        ep.operator_frames)
+
+    def poll(self) -> None:
+        """Once a tick: report what the writer has saved since, and stop the recording if it failed or died."""
+        self._report(self.writer.poll())
+
+    def close(self) -> None:
+        """Write everything handed over, finalize the dataset and report the last saves."""
+        self._report(self.writer.close())
 
     def drop(self, why: str) -> None:
         """Abandon the current segment (nothing of it is written); saved episodes are untouched."""

@@ -20,7 +20,6 @@ def recording(recorder: TakeoverRecorder) -> Iterator[TakeoverRecorder]:
         recorder.drop(f"recording stopped by {type(e).__name__}")
         raise
     finally:
-        recorder.writer.close()  # every queued frame and episode is written, then the dataset finalized
+        recorder.close()  # every queued frame and episode is written, then the dataset finalized
         logger.info("dataset %s finalized: %d episodes saved now, %d discarded as too short, %d dropped",
-                    recorder.writer.root, len(recorder.stats.saved), recorder.stats.discarded,
-                    recorder.stats.dropped)
+                    recorder.writer.root, recorder.stats.saved, recorder.stats.discarded, recorder.stats.dropped)

@@ -1,13 +1,13 @@
 """A process that owns the dataset while recording, so writes never stall the control loop.
 
 The loop sends frames and episode boundaries through a queue; the writer process creates the LeRobotDataset,
-applies them in order, and finalizes it at `close`. In a thread the same work (episode statistics, parquet,
-video) contends for the GIL and, on a 2-core machine, stretched the tick that saved an episode to ~150 ms;
-in its own process the press that flushes the context buffer and the release that saves the episode cost
-the control tick a queue put. The writer ignores Ctrl-C (the terminal sends it to the whole process group):
-the recording session decides what an interrupt means and then closes the writer, which finalizes; if the
-recording process dies outright (even mid-message), the writer's watchdog finalizes what was saved and exits.
-"""
+applies them in order, acknowledges each saved episode, and finalizes the dataset at `close`. In a thread the
+same work (episode statistics, parquet, video) contends for the GIL and, on a 2-core machine, stretched the tick
+that saved an episode to ~150 ms; in its own process the press that flushes the context buffer and the release
+that saves the episode cost the control tick a queue put. The writer ignores Ctrl-C (the terminal sends it to
+the whole process group): the recording session decides what an interrupt means and then closes the writer,
+which finalizes. If the recording process dies outright, the writer still writes every episode it was sent,
+then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes."""
 
 from __future__ import annotations
 
@@ -21,20 +21,27 @@ from pathlib import Path
 from typing import Any
 
 from ..episode_meta import append_episode_meta
-from ..threads import writer_cores
+from ..threads import forbid_realtime, writer_cores
 
+# A read of the job queue that has not returned after this long, with the recorder gone, is stuck on half a
+# message (the job loop's reads otherwise time out every READ_S).
+READ_S, HALF_MESSAGE_S = 0.5, 2.0
 # The control loop comes first: the writer (and the video encoders it starts, which inherit both) runs niced,
 # on the cores the loop's thread pools leave (threads.py), so it never preempts the loop.
 WRITER_NICENESS = 10
 
 
 class _Owner:
-    """The dataset and the one lock under which it is touched: by the job loop, or, if the recorder dies,
-    by the watchdog, which then finalizes and ends the process. (A recorder killed while its queue was
-    writing a frame leaves half a message in the pipe: the job loop would wait on it forever.)"""
+    """The dataset and the one lock under which it is touched: by the job loop, or, if the recorder died while
+    writing a message, by the watchdog, which then finalizes and ends the process (the job loop would wait
+    on the rest of that message forever)."""
 
-    def __init__(self, ds) -> None:
-        self.ds, self.lock, self.finalized = ds, threading.Lock(), False
+    def __init__(self, ds, parent: int) -> None:
+        self.ds, self.parent, self.lock, self.finalized = ds, parent, threading.Lock(), False
+        self.reading_since: float | None = None  # when the job loop's current read of the queue began
+
+    def recorder_alive(self) -> bool:
+        return os.getppid() == self.parent
 
     def finalize(self) -> str | None:
         with self.lock:
@@ -47,14 +54,17 @@ class _Owner:
                 return f"finalizing failed: {e!r}"
             return None
 
-    def watch(self, parent: int) -> None:
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        self.finalize()  # the recorder died: keep what was saved, finalized
-        os._exit(0)
+    def watch(self) -> None:
+        while True:
+            time.sleep(READ_S)
+            since = self.reading_since
+            if not self.recorder_alive() and since is not None and time.monotonic() - since > HALF_MESSAGE_S:
+                self.finalize()
+                os._exit(0)
 
 
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
+    forbid_realtime()  # first: every thread of the writer, the video encoders' too, inherits it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
     os.sched_setaffinity(0, writer_cores())
@@ -62,15 +72,24 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
     from lerobot.datasets import LeRobotDataset
 
     try:
-        owner = _Owner(LeRobotDataset.create(**create_kwargs))
+        owner = _Owner(LeRobotDataset.create(**create_kwargs), parent)
     except BaseException as e:
         results.put(("error", f"creating the dataset failed: {e!r}"))
         return
-    threading.Thread(target=owner.watch, args=(parent,), daemon=True, name="parent-watch").start()
+    threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
     error = None
     while True:
-        kind, payload = jobs.get()
+        owner.reading_since = time.monotonic()
+        try:
+            kind, payload = jobs.get(timeout=READ_S)
+        except queue.Empty:
+            if owner.recorder_alive():
+                continue
+            owner.finalize()  # the recorder is gone and everything it sent is written
+            return
+        finally:
+            owner.reading_since = None
         if kind == "close":
             results.put(("closed", owner.finalize() or error))
             return
@@ -84,6 +103,7 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
                 elif kind == "save":
                     owner.ds.save_episode()
                     append_episode_meta(owner.ds.root, **payload)
+                    results.put(("saved", payload["episode_index"]))
                 elif kind == "clear":
                     owner.ds.clear_episode_buffer()
             except BaseException as e:
@@ -109,19 +129,36 @@ class DatasetWriter:
             self._proc.join()
             raise RuntimeError(value)
         self.num_episodes = value
+        self.on_disk: list[int] = []  # episodes the writer has saved, in order
         self._error: str | None = None
 
-    def _put(self, kind: str, payload: Any = None) -> None:
+    def _take(self, kind: str, value: Any) -> None:
+        if kind == "saved":
+            self.on_disk.append(value)
+        elif kind == "error":
+            self._error = value
+
+    def poll(self) -> list[int]:
+        """The episodes saved since the last poll; raises at once if the writer failed or died, so a
+        recording never goes on into a dataset that is not being written."""
+        before = len(self.on_disk)
         try:
             while True:
-                kind_, value = self._results.get_nowait()
-                if kind_ == "error":
-                    self._error = value
+                self._take(*self._results.get_nowait())
         except queue.Empty:
             pass
         if self._error is not None:
-            raise RuntimeError(f"writing the dataset failed ({self._error}); recording stopped, saved episodes "
-                               "are intact")
+            raise RuntimeError(f"writing the dataset failed ({self._error}); recording stopped, episodes "
+                               f"{self.on_disk} are saved in {self.root}")
+        if not self._proc.is_alive():
+            self._jobs.cancel_join_thread()  # nobody reads the queue any more: exiting must not wait on it
+            raise RuntimeError(f"the dataset writer process died (exit code {self._proc.exitcode}); recording "
+                               f"stopped. Episodes saved before it: {self.on_disk}; the dataset in {self.root} "
+                               "was not finalized")
+        return self.on_disk[before:]
+
+    def _put(self, kind: str, payload: Any = None) -> None:
+        self.poll()
         self._jobs.put((kind, payload))
 
     def add_frames(self, frames: list[dict]) -> None:
@@ -133,24 +170,26 @@ class DatasetWriter:
         self.add_frames([frame])
 
     def save_episode(self, **meta: Any) -> None:
-        """Save the buffered episode and then append `meta` (with its `episode_index`) beside it."""
+        """Queue the save of the buffered episode, with `meta` (and its `episode_index`) appended beside it;
+        `poll` reports it once it is on disk."""
         self._put("save", meta)
 
     def clear_episode(self) -> None:
         self._put("clear")
 
-    def close(self) -> None:
-        """Write everything queued, finalize the dataset, stop the process; re-raise a write error."""
+    def close(self) -> list[int]:
+        """Write everything queued, finalize the dataset, stop the process; re-raise a write error. Returns
+        the episodes saved since the last poll."""
+        before = len(self.on_disk)
         if not self._proc.is_alive():
-            if self._proc.exitcode:
-                raise RuntimeError(f"the dataset writer process died (exit code {self._proc.exitcode})")
-            return
+            self.poll()  # raises, with what was saved
         self._jobs.put(("close", None))
         while True:
             kind, value = self._results.get()
             if kind == "closed":
                 break
-            self._error = value
+            self._take(kind, value)
         self._proc.join()
         if value or self._error:
             raise RuntimeError(f"writing the dataset failed: {value or self._error}")
+        return self.on_disk[before:]

@@ -19,7 +19,7 @@ from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
 from ..episode_meta import read_episode_meta
-from ..schema import CONTEXT
+from ..schema import context_flags
 from .frame_table import FrameTable
 
 
@@ -30,10 +30,10 @@ class TakeoverTrainingData(Dataset):
                  takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0) -> None:
         self._base = base
         self._frames = FrameTable(base) if FrameTable.fits(base) else base
-        cols = base.hf_dataset.select_columns(["index", "episode_index", CONTEXT]).with_format("numpy")
+        cols = base.hf_dataset.select_columns(["index", "episode_index"]).with_format("numpy")
         index = np.asarray(cols["index"]).astype(np.int64)
         episode = np.asarray(cols["episode_index"]).astype(np.int64)
-        context = np.asarray(cols[CONTEXT]).reshape(-1).astype(bool)
+        context = context_flags(base)
         eps = base.meta.episodes
         start, stop = np.asarray(eps["dataset_from_index"]), np.asarray(eps["dataset_to_index"])
         self._context = np.zeros(int(stop.max()), bool)  # by absolute frame index

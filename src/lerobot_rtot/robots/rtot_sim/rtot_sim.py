@@ -11,7 +11,7 @@ from lerobot.utils.decorators import check_if_already_connected, check_if_not_co
 from ...sim import SimWorld, trial_configs
 from ...sim.features import ACTION_NAMES, state_names
 from ...sim.tasks import TASKS
-from ...threads import limit_renderer_threads
+from ...threads import forbid_realtime, limit_renderer_threads
 from .config_rtot_sim import RtotSimConfig
 
 logger = logging.getLogger(__name__)
@@ -56,6 +56,7 @@ class RtotSim(Robot):
     def connect(self, calibrate: bool = True) -> None:
         c = self.config
         limit_renderer_threads()
+        forbid_realtime()  # a recording's video encoder must not turn this loop real-time (threads.py)
         self.world = SimWorld(c.task, c.embodiment, tuple(c.camera_names), c.image_size, c.fps)
         self.episode = c.first_trial
         self.reset_episode()
