@@ -11,6 +11,7 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.robot import Robot
 
+from lerobot_rtot.datasets.commit import needs_repair, repair
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, robot_dataset_features
 from lerobot_rtot.takeover.alert_sound import AlertSound
@@ -441,6 +442,12 @@ def test_a_killed_recorders_queued_episodes_are_written_before_the_writer_finali
         os.kill(writer_pid, signal.SIGCONT)
     ds = _wait_for_episodes(tmp_path / "ds", 3)
     assert ds.num_frames == 12
+    deadline = time.monotonic() + 30
+    while needs_repair(tmp_path / "ds"):  # a dataset finalized normally keeps no commit to go back to
+        assert time.monotonic() < deadline, "the writer left its commit record behind"
+        time.sleep(0.2)
+    with pytest.raises(FileNotFoundError, match="nothing to repair"):
+        repair(tmp_path / "ds")
 
 
 def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
@@ -466,3 +473,71 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     writer.close()
     assert policies <= {os.SCHED_OTHER, os.SCHED_BATCH, os.SCHED_IDLE}, policies
     assert LeRobotDataset("local/rt", root=tmp_path / "ds").num_frames == 3
+
+
+KILLED_WRITER = """
+import sys, time
+from pathlib import Path
+import numpy as np
+from lerobot_rtot.takeover.writer import DatasetWriter
+
+root, k, mode = Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
+         "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]},
+         "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+writer = DatasetWriter(dict(repo_id="local/kw", fps=10, features=feats, root=root, robot_type="mock", use_videos=True,
+                            streaming_encoding=True))  # as rtot-record --takeover writes videos
+episode = lambda e: writer.add_frames([{"observation.state": np.array([e, i], np.float32), "task": "t",
+                                        "action": np.zeros(1, np.float32),
+                                        "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)}
+                                       for i in range(6)])
+for e in range(k):
+    episode(e)
+    writer.save_episode(episode_index=e)
+while len(writer.on_disk) < k:
+    writer.poll()
+    time.sleep(0.05)
+print(writer._proc.pid, flush=True)
+episode(k)  # in flight when the writer is killed: mid-episode, or (saving) while it is being saved
+if mode == "saving":
+    writer.save_episode(episode_index=k)
+print("kill", flush=True)
+try:
+    while True:  # the recorder's ticks
+        writer.poll()
+        time.sleep(0.05)
+except RuntimeError as e:
+    print(e, file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("k", "mode"), [(2, "saving"), (1, "mid"), (12, "mid")],
+                         ids=["at a save", "mid-episode", "after many saves"])
+def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_path, k, mode):
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = tmp_path / "ds"
+    proc = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(root), str(k), mode], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    writer_pid = int(proc.stdout.readline())
+    assert proc.stdout.readline().strip() == "kill"
+    os.kill(writer_pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "--operation.type=repair" in err  # the recorder noticed and said what to do
+    repair = subprocess.run([str(Path(sys.executable).parent / "rtot-dataset"), "--repo_id=local/kw",
+                             f"--root={root}", "--operation.type=repair"], capture_output=True, text=True,
+                            timeout=300, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    assert repair.returncode == 0, repair.stderr[-3000:]
+    ds = LeRobotDataset("local/kw", root=root)
+    assert ds.num_episodes in ((k, k + 1) if mode == "saving" else (k,))
+    state = np.asarray(ds.hf_dataset.with_format("numpy")["observation.state"]).astype(int)
+    assert [tuple(s) for s in state] == [(e, i) for e in range(ds.num_episodes) for i in range(6)]
+    last = ds[ds.num_frames - 1]["observation.images.cam"]
+    assert abs(float(last.mean()) * 255 - 20 * (ds.num_episodes - 1) % 256) < 6  # the last video frame decodes
+    assert read_episode_meta(root).keys() == set(range(ds.num_episodes))

@@ -37,7 +37,7 @@ class ExperimentConfig:
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
     ood_alpha: float = 0.05
     ood_ridge: float = 1e-3  # MCD's regularized path where a policy's data has fewer frames than dimensions
-    bootstrap: int = 2000  # resamples for the 95 % intervals
+    bootstrap: int = 2000  # resamples for the bootstrap intervals (0.95 coverage)
     seed: int = 1000  # training seed (initialization, data order) of a one-seed run; the bootstrap's seed
     seeds: list[int] = field(default_factory=list)  # every policy once per seed, each under seed_<s>/ (default [seed])
     output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>

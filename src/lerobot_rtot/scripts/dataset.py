@@ -1,4 +1,4 @@
-"""Subset, merge, push to a local hub, or summarize LeRobotDatasets, in the style of `lerobot-edit-dataset`.
+"""Subset, merge, push to a local hub, summarize or repair LeRobotDatasets, in the style of `lerobot-edit-dataset`.
 
     rtot-dataset --repo_id=local/demos --root=data/demos --operation.type=subset --operation.first=20 \
         --new_repo_id=local/demos_20 --new_root=data/demos_20
@@ -6,6 +6,7 @@
         --operation.roots='[data/demos_20, data/takeovers_a]' --new_repo_id=local/d_it_a --new_root=data/d_it_a
     rtot-dataset --repo_id=local/d_it_a --root=data/d_it_a --operation.type=push --operation.hub=hub
     rtot-dataset --repo_id=local/d_it_a --root=data/d_it_a --operation.type=info
+    rtot-dataset --repo_id=local/takeovers_a --root=data/takeovers_a --operation.type=repair  # after a killed writer
 """
 
 import logging
@@ -17,6 +18,7 @@ from lerobot.configs import parser
 from lerobot.utils.utils import init_logging
 
 from ..datasets import DatasetRef, dataset_info, merge, push_local, subset
+from ..datasets.commit import repair
 from ..datasets.info import format_info
 
 logger = logging.getLogger(__name__)
@@ -53,10 +55,16 @@ class InfoOperation(OperationConfig):
     pass
 
 
+@OperationConfig.register_subclass("repair")
+@dataclass
+class RepairOperation(OperationConfig):
+    """Back to the last episode a killed `rtot-record` writer saved (what came after it is removed)."""
+
+
 @dataclass
 class RtotDatasetConfig:
     operation: OperationConfig
-    repo_id: str | None = None  # the source (subset, push, info)
+    repo_id: str | None = None  # the source (subset, push, info, repair)
     root: str | None = None
     new_repo_id: str | None = None  # the destination (subset, merge; push: the name on the hub)
     new_root: str | None = None
@@ -84,6 +92,9 @@ def run(cfg: RtotDatasetConfig) -> DatasetRef | str:
                       overwrite=cfg.overwrite)
     if isinstance(op, PushOperation):
         return push_local(src, op.hub, cfg.new_repo_id, overwrite=cfg.overwrite)
+    if isinstance(op, RepairOperation):
+        removed = repair(src.path)
+        return f"{src.path} repaired ({len(removed)} files removed): {src.load().num_episodes} episodes"
     return format_info(dataset_info(src))
 
 

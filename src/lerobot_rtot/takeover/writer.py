@@ -11,6 +11,8 @@ then finalizes and exits; if it died mid-message (half a frame in the pipe), the
 
 from __future__ import annotations
 
+import functools
+import inspect
 import multiprocessing as mp
 import os
 import queue
@@ -20,6 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..datasets.commit import commit, drop
 from ..episode_meta import append_episode_meta
 from ..threads import forbid_realtime, writer_cores
 
@@ -36,9 +39,24 @@ class _Owner:
     writing a message, by the watchdog, which then finalizes and ends the process (the job loop would wait
     on the rest of that message forever)."""
 
-    def __init__(self, ds, parent: int) -> None:
-        self.ds, self.parent, self.lock, self.finalized = ds, parent, threading.Lock(), False
+    def __init__(self, create_kwargs: dict[str, Any], parent: int) -> None:
+        from lerobot.datasets import LeRobotDataset
+
+        self.ds = LeRobotDataset.create(**create_kwargs)
+        takes = inspect.signature(LeRobotDataset.resume).parameters
+        self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
+                                        **{k: v for k, v in create_kwargs.items() if k in takes and k != "repo_id"})
+        self.parent, self.lock, self.finalized = parent, threading.Lock(), False
         self.reading_since: float | None = None  # when the job loop's current read of the queue began
+
+    def save(self, meta: dict[str, Any]) -> None:
+        """Save the buffered episode so that a kill at any later moment keeps it: finalized, committed, and
+        the dataset resumed into new files (datasets/commit.py)."""
+        self.ds.save_episode()
+        append_episode_meta(self.ds.root, **meta)
+        self.ds.finalize()
+        commit(self.ds.root)
+        self.ds = self.resume()
 
     def recorder_alive(self) -> bool:
         return os.getppid() == self.parent
@@ -52,6 +70,7 @@ class _Owner:
                 self.ds.finalize()
             except BaseException as e:
                 return f"finalizing failed: {e!r}"
+            drop(self.ds.root)  # finalized normally: no commit to go back to
             return None
 
     def watch(self) -> None:
@@ -68,11 +87,8 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
     os.sched_setaffinity(0, writer_cores())
-    parent = os.getppid()
-    from lerobot.datasets import LeRobotDataset
-
     try:
-        owner = _Owner(LeRobotDataset.create(**create_kwargs), parent)
+        owner = _Owner(create_kwargs, os.getppid())
     except BaseException as e:
         results.put(("error", f"creating the dataset failed: {e!r}"))
         return
@@ -101,8 +117,7 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
                     for frame in payload:
                         owner.ds.add_frame(frame)
                 elif kind == "save":
-                    owner.ds.save_episode()
-                    append_episode_meta(owner.ds.root, **payload)
+                    owner.save(payload)
                     results.put(("saved", payload["episode_index"]))
                 elif kind == "clear":
                     owner.ds.clear_episode_buffer()
@@ -118,6 +133,7 @@ class DatasetWriter:
         ctx = mp.get_context("spawn")  # a forked child would inherit the renderer's GL context
         self.fps = int(create_kwargs["fps"])
         self.root = Path(create_kwargs["root"])
+        self.repo_id = create_kwargs["repo_id"]
         self._jobs, self._results = ctx.Queue(), ctx.Queue()
         # not a daemon: LeRobot may encode videos in child processes of its own; if this process dies, the
         # writer notices, finalizes the dataset and exits
@@ -153,8 +169,9 @@ class DatasetWriter:
         if not self._proc.is_alive():
             self._jobs.cancel_join_thread()  # nobody reads the queue any more: exiting must not wait on it
             raise RuntimeError(f"the dataset writer process died (exit code {self._proc.exitcode}); recording "
-                               f"stopped. Episodes saved before it: {self.on_disk}; the dataset in {self.root} "
-                               "was not finalized")
+                               f"stopped. Episodes {self.on_disk} were saved; bring {self.root} back to the "
+                               f"last of them with: rtot-dataset --repo_id={self.repo_id} --root={self.root} "
+                               "--operation.type=repair")
         return self.on_disk[before:]
 
     def _put(self, kind: str, payload: Any = None) -> None:
