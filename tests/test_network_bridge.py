@@ -1,6 +1,7 @@
 """The UDP bridge for VR controllers and phones: valid messages drive, anything else is refused or times out."""
 
 import json
+import random
 import socket
 import subprocess
 import sys
@@ -58,16 +59,88 @@ def test_refused_messages_never_reach_the_robot(bridge):
     assert a["ee.vx.vel"] == 0.25 and a["ee.wz.vel"] == pytest.approx(1.5)  # clamped to the limits
     send(bridge, token="s3cret", seq=9, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # older than the last one
     assert wait_for(lambda: bridge.rejected["out of order"] == 1) and bridge.get_trigger()
-    assert bridge.rejected["bad token"] == bridge.rejected["wrong shape"] == bridge.rejected["trigger not a bool"] == 1
+    assert bridge.rejected["bad token"] == bridge.rejected[VECTORS] == bridge.rejected["trigger not a bool"] == 1
 
 
-@pytest.mark.parametrize(("data", "why"), [(b"\xff", "not json"), (b"[1, 2]", "not an object"),
-                                           (b'{"seq": 1, "v": [0, 0, "fast"], "w": [0, 0, 0], "trigger": true}',
-                                            "missing or mistyped field"),
-                                           (b'{"seq": 1, "v": [0, 0, 1e999], "w": [0, 0, 0], "trigger": true}',
-                                            "non-finite")])
-def test_malformed_datagrams_are_named(data, why):
+VECTORS = "v and w must be three finite numbers each"
+SEQ = "seq not an integer in [0, 2**53)"
+
+
+def message(**fields) -> bytes:
+    return json.dumps({"seq": 1, "v": [0, 0, 0], "w": [0, 0, 0], "trigger": True} | fields).encode()
+
+
+@pytest.mark.parametrize(("data", "why"), [
+    (b"\xff", "not json"), (b"[1, 2]", "not an object"), (b"[" * 3000 + b"]" * 3000, "nested too deep"),
+    (message(v=[0, 0, "fast"]), VECTORS), (b'{"seq": 1, "v": [0, 0, 1e999], "w": [0, 0, 0], "trigger": true}', VECTORS),
+    (b'{"seq": 1, "v": [0, 0, Infinity], "w": [0, 0, 0], "trigger": true}', "not json"),
+    (b'{"seq": Infinity, "v": [0, 0, 0], "w": [0, 0, 0], "trigger": true}', "not json"),
+    (b'{"seq": 1e999, "v": [0, 0, 0], "w": [0, 0, 0], "trigger": true}', SEQ),
+    (message(seq=10**18), SEQ), (message(seq=1e308), SEQ), (message(seq=-1), SEQ), (message(seq="7"), SEQ),
+    (message(seq=True), SEQ), (message(seq=2.9), SEQ),
+    (message(v="123"), VECTORS), (message(v={"1": 0, "2": 0, "3": 0}), VECTORS), (message(v=[0, 0]), VECTORS),
+    (message(w=[0, 0, 0, 0]), VECTORS), (message(v=[True, 0, 0]), VECTORS), (message(v=[[0], 0, 0]), VECTORS),
+    (message(trigger=1), "trigger not a bool"), (message(gripper="open"), "gripper not a finite number"),
+    (json.dumps({"seq": 1, "v": [0, 0, 0], "trigger": True}).encode(), "missing field"),
+])
+def test_hostile_datagrams_are_named_and_dropped(data, why):
     assert parse_message(data, None) == (None, why)
+
+
+@pytest.mark.parametrize("sent", ["wrong", "sécret", 12, None, ["s3cret"]])
+def test_any_token_but_the_secret_is_refused(sent):
+    assert parse_message(message(token=sent), "s3cret") == (None, "bad token")
+    assert parse_message(message(token="s3cret"), "s3cret")[0] is not None
+
+
+def test_no_datagram_stops_the_receiver(bridge):
+    """A fuzz barrage (random bytes, deep nesting, huge numbers, wrong types) and then a valid message: it drives."""
+    rng = random.Random(0)
+    hostile = [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 600))) for _ in range(200)]
+    hostile += [b"[" * n + b"]" * n for n in (10, 1000, 2000)] + [b'{"a":' * 1000 + b"1" + b"}" * 1000]
+    keys, values = ["seq", "v", "w", "trigger", "gripper", "token"], [None, True, -1, 1e308, 10**30, "x", "s3cret",
+                                                                       [0, 0, 0], [1e999] * 3, {}, [], "é" * 50]
+    for _ in range(300):
+        fields = {k: rng.choice(values) for k in rng.sample(keys, rng.randrange(len(keys) + 1))}
+        hostile.append(json.dumps(fields).encode())
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    for data in hostile:  # one at a time, so the kernel drops none: each is refused, and the thread lives on
+        n = sum(bridge.rejected.values())
+        s.sendto(data, bridge.address)
+        assert wait_for(lambda n=n: sum(bridge.rejected.values()) > n), (data[:80], bridge.rejected)
+    s.close()
+    assert bridge._thread.is_alive() and not bridge.get_trigger()
+    send(bridge, token="s3cret", seq=2**52, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
+    assert wait_for(bridge.get_trigger)
+
+
+def test_a_restarted_sender_is_heard_once_the_old_stream_went_stale(bridge):
+    send(bridge, token="s3cret", seq=10**15, v=[0, 0, 0], w=[0, 0, 0], trigger=True)
+    assert wait_for(bridge.get_trigger)
+    send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # while fresh: out of order
+    assert wait_for(lambda: bridge.rejected["out of order"] == 1)
+    assert wait_for(lambda: not bridge.get_trigger())  # stale
+    send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted
+    assert wait_for(bridge.get_trigger) and bridge.get_action()["ee.vx.vel"] == 0.1
+
+
+def test_ipv6_loopback_is_a_loopback_bridge():
+    cfg = NetworkBridgeConfig(host="::1", port=0)  # loopback: no token needed
+    with pytest.raises(ValueError, match=r"--teleop\.token"):
+        NetworkBridgeConfig(host="::", port=0)
+    try:
+        socket.socket(socket.AF_INET6, socket.SOCK_DGRAM).bind(("::1", 0))
+    except OSError as e:
+        pytest.skip(f"this machine has no IPv6 loopback ({e})")
+    b = NetworkBridge(cfg)
+    b.connect()
+    try:
+        s = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM)
+        s.sendto(message(), b.address)
+        s.close()
+        assert wait_for(b.get_trigger)
+    finally:
+        b.disconnect()
 
 
 def test_binding_beyond_loopback_needs_a_token():

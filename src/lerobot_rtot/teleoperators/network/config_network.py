@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import ipaddress
+import socket
 from dataclasses import dataclass
 
 from lerobot.teleoperators.config import TeleoperatorConfig
@@ -11,12 +12,20 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 class NetworkBridgeConfig(TeleoperatorConfig):
     """6-D velocity + trigger + gripper over UDP, from a VR controller or a phone (as Quest2ROS relays them)."""
 
-    host: str = "127.0.0.1"  # loopback by default; any other address needs a token
+    host: str = "127.0.0.1"  # loopback by default (IPv4 or IPv6, e.g. ::1); any other address needs a token
     port: int = 5555
     token: str | None = None  # shared secret every message must carry
     stale_ms: float = 200.0  # no valid message for this long: zero velocity, trigger released
     v_max: float = 0.25  # m/s per axis; larger commands are clamped
     w_max: float = 1.5  # rad/s
+
+    @property
+    def family(self) -> socket.AddressFamily:
+        """IPv6 for an IPv6 address, else IPv4 (a host name resolves to its IPv4 address)."""
+        try:
+            return socket.AF_INET6 if ipaddress.ip_address(self.host).version == 6 else socket.AF_INET
+        except ValueError:
+            return socket.AF_INET
 
     def __post_init__(self) -> None:
         try:

@@ -18,39 +18,59 @@ from .config_network import NetworkBridgeConfig
 logger = logging.getLogger(__name__)
 
 
+SEQ_MAX = 2**53  # sequence numbers are JSON integers a float64 sender holds exactly
+
+
+def _number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _vector(x: Any) -> bool:
+    return isinstance(x, list) and len(x) == 3 and all(_number(c) for c in x)
+
+
+def _refuse_constant(name: str) -> None:
+    raise ValueError(f"{name} is not JSON")
+
+
 def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None, str | None]:
-    """(message, None) for a valid datagram, else (None, why it was rejected)."""
+    """(message, None) for a valid datagram, else (None, why it was rejected). Never raises: every field is
+    checked for type and range before use (finite numbers, lists of three, a bool trigger, an integer `seq` in
+    [0, 2**53))."""
     try:
-        msg = json.loads(data.decode())
-    except (UnicodeDecodeError, json.JSONDecodeError):
+        msg = json.loads(data.decode(), parse_constant=_refuse_constant)  # NaN, Infinity: not JSON
+    except (UnicodeDecodeError, ValueError):
         return None, "not json"
+    except RecursionError:
+        return None, "nested too deep"
     if not isinstance(msg, dict):
         return None, "not an object"
-    if token is not None and not hmac.compare_digest(str(msg.get("token", "")), token):
-        return None, "bad token"
-    try:
-        v = [float(x) for x in msg["v"]]
-        w = [float(x) for x in msg["w"]]
-        trigger = msg["trigger"]
-        gripper = float(msg.get("gripper", 0.0))
-        seq = int(msg["seq"])
-    except (KeyError, TypeError, ValueError):
-        return None, "missing or mistyped field"
-    if len(v) != 3 or len(w) != 3:
-        return None, "wrong shape"
+    if token is not None:
+        sent = msg.get("token")
+        if not isinstance(sent, str) or not hmac.compare_digest(sent.encode(), token.encode()):
+            return None, "bad token"
+    if any(k not in msg for k in ("seq", "v", "w", "trigger")):
+        return None, "missing field"
+    seq, v, w, trigger, gripper = msg["seq"], msg["v"], msg["w"], msg["trigger"], msg.get("gripper", 0.0)
+    if not (isinstance(seq, int) and not isinstance(seq, bool) and 0 <= seq < SEQ_MAX):
+        return None, "seq not an integer in [0, 2**53)"
+    if not (_vector(v) and _vector(w)):
+        return None, "v and w must be three finite numbers each"
     if not isinstance(trigger, bool):
         return None, "trigger not a bool"
-    if not all(math.isfinite(x) for x in (*v, *w, gripper)):
-        return None, "non-finite"
-    return {"v": v, "w": w, "trigger": trigger, "gripper": min(max(gripper, 0.0), 1.0), "seq": seq}, None
+    if not _number(gripper):
+        return None, "gripper not a finite number"
+    return {"v": [float(x) for x in v], "w": [float(x) for x in w], "trigger": trigger,
+            "gripper": min(max(float(gripper), 0.0), 1.0), "seq": seq}, None
 
 
 class NetworkBridge(TwistTeleoperator):
     """Receives `{"seq", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "token"?}` JSON datagrams.
 
-    A receiver thread keeps the newest valid message (older sequence numbers are ignored); malformed,
-    unauthenticated or out-of-order messages are counted and dropped. If none arrived within `stale_ms`, the
-    command is zero velocity with the trigger released: a dropped connection can never leave the robot
+    A receiver thread keeps the newest valid message (older sequence numbers are ignored, unless the last
+    message went stale: a restarted sender counts from 0 again); malformed, unauthenticated or out-of-order
+    messages are counted and dropped, and no datagram can stop the thread. If none arrived within `stale_ms`,
+    the command is zero velocity with the trigger released: a dropped connection can never leave the robot
     moving or the operator in control.
     """
 
@@ -74,10 +94,10 @@ class NetworkBridge(TwistTeleoperator):
 
     @property
     def address(self) -> tuple[str, int]:
-        return self._sock.getsockname()
+        return self._sock.getsockname()[:2]
 
     def connect(self, calibrate: bool = True) -> None:
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock = socket.socket(self.config.family, socket.SOCK_DGRAM)
         self._sock.bind((self.config.host, self.config.port))
         self._sock.settimeout(0.05)
         self._thread = threading.Thread(target=self._receive, name="rtot-network-bridge", daemon=True)
@@ -92,19 +112,24 @@ class NetworkBridge(TwistTeleoperator):
                 continue
             except OSError:
                 return
-            msg, why = parse_message(data, self.config.token)
+            try:
+                msg, why = parse_message(data, self.config.token)
+            except Exception as e:  # parse_message should never raise; if it does, the datagram goes, not us
+                msg, why = None, f"unparsable ({type(e).__name__})"
             with self._lock:
                 if msg is None:
                     self.rejected[why] += 1
-                elif self._latest is not None and msg["seq"] <= self._latest["seq"]:
+                elif self._is_fresh() and msg["seq"] <= self._latest["seq"]:
                     self.rejected["out of order"] += 1
                 else:
                     self._latest, self._received_at = msg, time.monotonic()
 
+    def _is_fresh(self) -> bool:
+        return self._latest is not None and time.monotonic() - self._received_at <= self.config.stale_ms / 1000
+
     def _fresh(self) -> dict[str, Any] | None:
         with self._lock:
-            fresh = time.monotonic() - self._received_at <= self.config.stale_ms / 1000
-            return self._latest if fresh else None
+            return self._latest if self._is_fresh() else None
 
     def get_action(self) -> dict[str, Any]:
         msg = self._fresh()
