@@ -147,3 +147,36 @@ def test_a_round_collects_merges_retrains_and_resumes(demos, policy, tmp_path):
     assert "train" in json.loads((out / "lineage.json").read_text())["done"] and ckpt.exists()
     other = cli(*[a.replace("--round_name=a", "--round_name=b") for a in args], cwd=tmp_path, ok=False)
     assert "other inputs" in other.stderr
+
+
+def _one_line_error(p: subprocess.CompletedProcess, *says: str) -> None:
+    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-3000:]
+    assert all(s in p.stderr for s in says), p.stderr[-3000:]
+
+
+def test_a_teleop_that_cannot_connect_ends_the_run_and_leaves_nothing(tmp_path):
+    import socket
+
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))  # another program holds the bridge's port
+    root = tmp_path / "never"
+    try:
+        args = [a for a in sim_args(root, "local/never", 1) if not a.startswith("--teleop.")]
+        p = cli("rtot-record", "--teleop.type=rtot_network", f"--teleop.port={taken.getsockname()[1]}", *args,
+                cwd=tmp_path, ok=False)
+    finally:
+        taken.close()
+    _one_line_error(p, "NetworkBridge did not connect", "--teleop.* flags")
+    assert not root.exists()
+
+
+def test_bad_recording_flags_are_one_line_errors_that_create_nothing(tmp_path):
+    root = tmp_path / "zero_fps"
+    p = cli("rtot-record", "--teleop.type=rtot_sim_expert", *sim_args(root, "local/z", 1), "--dataset.fps=0",
+            cwd=tmp_path, ok=False)
+    _one_line_error(p, "--dataset.fps=0")
+    assert not root.exists()
+    taken = tmp_path / "taken"
+    (taken / "meta").mkdir(parents=True)
+    p = cli("rtot-record", "--teleop.type=rtot_sim_expert", *sim_args(taken, "local/t", 1), cwd=tmp_path, ok=False)
+    _one_line_error(p, f"{taken} already exists", "--dataset.root")

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import draccus
 from lerobot.configs import parser
-from lerobot.utils.utils import init_logging
 
 from ..datasets import DatasetRef, dataset_info, merge, push_local, subset
 from ..datasets.commit import repair
 from ..datasets.info import format_info
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -105,8 +105,7 @@ def rtot_dataset(cfg: RtotDatasetConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    rtot_dataset()
+    run_cli(rtot_dataset)
 
 
 if __name__ == "__main__":

@@ -12,12 +12,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot.configs import parser
-from lerobot.utils.utils import init_logging
 
 from ..robots.rtot_sim import RtotSimConfig
 from ..sim.demos import record_expert_demos, replay_demos
 from ..sim.media import save_strip
 from ..sim.tasks import TASKS
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -60,8 +60,7 @@ def demo_cli(cfg: DemoConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    demo_cli()
+    run_cli(demo_cli)
 
 
 if __name__ == "__main__":

@@ -16,10 +16,9 @@ import logging
 import time
 
 from lerobot.configs import parser
-from lerobot.utils.import_utils import register_third_party_plugins
-from lerobot.utils.utils import init_logging
 
 from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -42,9 +41,7 @@ def experiment_cli(cfg: ExperimentConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    register_third_party_plugins()
-    experiment_cli()
+    run_cli(experiment_cli, plugins=True)
 
 
 if __name__ == "__main__":

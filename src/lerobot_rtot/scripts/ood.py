@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot.configs import parser
-from lerobot.utils.utils import init_logging
 
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..ood.estimators import ESTIMATORS
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -45,8 +45,7 @@ def rtot_ood(cfg: OodConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    rtot_ood()
+    run_cli(rtot_ood)
 
 
 if __name__ == "__main__":

@@ -10,19 +10,17 @@
 """
 
 import logging
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot.configs import PreTrainedConfig, parser
 from lerobot.configs.dataset import DatasetRecordConfig
-from lerobot.datasets import LeRobotDataset
 from lerobot.robots import RobotConfig, make_robot_from_config
 from lerobot.robots.robot import Robot
-from lerobot.teleoperators import TeleoperatorConfig, make_teleoperator_from_config
+from lerobot.teleoperators import Teleoperator, TeleoperatorConfig, make_teleoperator_from_config
 from lerobot.utils.constants import HF_LEROBOT_HOME
-from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.keyboard_input import init_keyboard_listener
-from lerobot.utils.utils import init_logging
 
 from ..ood.detector import MahalanobisDetector
 from ..schema import robot_dataset_features
@@ -36,6 +34,7 @@ from ..takeover.trigger import TRIGGER_MODES, Trigger
 from ..takeover.writer import DatasetWriter
 from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -85,19 +84,25 @@ class RtotRecordConfig:
             raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
         if not self.dataset.repo_id:
             raise ValueError("pass --dataset.repo_id (and --dataset.root for a local folder)")
+        if self.dataset.fps <= 0 or self.dataset.episode_time_s <= 0:
+            raise ValueError(f"--dataset.fps={self.dataset.fps} and --dataset.episode_time_s="
+                             f"{self.dataset.episode_time_s} must both be > 0")
 
     @classmethod
     def __get_path_fields__(cls) -> list[str]:
         return ["policy"]
 
 
+def dataset_root(dcfg: DatasetRecordConfig) -> Path:
+    return Path(dcfg.root) if dcfg.root else HF_LEROBOT_HOME / dcfg.repo_id
+
+
 def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
                    takeover: bool) -> DatasetWriter:
     """The writer process for a new dataset. Images go to writer threads there, and in takeover mode videos
     are encoded while recording, so closing an episode does not wait for a whole video."""
-    root = Path(dcfg.root) if dcfg.root else HF_LEROBOT_HOME / dcfg.repo_id
     return DatasetWriter(dict(
-        repo_id=dcfg.repo_id, fps=dcfg.fps, features=features, root=root, robot_type=robot.name,
+        repo_id=dcfg.repo_id, fps=dcfg.fps, features=features, root=dataset_root(dcfg), robot_type=robot.name,
         use_videos=dcfg.video,
         image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
         image_writer_processes=dcfg.num_image_writer_processes,
@@ -106,7 +111,32 @@ def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, 
         rgb_encoder=dcfg.rgb_encoder, depth_encoder=dcfg.depth_encoder))
 
 
-def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
+def connect(*devices: Robot | Teleoperator) -> None:
+    """Connect every device or none: a failure disconnects those that did and names the one that did not."""
+    done: list[Robot | Teleoperator] = []
+    for device in devices:
+        try:
+            device.connect()
+        except Exception as e:
+            for d in done:
+                d.disconnect()
+            kind = "--robot" if isinstance(device, Robot) else "--teleop"
+            raise ConnectionError(f"{type(device).__name__} did not connect ({e}); check that it is powered, "
+                                  f"plugged in and not in use by another program, and its {kind}.* flags") from e
+        done.append(device)
+
+
+@dataclass
+class Recorded:
+    """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none)."""
+
+    repo_id: str
+    root: Path
+    episodes: int
+    frames: int
+
+
+def rtot_record(cfg: RtotRecordConfig) -> Recorded:
     robot = make_robot_from_config(cfg.robot)
     teleop = make_teleoperator_from_config(cfg.teleop)
     features = robot_dataset_features(robot, cfg.dataset.video)
@@ -115,61 +145,24 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
         if cfg.ood_detector is not None:
             policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
-    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
-    meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
-            "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
-    recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
-                                context_s=cfg.context_s if cfg.takeover else 0.0,
-                                min_operator_s=cfg.min_takeover_s, meta=meta)
-    view = None
-    if cfg.display_data or cfg.display_save:
-        view = LiveView(list(robot.action_features), save_to=cfg.display_save, ip=cfg.display_ip,
-                        port=cfg.display_port)
-    if isinstance(teleop, KeyboardTwist):  # one terminal, one listener: the teleop passes LeRobot's keys on
-        listener, events = None, teleop.session_events
-    else:  # LeRobot's keys: → ends a rollout, Esc stops recording
-        listener, events = init_keyboard_listener()
-    teleop.connect()
-    robot.connect()
-    ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
-    sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
-    alert = None
-    if policy is not None and policy.detector is not None:
-        if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
-            raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
-                             "simulated operator can); a person gets the alert")
-        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
-                         AlertSound(cfg.ood_sound))
-
-    def enough() -> bool:
-        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
-
-    def stop() -> bool:
-        return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())
+    if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
+        raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
+                         "simulated operator can); a person gets the alert")
+    if dataset_root(cfg.dataset).exists():
+        raise FileExistsError(f"{dataset_root(cfg.dataset)} already exists: rtot-record starts a new dataset; pass "
+                              "a new --dataset.root (datasets are joined afterwards with rtot-dataset "
+                              "--operation.type=merge)")
+    connect(teleop, robot)  # before anything is created: a device that does not answer leaves nothing behind
+    view = listener = None
     try:
-        with recording(recorder):
-            rollout, redo = 0, False
-            while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
-                events["exit_early"] = events["rerecord_episode"] = False
-                if (rollout or redo) and hasattr(robot, "reset_episode"):
-                    robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
-                    recorder.new_rollout()
-                if policy is not None:
-                    policy.reset()
-                logger.info("%s %d/%d", "rollout" if cfg.takeover else "episode", rollout + 1,
-                            cfg.dataset.num_episodes)
-                run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
-                         trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
-                         stop=stop, realtime=sim_world is None,
-                         on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s,
-                         ood_alert=alert)
-                redo = events["rerecord_episode"] and not cfg.takeover
-                if redo:
-                    recorder.drop("re-recording this episode (←)")
-                    continue
-                if not cfg.takeover:
-                    recorder.end(reason="episode_end")
-                rollout += 1
+        if cfg.display_data or cfg.display_save:
+            view = LiveView(list(robot.action_features), save_to=cfg.display_save, ip=cfg.display_ip,
+                            port=cfg.display_port)
+        if isinstance(teleop, KeyboardTwist):  # one terminal, one listener: the teleop passes LeRobot's keys on
+            events = teleop.session_events
+        else:  # LeRobot's keys: → ends a rollout, Esc stops recording
+            listener, events = init_keyboard_listener()
+        return _record(cfg, robot, teleop, features, policy, view, events)
     finally:
         for device in (robot, teleop):
             if device.is_connected:
@@ -178,19 +171,70 @@ def rtot_record(cfg: RtotRecordConfig) -> LeRobotDataset:
             view.close()
         if listener is not None:
             listener.stop()
-    return LeRobotDataset(cfg.dataset.repo_id, root=writer.root)
+
+
+def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
+            policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
+    """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
+    ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
+    sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+    alert = None
+    if policy is not None and policy.detector is not None:
+        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
+                         AlertSound(cfg.ood_sound))
+    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
+    meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
+            "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
+    recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
+                                context_s=cfg.context_s if cfg.takeover else 0.0,
+                                min_operator_s=cfg.min_takeover_s, meta=meta)
+
+    def enough() -> bool:
+        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
+
+    def stop() -> bool:
+        return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())
+    with recording(recorder):
+        rollout, redo = 0, False
+        while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
+            events["exit_early"] = events["rerecord_episode"] = False
+            if (rollout or redo) and hasattr(robot, "reset_episode"):
+                robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
+                recorder.new_rollout()
+            if policy is not None:
+                policy.reset()
+            logger.info("%s %d/%d", "rollout" if cfg.takeover else "episode", rollout + 1,
+                        cfg.dataset.num_episodes)
+            run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
+                     trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
+                     stop=stop, realtime=sim_world is None,
+                     on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s,
+                     ood_alert=alert)
+            redo = events["rerecord_episode"] and not cfg.takeover
+            if redo:
+                recorder.drop("re-recording this episode (←)")
+                continue
+            if not cfg.takeover:
+                recorder.end(reason="episode_end")
+            rollout += 1
+    if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing
+        shutil.rmtree(writer.root, ignore_errors=True)
+    return Recorded(cfg.dataset.repo_id, writer.root, recorder.stats.saved,
+                    sum(e.context_frames + e.operator_frames for e in recorder.stats.kept))
 
 
 @parser.wrap()
 def rtot_record_cli(cfg: RtotRecordConfig) -> None:
-    ds = rtot_record(cfg)
-    logger.info("recorded %d episodes into %s", ds.num_episodes, ds.root)
+    rec = rtot_record(cfg)
+    if rec.episodes:
+        logger.info("recorded %d episodes (%d frames) into %s", rec.episodes, rec.frames, rec.root)
+    else:
+        logger.warning("no %s saved in %d %s: nothing was written", "takeover" if cfg.takeover else "episode",
+                       cfg.dataset.num_episodes, "rollouts" if cfg.takeover else "episodes")
 
 
 def main() -> None:
-    init_logging()
-    register_third_party_plugins()
-    rtot_record_cli()
+    run_cli(rtot_record_cli, plugins=True)
 
 
 if __name__ == "__main__":

@@ -19,10 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot.configs import parser
-from lerobot.utils.import_utils import register_third_party_plugins
-from lerobot.utils.utils import init_logging
 
 from ..training.rounds import run_round
+from .entry import run_cli
 from .record import RtotRecordConfig
 
 logger = logging.getLogger(__name__)
@@ -55,9 +54,7 @@ def rtot_round_cli(cfg: RoundConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    register_third_party_plugins()
-    rtot_round_cli()
+    run_cli(rtot_round_cli, plugins=True)
 
 
 if __name__ == "__main__":

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.configs import parser
-from lerobot.utils.utils import init_logging
 from tqdm import tqdm
 
 from ..sim import SimWorld, trial_configs
 from ..sim.media import save_strip, save_video
 from ..sim.rollout import EpisodeResult, run_episode
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 
@@ -65,8 +65,7 @@ def run_expert_cli(cfg: RunExpertConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    run_expert_cli()
+    run_cli(run_expert_cli)
 
 
 if __name__ == "__main__":

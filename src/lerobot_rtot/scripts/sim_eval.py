@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 from lerobot.configs import PreTrainedConfig, parser
-from lerobot.utils.utils import init_logging
 
 from ..ood.detector import MahalanobisDetector
 from ..robots.rtot_sim import RtotSimConfig
 from ..sim.demos import RecordedEpisode, record_policy_rollouts
+from .entry import run_cli
 from .record import policy_from_cli
 
 logger = logging.getLogger(__name__)
@@ -67,8 +67,7 @@ def sim_eval_cli(cfg: SimEvalConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    sim_eval_cli()
+    run_cli(sim_eval_cli)
 
 
 if __name__ == "__main__":

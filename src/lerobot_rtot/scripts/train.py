@@ -24,10 +24,9 @@ from lerobot.configs.train import TrainPipelineConfig
 from lerobot.configs.types import FeatureType
 from lerobot.datasets import LeRobotDatasetMetadata
 from lerobot.utils.feature_utils import dataset_to_policy_features
-from lerobot.utils.import_utils import register_third_party_plugins
-from lerobot.utils.utils import init_logging
 
 from ..training import TakeoverTrainingData
+from .entry import run_cli
 
 logger = logging.getLogger(__name__)
 CONTEXT_MODES = ("mask", "include")
@@ -92,9 +91,7 @@ def rtot_train_cli(cfg: RtotTrainConfig) -> None:
 
 
 def main() -> None:
-    init_logging()
-    register_third_party_plugins()
-    rtot_train_cli()
+    run_cli(rtot_train_cli, plugins=True)
 
 
 if __name__ == "__main__":

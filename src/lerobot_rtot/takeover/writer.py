@@ -16,6 +16,7 @@ import inspect
 import multiprocessing as mp
 import os
 import queue
+import shutil
 import signal
 import threading
 import time
@@ -139,11 +140,14 @@ class DatasetWriter:
         # writer notices, finalizes the dataset and exits
         self._proc = ctx.Process(target=_serve, args=(create_kwargs, self._jobs, self._results),
                                  name="rtot-dataset-writer")
+        existed = self.root.exists()
         self._proc.start()
         kind, value = self._results.get(timeout=start_timeout_s)
         if kind != "ready":
             self._proc.join()
-            raise RuntimeError(value)
+            if not existed:  # leave nothing behind
+                shutil.rmtree(self.root, ignore_errors=True)
+            raise RuntimeError(f"{value} (in {self.root})")
         self.num_episodes = value
         self.on_disk: list[int] = []  # episodes the writer has saved, in order
         self._error: str | None = None

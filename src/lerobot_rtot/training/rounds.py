@@ -69,12 +69,12 @@ def run_round(cfg) -> dict[str, Any]:
     if not rnd.done("collect"):
         t0 = time.perf_counter()
         shutil.rmtree(takeovers.path, ignore_errors=True)
-        ds = rtot_record(replace(cfg, dataset=replace(cfg.dataset, root=str(takeovers.path))))
-        if ds.num_episodes == 0:
+        rec = rtot_record(replace(cfg, dataset=replace(cfg.dataset, root=str(takeovers.path))))
+        if rec.episodes == 0:
             raise RuntimeError(f"no takeover in {cfg.dataset.num_episodes} rollouts: nothing to merge; allow more "
                                "rollouts (--dataset.num_episodes) or check the operator")
-        rnd.finish("collect", t0, repo_id=takeovers.repo_id, root=takeovers.path, episodes=ds.num_episodes,
-                   frames=ds.num_frames)
+        rnd.finish("collect", t0, repo_id=takeovers.repo_id, root=takeovers.path, episodes=rec.episodes,
+                   frames=rec.frames)
     if not rnd.done("merge"):
         t0 = time.perf_counter()
         merge([base, takeovers], merged, overwrite=True)

@@ -1,0 +1,31 @@
+"""What every rtot command does around its work: LeRobot's logging, the device plugins where it needs them, and
+an error a user can act on said in one line (exit 1) instead of a traceback. `RTOT_TRACEBACK=1` shows it."""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from collections.abc import Callable
+
+from draccus.utils import ParsingError
+from lerobot.utils.import_utils import register_third_party_plugins
+from lerobot.utils.utils import init_logging
+
+# what bad input, a missing file, a device that does not answer or a failed write raise; the messages name the fix
+USER_ERRORS = (ValueError, OSError, RuntimeError)
+
+
+def run_cli(cli: Callable[[], object], plugins: bool = False) -> None:
+    init_logging()
+    if plugins:  # third-party robots and teleoperators (LeRobot's own CLIs do the same)
+        register_third_party_plugins()
+    try:
+        cli()
+    except (*USER_ERRORS, ParsingError) as e:
+        cause = e.__cause__ if isinstance(e, ParsingError) else e  # a config's own check, raised while parsing
+        if os.environ.get("RTOT_TRACEBACK") or not isinstance(cause, USER_ERRORS):
+            raise
+        logging.getLogger("lerobot_rtot").error("%s: %s  (RTOT_TRACEBACK=1 shows where)", type(cause).__name__,
+                                                cause)
+        sys.exit(1)
