@@ -541,3 +541,19 @@ def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_p
     last = ds[ds.num_frames - 1]["observation.images.cam"]
     assert abs(float(last.mean()) * 255 - 20 * (ds.num_episodes - 1) % 256) < 6  # the last video frame decodes
     assert read_episode_meta(root).keys() == set(range(ds.num_episodes))
+
+
+def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path, monkeypatch):
+    """Each save resumes the dataset, and a resume caches every episode's metadata again: never in the user's
+    cache (it grew as the square of the episodes there)."""
+    home_cache = tmp_path / "hf_datasets_cache"
+    monkeypatch.setenv("HF_DATASETS_CACHE", str(home_cache))  # the writer process is started with it
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
+    trig = pattern(*[(False, 3), (True, 3)] * 4, (False, 2))
+    with recording(rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot))
+    assert rec.stats.saved == 4 and LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 4
+    assert not list(home_cache.glob("**/*.arrow"))

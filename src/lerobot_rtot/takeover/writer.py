@@ -18,6 +18,7 @@ import os
 import queue
 import shutil
 import signal
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -41,8 +42,13 @@ class _Owner:
     on the rest of that message forever)."""
 
     def __init__(self, create_kwargs: dict[str, Any], parent: int) -> None:
+        import datasets.config
         from lerobot.datasets import LeRobotDataset
 
+        # Each resume reads every episode's metadata through `datasets`, which caches a new Arrow copy of them
+        # all: kept in the home cache that grew as the square of the episodes (421 MB by 400 takeovers)
+        self.cache = Path(tempfile.mkdtemp(prefix="rtot-writer-cache-"))
+        datasets.config.HF_DATASETS_CACHE = self.cache
         self.ds = LeRobotDataset.create(**create_kwargs)
         takes = inspect.signature(LeRobotDataset.resume).parameters
         self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
@@ -57,6 +63,7 @@ class _Owner:
         append_episode_meta(self.ds.root, **meta)
         self.ds.finalize()
         commit(self.ds.root)
+        shutil.rmtree(self.cache, ignore_errors=True)  # the previous resume's copy (open maps stay readable)
         self.ds = self.resume()
 
     def recorder_alive(self) -> bool:
@@ -72,6 +79,7 @@ class _Owner:
             except BaseException as e:
                 return f"finalizing failed: {e!r}"
             drop(self.ds.root)  # finalized normally: no commit to go back to
+            shutil.rmtree(self.cache, ignore_errors=True)
             return None
 
     def watch(self) -> None:
