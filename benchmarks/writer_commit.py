@@ -42,7 +42,8 @@ def ours(root: Path, episodes: int) -> list[float]:
         writer.add_frames(frames(rng))
         start = time.perf_counter()
         writer.save_episode(episode_index=e)
-        while not writer.poll():
+        while len(writer.on_disk) <= e:
+            writer.poll()
             time.sleep(0.002)
         out.append(time.perf_counter() - start)
     writer.close()

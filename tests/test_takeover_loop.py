@@ -249,6 +249,25 @@ def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     assert ds.on_disk == [0]
 
 
+def test_a_save_acknowledged_during_a_queue_put_is_still_reported(tmp_path):
+    """The writer's news is taken by whichever poll comes first: the tick's or the one in a queue put."""
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
+    trig = pattern((False, 3), (True, 3), (False, 1))
+    run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+             policy=CountingPolicy(robot))
+    deadline = time.monotonic() + 60
+    while not ds.on_disk:  # a put (not the recorder's poll) takes the acknowledgement
+        ds.clear_episode()
+        assert time.monotonic() < deadline, "the episode was never saved"
+        time.sleep(0.05)
+    rec.poll()
+    assert rec.stats.saved == 1
+    rec.close()
+    assert rec.stats.saved == 1
+
+
 def test_context_buffer_holds_its_bounds_over_long_rollouts():
     buf = ContextBuffer(context_s=2.0, fps=10, max_memory_mb=1)
     frame = {"img": np.zeros((32, 32, 3), np.uint8)}

@@ -105,8 +105,10 @@ class TakeoverRecorder:
         self._reset()
         return ep
 
-    def _report(self, on_disk: list[int]) -> None:
-        for index in on_disk:
+    def _report(self) -> None:
+        """Log what the writer has put on disk since the last report (any of its polls may have taken the news,
+        the tick's or a queue put's)."""
+        for index in self.writer.on_disk[self.stats.saved:]:
             ep = self._kept.pop(index)
             self.stats.saved += 1
             logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
@@ -114,11 +116,13 @@ class TakeoverRecorder:
 
     def poll(self) -> None:
         """Once a tick: report what the writer has saved since, and stop the recording if it failed or died."""
-        self._report(self.writer.poll())
+        self.writer.poll()
+        self._report()
 
     def close(self) -> None:
         """Write everything handed over, finalize the dataset and report the last saves."""
-        self._report(self.writer.close())
+        self.writer.close()
+        self._report()
 
     def drop(self, why: str) -> None:
         """Abandon the current segment (nothing of it is written); saved episodes are untouched."""

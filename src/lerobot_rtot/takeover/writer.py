@@ -166,10 +166,9 @@ class DatasetWriter:
         elif kind == "error":
             self._error = value
 
-    def poll(self) -> list[int]:
-        """The episodes saved since the last poll; raises at once if the writer failed or died, so a
-        recording never goes on into a dataset that is not being written."""
-        before = len(self.on_disk)
+    def poll(self) -> None:
+        """Take the writer's news into `on_disk`; raises at once if the writer failed or died, so a recording
+        never goes on into a dataset that is not being written."""
         try:
             while True:
                 self._take(*self._results.get_nowait())
@@ -184,7 +183,6 @@ class DatasetWriter:
                                f"stopped. Episodes {self.on_disk} were saved; bring {self.root} back to the "
                                f"last of them with: rtot-dataset --repo_id={self.repo_id} --root={self.root} "
                                "--operation.type=repair")
-        return self.on_disk[before:]
 
     def _put(self, kind: str, payload: Any = None) -> None:
         self.poll()
@@ -206,10 +204,8 @@ class DatasetWriter:
     def clear_episode(self) -> None:
         self._put("clear")
 
-    def close(self) -> list[int]:
-        """Write everything queued, finalize the dataset, stop the process; re-raise a write error. Returns
-        the episodes saved since the last poll."""
-        before = len(self.on_disk)
+    def close(self) -> None:
+        """Write everything queued, finalize the dataset, stop the process; re-raise a write error."""
         if not self._proc.is_alive():
             self.poll()  # raises, with what was saved
         self._jobs.put(("close", None))
@@ -221,4 +217,3 @@ class DatasetWriter:
         self._proc.join()
         if value or self._error:
             raise RuntimeError(f"writing the dataset failed: {value or self._error}")
-        return self.on_disk[before:]
