@@ -4,12 +4,14 @@ import importlib
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
 
+from lerobot_rtot import scratch
 from lerobot_rtot.datasets import DatasetRef, dataset_info, merge, push_local, subset
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
@@ -107,6 +109,36 @@ def test_an_interrupted_merge_leaves_nothing_at_the_destination(sources, tmp_pat
     with pytest.raises(KeyboardInterrupt):
         merge(srcs[:2], DatasetRef("local/m", tmp_path / "m"))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_merge_killed_midway_leaves_scratch_the_next_merge_removes(sources, tmp_path):
+    """kill -9 skips every cleanup: the partial destination and scratch copies stay, until the next merge
+    beside them sees their process gone."""
+    _, srcs = sources
+    code = ("import sys; from lerobot_rtot.datasets import DatasetRef, merge; "
+            "merge([DatasetRef(*a.split('=')) for a in sys.argv[2:]], DatasetRef('local/k', sys.argv[1]))")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path / "k"),
+                             *(f"{s.repo_id}={s.path}" for s in (srcs[0], srcs[2]))],
+                            env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    while not list(tmp_path.glob(".k.partial-*")) and proc.poll() is None:  # aggregating, after the scratch copy
+        time.sleep(0.005)
+    proc.kill()
+    assert proc.wait() != 0, "the merge ended before it could be killed"
+    assert {p.name.split("-")[0] for p in tmp_path.iterdir()} == {".k.partial", ".k.scratch"}
+    merged = merge([srcs[0], srcs[2]], DatasetRef("local/k", tmp_path / "k"))
+    assert merged.load().num_episodes == 5
+    assert [p.name for p in tmp_path.iterdir()] == ["k"]
+
+
+def test_sweep_removes_the_folders_of_dead_processes_only(tmp_path):
+    dead = subprocess.Popen(["sleep", "60"])
+    dead.kill()
+    dead.wait()
+    theirs, mine = tmp_path / f".x.partial-{dead.pid}-ab", tmp_path / f".x.partial-{os.getpid()}-cd"
+    for d in (theirs, mine, tmp_path / ".x.partial-notapid-ef"):
+        d.mkdir()
+    assert scratch.sweep(tmp_path, ".x.partial-") == [theirs]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([mine.name, ".x.partial-notapid-ef"])
 
 
 @pytest.mark.slow

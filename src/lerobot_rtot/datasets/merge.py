@@ -10,12 +10,12 @@ source dataset and episode index it was copied from (the first origin, across me
 from __future__ import annotations
 
 import logging
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_datasets
 
+from .. import scratch
 from ..episode_meta import read_episode_meta, write_episode_meta
 from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, context_flags, rtot_features
 from .nan_floats import restore_nans
@@ -48,7 +48,7 @@ def check_mergeable(sources: list[DatasetRef]) -> list[LeRobotDatasetMetadata]:
     return metas
 
 
-def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: Path) -> DatasetRef:
+def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, copies: Path) -> DatasetRef:
     """`src`, or a scratch copy with the RTOT columns it lacks: an operator drove every frame it did not mark
     as the policy's (LeRobot's `intervention`), the policy's frames are context (`context_flags`), no OOD
     distance was measured."""
@@ -65,7 +65,7 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, scratch: P
               POLICY_ACTION: np.where(operator, np.float32(np.nan), action),
               OOD_DISTANCE: np.full((n, 1), np.nan, np.float32)}
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))
-    out = DatasetRef(src.repo_id, scratch / f"{len(list(scratch.iterdir()))}")
+    out = DatasetRef(src.repo_id, copies / f"{len(list(copies.iterdir()))}")
     add_features(ds, {k: (values[k], ft) for k, ft in missing.items()}, output_dir=out.path, repo_id=src.repo_id)
     restore_nans(out.path)
     return out
@@ -86,9 +86,8 @@ def merged_episode_meta(sources: list[DatasetRef], counts: list[int]) -> list[di
 def merge(sources: list[DatasetRef], dst: DatasetRef, overwrite: bool = False) -> DatasetRef:
     """Merge `sources` in order into `dst` (episodes renumbered consecutively); all or nothing."""
     metas = check_mergeable(sources)
-    with staged(dst.path, overwrite) as tmp, tempfile.TemporaryDirectory(dir=dst.path.parent,
-                                                                          prefix=".merge-scratch-") as scratch:
-        ready = [_with_rtot_columns(s, m, Path(scratch)) for s, m in zip(sources, metas, strict=True)]
+    with staged(dst.path, overwrite) as tmp, scratch.folder(dst.path.parent, f".{dst.path.name}.scratch-") as copies:
+        ready = [_with_rtot_columns(s, m, copies) for s, m in zip(sources, metas, strict=True)]
         aggregate_datasets([r.repo_id for r in ready], dst.repo_id, roots=[r.path for r in ready], aggr_root=tmp)
         restore_nans(tmp)
         write_episode_meta(tmp, merged_episode_meta(sources, [m.total_episodes for m in metas]))

@@ -1,8 +1,8 @@
 """Where datasets are and how new ones appear: all-or-nothing, next to their destination.
 
 Every tool here writes into a hidden sibling folder and renames it onto the destination only when it is
-complete, so an interrupted subset or merge leaves nothing at the destination (and the partial folder is
-removed on the way out).
+complete, so an interrupted subset or merge leaves nothing at the destination (the partial folder is removed
+on the way out, or, after a kill, by the next run beside it: scratch.py).
 """
 
 from __future__ import annotations
@@ -10,13 +10,14 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from lerobot.datasets import LeRobotDataset
 from lerobot.utils.constants import HF_LEROBOT_HOME
+
+from .. import scratch
 
 
 @dataclass(frozen=True)
@@ -43,12 +44,8 @@ def staged(dst: Path, overwrite: bool = False) -> Iterator[Path]:
     dst = Path(dst)
     if dst.exists() and not overwrite:
         raise FileExistsError(f"{dst} already exists; choose another destination or pass overwrite=true")
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.parent / f".{dst.name}.partial-{uuid.uuid4().hex[:8]}"
-    try:
+    with scratch.folder(dst.parent, f".{dst.name}.partial-", create=False) as tmp:
         yield tmp
         if dst.exists():
             shutil.rmtree(dst)
         os.replace(tmp, dst)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

@@ -11,12 +11,13 @@ import logging
 import shutil
 import subprocess
 import sys
-import tempfile
 import threading
 import wave
 from pathlib import Path
 
 import numpy as np
+
+from .. import scratch
 
 logger = logging.getLogger(__name__)
 SOUNDS = ("tone", "bell", "off")
@@ -49,7 +50,9 @@ class AlertSound:
                                ", ".join(p[0] for p in PLAYERS))
                 self.mode = "bell"
             else:
-                self.wav = chime(Path(tempfile.mkdtemp(prefix="rtot_alert_")) / "alert.wav")
+                folder = scratch.fresh(None, "rtot-alert-")  # swept by the next run once this one ends
+                folder.mkdir()
+                self.wav = chime(folder / "alert.wav")
                 self.command = [shutil.which(player[0]), *player[1:], str(self.wav)]
 
     def play(self) -> None:

@@ -18,12 +18,12 @@ import os
 import queue
 import shutil
 import signal
-import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
+from .. import scratch
 from ..datasets.commit import commit, drop
 from ..episode_meta import append_episode_meta
 from ..threads import forbid_realtime, writer_cores
@@ -46,9 +46,11 @@ class _Owner:
         from lerobot.datasets import LeRobotDataset
 
         # Each resume reads every episode's metadata through `datasets`, which caches a new Arrow copy of them
-        # all: kept in the home cache that grew as the square of the episodes (421 MB by 400 takeovers)
-        self.cache = Path(tempfile.mkdtemp(prefix="rtot-writer-cache-"))
+        # all: kept in the home cache that grew as the square of the episodes (421 MB by 400 takeovers). And its
+        # progress bar per resume is the writer's, not the user's: off.
+        self.cache = scratch.fresh(None, "rtot-writer-cache-")
         datasets.config.HF_DATASETS_CACHE = self.cache
+        datasets.disable_progress_bars()
         self.ds = LeRobotDataset.create(**create_kwargs)
         takes = inspect.signature(LeRobotDataset.resume).parameters
         self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
