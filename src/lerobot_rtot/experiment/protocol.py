@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lerobot.configs import PreTrainedConfig
 from lerobot.configs.dataset import DatasetRecordConfig
 
+from ..checkpoint import policy_config
 from ..datasets import DatasetRef, push_local, subset
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..robots.rtot_sim import RtotSimConfig
@@ -115,8 +115,7 @@ class Protocol:
         def run(resume: bool) -> dict[str, Any]:
             if not resume:  # a round left by other inputs: start it over (run_round resumes its own steps)
                 shutil.rmtree(out, ignore_errors=True)
-            policy = PreTrainedConfig.from_pretrained(driver.path)
-            policy.pretrained_path = driver.path
+            policy = policy_config(driver.path)
             lineage = run_round(RoundConfig(
                 robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), policy=policy, round_name=r,
                 num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],

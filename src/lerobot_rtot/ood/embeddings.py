@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from lerobot.configs import PreTrainedConfig
 from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
-from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.utils.constants import OBS_IMAGES
 from tqdm import tqdm
+
+from ..checkpoint import load_policy, policy_config
 
 
 class PolicyEmbedder:
@@ -29,11 +29,7 @@ class PolicyEmbedder:
 
     @classmethod
     def load(cls, path: str | Path, device: str = "cpu") -> PolicyEmbedder:
-        cfg = PreTrainedConfig.from_pretrained(path)
-        cfg.device = device
-        policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg).eval()
-        pre, _ = make_pre_post_processors(cfg, pretrained_path=str(path),
-                                          preprocessor_overrides={"device_processor": {"device": device}})
+        policy, pre, _ = load_policy(policy_config(path), device)
         return cls(policy, pre)
 
     @torch.no_grad()

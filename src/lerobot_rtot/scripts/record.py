@@ -22,6 +22,7 @@ from lerobot.teleoperators import Teleoperator, TeleoperatorConfig, make_teleope
 from lerobot.utils.constants import HF_LEROBOT_HOME
 from lerobot.utils.keyboard_input import init_keyboard_listener
 
+from ..checkpoint import policy_config
 from ..ood.detector import MahalanobisDetector
 from ..schema import robot_dataset_features
 from ..takeover.alert_sound import AlertSound
@@ -44,9 +45,7 @@ def policy_from_cli() -> PreTrainedConfig | None:
     path = parser.get_path_arg("policy")
     if not path:
         return None
-    policy = PreTrainedConfig.from_pretrained(path, cli_overrides=parser.get_cli_overrides("policy") or [])
-    policy.pretrained_path = path
-    return policy
+    return policy_config(path, parser.get_cli_overrides("policy"))
 
 
 @dataclass

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import torch
 from lerobot.configs import PreTrainedConfig
-from lerobot.policies import get_policy_class, make_pre_post_processors
 from lerobot.policies.utils import make_robot_action, prepare_observation_for_inference
 
+from ..checkpoint import load_policy, policy_config
 from ..ood.detector import MahalanobisDetector
 from ..ood.embeddings import PolicyEmbedder
 from ..threads import loop_threads
@@ -46,15 +46,11 @@ def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -
 class PolicyRunner:
     def __init__(self, path: str | Path, ds_features: dict[str, dict], device: str = "cpu",
                  task: str | None = None, robot_type: str | None = None) -> None:
-        cfg = PreTrainedConfig.from_pretrained(path)
+        cfg = policy_config(path)
         check_policy_features(cfg, ds_features)
-        cfg.device = device
         if torch.device(device).type == "cpu":
             torch.set_num_threads(loop_threads())
-        self.policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
-        self.policy.eval()
-        self.pre, self.post = make_pre_post_processors(
-            cfg, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}})
+        self.policy, self.pre, self.post = load_policy(cfg, device)
         self.ds_features, self.device = ds_features, torch.device(device)
         self.task, self.robot_type = task, robot_type
         self.use_amp = bool(getattr(cfg, "use_amp", False))

@@ -1,0 +1,40 @@
+"""A trained policy on disk, loaded the way LeRobot's CLIs load one: config, weights, saved processors.
+
+A path that is not a checkpoint is named with the folder to pass instead; LeRobot would take it for a Hub
+repo id and fail offline without saying which path it tried.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from huggingface_hub import constants
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies import get_policy_class, make_pre_post_processors
+
+HINT = "pass the folder a training run saved, e.g. outputs/train/<run>/checkpoints/last/pretrained_model"
+
+
+def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> PreTrainedConfig:
+    """The config of the policy saved at `path` (a local folder or, online, a Hub repo id)."""
+    p = Path(path)
+    if p.is_dir() and not (p / "config.json").is_file():
+        inner = next((str(c) for c in (p / "pretrained_model", p / "checkpoints" / "last" / "pretrained_model")
+                      if (c / "config.json").is_file()), None)
+        raise FileNotFoundError(f"no trained policy in {p} (no config.json): "
+                                + (f"did you mean {inner}?" if inner else HINT))
+    if not p.exists() and (constants.HF_HUB_OFFLINE or p.is_absolute() or str(path).startswith(".")):
+        raise FileNotFoundError(f"no trained policy at {p}: the folder does not exist"
+                                + (" (and the Hub is offline)" if constants.HF_HUB_OFFLINE else "") + f"; {HINT}")
+    cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=cli_overrides or [])
+    cfg.pretrained_path = path
+    return cfg
+
+
+def load_policy(cfg: PreTrainedConfig, device: str = "cpu"):
+    """(policy in eval mode, preprocessor, postprocessor) of the checkpoint `cfg` was read from, on `device`."""
+    cfg.device = device
+    policy = get_policy_class(cfg.type).from_pretrained(cfg.pretrained_path, config=cfg).eval()
+    pre, post = make_pre_post_processors(cfg, pretrained_path=str(cfg.pretrained_path),
+                                         preprocessor_overrides={"device_processor": {"device": device}})
+    return policy, pre, post
