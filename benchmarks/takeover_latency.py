@@ -32,6 +32,7 @@ from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.rollout import DAggerStrategyConfig, RolloutConfig, build_rollout_context
 from lerobot.rollout.strategies import DAggerStrategy
 from lerobot.rollout.strategies.dagger import DAggerPhase
+from lerobot.teleoperators.utils import TeleopEvents
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
@@ -88,8 +89,8 @@ class ScriptedTrigger(SimExpert):
         self.tick += 1
         return super().get_action()
 
-    def get_trigger(self) -> bool:
-        return self.pattern[self.tick]
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
+        return {TeleopEvents.IS_INTERVENTION: self.pattern[self.tick]}
 
 
 class CallLog:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from lerobot_rtot.takeover.loop import intervening
 from lerobot_rtot.teleoperators.network import NetworkBridge, NetworkBridgeConfig, parse_message
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,10 +41,10 @@ def wait_for(cond, timeout=1.0):
 
 def test_a_valid_message_drives_until_it_goes_stale(bridge):
     send(bridge, token="s3cret", seq=1, v=[0.1, 0.0, -0.05], w=[0.0, 0.0, 0.3], trigger=True, gripper=1.0)
-    assert wait_for(bridge.get_trigger)
+    assert wait_for(lambda: intervening(bridge))
     a = bridge.get_action()
     assert (a["ee.vx.vel"], a["ee.vz.vel"], a["ee.wz.vel"], a["gripper.pos"]) == (0.1, -0.05, 0.3, 1.0)
-    assert wait_for(lambda: not bridge.get_trigger())  # nothing more arrives: released, motion stops
+    assert wait_for(lambda: not intervening(bridge))  # nothing more arrives: released, motion stops
     a = bridge.get_action()
     assert all(a[k] == 0.0 for k in a if k.endswith(".vel")) and a["gripper.pos"] == 1.0
 
@@ -54,11 +55,11 @@ def test_refused_messages_never_reach_the_robot(bridge):
     send(bridge, token="s3cret", seq=3, v=[0.1, 0, 0], w=[0, 0, 0], trigger="yes")
     assert wait_for(lambda: sum(bridge.rejected.values()) == 3)
     send(bridge, token="s3cret", seq=10, v=[5.0, 0, 0], w=[0, 0, 9.0], trigger=True)
-    assert wait_for(bridge.get_trigger)
+    assert wait_for(lambda: intervening(bridge))
     a = bridge.get_action()
     assert a["ee.vx.vel"] == 0.25 and a["ee.wz.vel"] == pytest.approx(1.5)  # clamped to the limits
     send(bridge, token="s3cret", seq=9, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # older than the last one
-    assert wait_for(lambda: bridge.rejected["out of order"] == 1) and bridge.get_trigger()
+    assert wait_for(lambda: bridge.rejected["out of order"] == 1) and intervening(bridge)
     assert bridge.rejected["bad token"] == bridge.rejected[VECTORS] == bridge.rejected["trigger not a bool"] == 1
 
 
@@ -109,19 +110,19 @@ def test_no_datagram_stops_the_receiver(bridge):
         s.sendto(data, bridge.address)
         assert wait_for(lambda n=n: sum(bridge.rejected.values()) > n), (data[:80], bridge.rejected)
     s.close()
-    assert bridge._thread.is_alive() and not bridge.get_trigger()
+    assert bridge._thread.is_alive() and not intervening(bridge)
     send(bridge, token="s3cret", seq=2**52, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
-    assert wait_for(bridge.get_trigger)
+    assert wait_for(lambda: intervening(bridge))
 
 
 def test_a_restarted_sender_is_heard_once_the_old_stream_went_stale(bridge):
     send(bridge, token="s3cret", seq=10**15, v=[0, 0, 0], w=[0, 0, 0], trigger=True)
-    assert wait_for(bridge.get_trigger)
+    assert wait_for(lambda: intervening(bridge))
     send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # while fresh: out of order
     assert wait_for(lambda: bridge.rejected["out of order"] == 1)
-    assert wait_for(lambda: not bridge.get_trigger())  # stale
+    assert wait_for(lambda: not intervening(bridge))  # stale
     send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted
-    assert wait_for(bridge.get_trigger) and bridge.get_action()["ee.vx.vel"] == 0.1
+    assert wait_for(lambda: intervening(bridge)) and bridge.get_action()["ee.vx.vel"] == 0.1
 
 
 def test_ipv6_loopback_is_a_loopback_bridge():
@@ -138,7 +139,7 @@ def test_ipv6_loopback_is_a_loopback_bridge():
         s = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM)
         s.sendto(message(), b.address)
         s.close()
-        assert wait_for(b.get_trigger)
+        assert wait_for(lambda: intervening(b))
     finally:
         b.disconnect()
 
@@ -154,9 +155,9 @@ def test_the_example_sender_holds_then_releases_the_trigger(bridge):
     p = subprocess.Popen([sys.executable, str(ROOT / "examples/network_sender.py"), f"--port={port}",
                           "--token=s3cret", "--seconds=0.6"])
     try:
-        assert wait_for(bridge.get_trigger, timeout=5.0)
+        assert wait_for(lambda: intervening(bridge), timeout=5.0)
         assert wait_for(lambda: bridge.get_action()["ee.vx.vel"] > 0.0)
-        assert wait_for(lambda: not bridge.get_trigger(), timeout=5.0)
+        assert wait_for(lambda: not intervening(bridge), timeout=5.0)
     finally:
         p.wait(timeout=10)
 
@@ -180,13 +181,13 @@ def test_keyboard_keys_count_as_held_while_they_repeat():
     kb.on_key("w")
     kb.on_key("u")
     a = kb.get_action()
-    assert kb.get_trigger() and a["ee.vx.vel"] == 0.1 and a["ee.wz.vel"] == 0.5 and a["ee.vy.vel"] == 0.0
+    assert intervening(kb) and a["ee.vx.vel"] == 0.1 and a["ee.wz.vel"] == 0.5 and a["ee.vy.vel"] == 0.0
     clock.t = 0.5
     kb.on_key("space")  # auto-repeat keeps the trigger down
     clock.t = 0.9
-    assert kb.get_trigger() and kb.get_action()["ee.vx.vel"] == 0.0  # 'w' stopped repeating: released
+    assert intervening(kb) and kb.get_action()["ee.vx.vel"] == 0.0  # 'w' stopped repeating: released
     clock.t = 1.2
-    assert not kb.get_trigger()
+    assert not intervening(kb)
     kb.on_key("g")
     kb.on_key("g")  # a repeat, not a second press
     assert kb.get_action()["gripper.pos"] == 1.0
@@ -217,11 +218,11 @@ def test_gamepad_sticks_drive_and_the_shoulder_is_the_deadman():
     pad.axes[0] = 0.05  # inside the deadzone
     pad.buttons[4] = True
     a = gp.get_action()
-    assert gp.get_trigger() and a["ee.vx.vel"] == pytest.approx(0.2) and a["ee.vy.vel"] == 0.0
+    assert intervening(gp) and a["ee.vx.vel"] == pytest.approx(0.2) and a["ee.vy.vel"] == 0.0
     pad.buttons[4] = False
     pad.buttons[0] = True
     a = gp.get_action()
-    assert not gp.get_trigger() and a["gripper.pos"] == 1.0
+    assert not intervening(gp) and a["gripper.pos"] == 1.0
     assert gp.get_action()["gripper.pos"] == 1.0  # still held: no second toggle
     pad.fail = True
     with pytest.raises(ConnectionError):

@@ -3,20 +3,23 @@
 import shutil
 import time
 import wave
+from dataclasses import replace
 from functools import cached_property
 
 import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
+from lerobot.processor import ObservationProcessorStep, RobotActionProcessorStep
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.robot import Robot
+from lerobot.teleoperators.utils import TeleopEvents
 
 from lerobot_rtot.datasets.commit import needs_repair, repair
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, robot_dataset_features
 from lerobot_rtot.takeover.alert_sound import AlertSound
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
-from lerobot_rtot.takeover.loop import TeleopLost, run_loop
+from lerobot_rtot.takeover.loop import Processors, TeleopLost, intervening, run_loop
 from lerobot_rtot.takeover.ood_alert import OodAlert
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
@@ -77,8 +80,8 @@ class ScriptedTeleop:
             raise ConnectionError("teleop unplugged")
         return {"x.vel": OPERATOR + self.tick}
 
-    def get_trigger(self):
-        return self.pattern[self.tick]
+    def get_teleop_events(self):
+        return {TeleopEvents.IS_INTERVENTION: self.pattern[self.tick]}
 
 
 class CountingPolicy:
@@ -138,6 +141,64 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     assert stats.presses == 2 and stats.operator_ticks == 11 and stats.policy_ticks == len(trig) - 11
     meta = read_episode_meta(tmp_path / "ds")
     assert meta[0]["takeover_start_s"] == pytest.approx(3.0) and meta[0]["takeover_stop_s"] == pytest.approx(3.7)
+
+
+class Scale(RobotActionProcessorStep):
+    """A processor that changes the action: every value times `k`."""
+
+    def __init__(self, k: float):
+        self.k = k
+
+    def action(self, action):
+        return {n: v * self.k for n, v in action.items()}
+
+    def transform_features(self, features):
+        return features
+
+
+class Shift(ObservationProcessorStep):
+    def observation(self, observation):
+        return {n: v + 1000.0 for n, v in observation.items()}
+
+    def transform_features(self, features):
+        return features
+
+
+@pytest.mark.parametrize("where", ["teleop action", "robot action", "observation"])
+def test_actions_and_observations_go_through_lerobots_processors(tmp_path, where):
+    """As lerobot-record: the teleop's action through the teleop action processor (recorded processed), every
+    command through the robot action processor (the robot gets it processed; the dataset keeps the action in
+    its own space), the observation through the observation processor before it is recorded."""
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
+    d = Processors.default()
+    proc = {"teleop action": replace(d, teleop_action=replace(d.teleop_action, steps=[Scale(10.0)])),
+            "robot action": replace(d, robot_action=replace(d.robot_action, steps=[Scale(10.0)])),
+            "observation": replace(d, robot_observation=replace(d.robot_observation, steps=[Shift()]))}[where]
+    trig = pattern((False, 12), (True, 6), (False, 2))
+    with recording(rec):
+        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
+                 policy=CountingPolicy(robot), processors=proc)
+    f = frames(tmp_path / "ds")
+    op = f[INTERVENTION][:, 0]
+    ticks = np.arange(2, 18)  # the 10-frame context (1 s) and the 6 operator ticks
+    np.testing.assert_array_equal(f["observation.state"][:, 0], ticks + (1000 if where == "observation" else 0))
+    teleop_scale = 10.0 if where == "teleop action" else 1.0
+    np.testing.assert_array_equal(f["action"][op, 0], teleop_scale * (OPERATOR + ticks[op]))
+    np.testing.assert_array_equal(f["action"][~op, 0], -(ticks[~op] + 1.0))
+    robot_scale = 10.0 if where == "robot action" else 1.0
+    assert robot.sent[12:18] == [robot_scale * teleop_scale * (OPERATOR + t) for t in range(12, 18)]
+    assert robot.sent[:2] == [robot_scale * -1.0, robot_scale * -2.0]
+
+
+def test_a_teleop_without_lerobots_intervention_signal_is_refused_with_the_fix():
+    class NoEvents:
+        def get_action(self):
+            return {}
+
+    with pytest.raises(TypeError, match=r"IS_INTERVENTION.*--teleop\.type="):
+        intervening(NoEvents())
 
 
 def test_policy_queues_reset_before_it_acts_again(tmp_path):
@@ -303,8 +364,8 @@ class LeaderArm(ScriptedTeleop):
         self.torque = False
         self.log.append(("torque", False, self.tick))
 
-    def get_trigger(self):
-        return self.pattern[min(self.tick, len(self.pattern) - 1)]
+    def get_teleop_events(self):
+        return {TeleopEvents.IS_INTERVENTION: self.pattern[min(self.tick, len(self.pattern) - 1)]}
 
 
 def test_a_position_leader_is_brought_to_the_follower_before_it_takes_over(tmp_path):

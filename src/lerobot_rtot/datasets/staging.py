@@ -10,14 +10,20 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
-from lerobot.datasets import LeRobotDataset
+import pyarrow as pa
+import pyarrow.parquet as pq
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from .. import scratch
+from .commit import needs_repair
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -31,11 +37,40 @@ class DatasetRef:
     def path(self) -> Path:
         return Path(self.root) if self.root is not None else HF_LEROBOT_HOME / self.repo_id
 
-    def load(self) -> LeRobotDataset:
+    def load(self, **kwargs: Any) -> LeRobotDataset:
+        return self._open(LeRobotDataset, **kwargs)
+
+    def meta(self) -> LeRobotDatasetMetadata:
+        return self._open(LeRobotDatasetMetadata)
+
+    def _open(self, cls: Callable[..., T], **kwargs: Any) -> T:
+        """`cls(repo_id, root=path)`, or an error that names the missing folder or the damaged file (LeRobot
+        would look a missing folder up on the Hub, and report a damaged file without its name)."""
         if not (self.path / "meta" / "info.json").exists():
             raise FileNotFoundError(f"no LeRobotDataset at {self.path} (for {self.repo_id}); pass its folder as "
                                     "root, or record it first")
-        return LeRobotDataset(self.repo_id, root=self.path)
+        try:
+            return cls(self.repo_id, root=self.path, **kwargs)
+        except Exception as e:
+            broken = unreadable_parquet(self.path)
+            if not broken and not needs_repair(self.path):
+                raise
+            fix = (f"rtot-dataset --repo_id={self.repo_id} --root={self.path} --operation.type=repair takes it "
+                   "back to its last saved episode" if needs_repair(self.path) else
+                   "restore it from a copy, or remove the episodes it holds (lerobot-edit-dataset)")
+            what = f"{broken[0]} is damaged" if broken else "its recording did not end normally"
+            raise ValueError(f"cannot read the dataset at {self.path}: {what} ({type(e).__name__}: {e}); {fix}") from e
+
+
+def unreadable_parquet(root: Path) -> list[Path]:
+    """The parquet files under `root` whose footer does not read (a writer killed before closing them)."""
+    broken = []
+    for f in sorted(Path(root).rglob("*.parquet")):
+        try:
+            pq.read_metadata(f)
+        except (pa.ArrowException, OSError):
+            broken.append(f)
+    return broken
 
 
 @contextlib.contextmanager

@@ -16,7 +16,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from lerobot.datasets import LeRobotDatasetMetadata
 
 from ..datasets import DatasetRef
 from ..ood.failure_prediction import own_rollout_prediction
@@ -111,7 +110,7 @@ class Report:
 
     @staticmethod
     def seconds(ref: DatasetRef) -> np.ndarray:
-        meta = LeRobotDatasetMetadata(ref.repo_id, root=ref.path)
+        meta = ref.meta()
         return np.asarray(meta.episodes["length"], float) / meta.fps
 
     @staticmethod

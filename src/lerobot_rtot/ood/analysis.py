@@ -20,8 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 
+from ..datasets import DatasetRef
 from .detector import MahalanobisDetector
 from .embeddings import PolicyEmbedder
 from .failure_prediction import own_rollout_prediction
@@ -75,7 +75,7 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
     under the model that drove it)."""
     frames = {}  # per rollout set, read once: which frame of which episode, at what time
     for r in rollouts:
-        cols = LeRobotDataset(r.repo_id, root=r.root).hf_dataset.select_columns(["frame_index", "timestamp"])
+        cols = DatasetRef(r.repo_id, r.root).load().hf_dataset.select_columns(["frame_index", "timestamp"])
         cols = cols.with_format("numpy")
         frames[r.repo_id, r.root] = {"frame_index": np.asarray(cols["frame_index"]), "t": np.asarray(cols["timestamp"])}
     rows = []
@@ -120,7 +120,7 @@ def plot_trials(df: pd.DataFrame, rollout: RolloutSpec, out: Path, camera: str |
                 max_episodes: int = 6) -> list[Path]:
     """Per episode of `rollout`: distance over time under every model, and the frames at the first model's peaks
     (the peaks alone where the rollout has no camera: the state lane)."""
-    ds = LeRobotDataset(rollout.repo_id, root=rollout.root)
+    ds = DatasetRef(rollout.repo_id, rollout.root).load()
     camera = camera or next(iter(ds.meta.camera_keys), None)
     sub = df[df["rollout"] == rollout.label]
     paths = []
@@ -176,7 +176,7 @@ def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Pa
         df = pd.concat([df, score_rollouts(models, embedders, detectors, list(own_rollouts), batch_size, True)],
                        ignore_index=True)
     df.to_parquet(out / "distances.parquet")
-    fps = LeRobotDatasetMetadata(rollouts[0].repo_id, root=rollouts[0].root).fps
+    fps = DatasetRef(rollouts[0].repo_id, rollouts[0].root).meta().fps
     pd.DataFrame(own_rollout_prediction(df, [*rollouts, *own_rollouts], list(estimators), window=fps)).to_csv(
         out / "failure_prediction.csv", index=False)  # where rollouts name their policy and outcomes
     shown = df[(df["estimator"] == estimators[0]) & df["rollout"].isin([r.label for r in rollouts])]

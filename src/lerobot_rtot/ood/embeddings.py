@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.datasets import LeRobotDataset
 from lerobot.utils.constants import OBS_IMAGES
 from tqdm import tqdm
 
 from ..checkpoint import load_policy, policy_config
+from ..datasets import DatasetRef
 
 
 class PolicyEmbedder:
@@ -51,10 +52,9 @@ class PolicyEmbedder:
 
     def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
         """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""
-        meta = LeRobotDatasetMetadata(repo_id, root=root)
-        deltas = [i / meta.fps for i in self.config.observation_delta_indices]
-        return LeRobotDataset(repo_id, root=root, episodes=episodes,
-                              delta_timestamps={k: deltas for k in self.config.input_features})
+        ref = DatasetRef(repo_id, root)
+        deltas = [i / ref.meta().fps for i in self.config.observation_delta_indices]
+        return ref.load(episodes=episodes, delta_timestamps={k: deltas for k in self.config.input_features})
 
     def embed_dataset(self, repo_id: str, root: str | Path | None, batch_size: int = 64,
                       episodes: list[int] | None = None, num_workers: int = 0) -> tuple[np.ndarray, np.ndarray]:

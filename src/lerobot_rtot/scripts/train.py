@@ -22,9 +22,9 @@ import lerobot.scripts.lerobot_train as lerobot_train
 from lerobot.configs import parser
 from lerobot.configs.train import TrainPipelineConfig
 from lerobot.configs.types import FeatureType
-from lerobot.datasets import LeRobotDatasetMetadata
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
+from ..datasets import DatasetRef
 from ..training import TakeoverTrainingData
 from .entry import run_cli
 
@@ -46,7 +46,7 @@ class RtotTrainConfig(TrainPipelineConfig):
 
 def select_camera(cfg: RtotTrainConfig) -> None:
     """Give the policy the state and one camera as inputs (it would otherwise take every camera)."""
-    meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root)
+    meta = DatasetRef(cfg.dataset.repo_id, cfg.dataset.root).meta()
     features = dataset_to_policy_features(meta.features)
     key = f"observation.images.{cfg.camera}"
     if key not in features:

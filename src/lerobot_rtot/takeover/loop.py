@@ -7,6 +7,11 @@ is sent, so a press takes over in the same tick and a release hands back in the 
 queues reset first so no chunk planned before the takeover is replayed; the finished episode is handed to the
 writer only after that first policy command.
 
+Actions and observations pass through LeRobot's three record-loop processors as `lerobot-record` applies them
+(`Processors`, identity by default): the teleop's action through the teleop action processor, every command
+through the robot action processor, the observation through the robot observation processor before it is
+recorded or given to the policy.
+
 Velocity teleops need no handover. An absolute-position leader arm (an SO-101 leader: feedback features plus
 torque control) is first driven to the follower's pose at a press, as LeRobot's DAgger does, so taking over
 does not jump; its torque is released for the operator and re-enabled at the release.
@@ -22,8 +27,10 @@ from typing import Any
 
 import numpy as np
 from lerobot.common.control_utils import teleop_smooth_move_to, teleop_supports_feedback
+from lerobot.processor import IdentityProcessorStep, RobotProcessorPipeline, make_default_processors
 from lerobot.robots.robot import Robot
 from lerobot.teleoperators.teleoperator import Teleoperator
+from lerobot.teleoperators.utils import TeleopEvents
 from lerobot.utils.feature_utils import build_dataset_frame
 from lerobot.utils.robot_utils import precise_sleep
 
@@ -37,16 +44,45 @@ class TeleopLost(RuntimeError):
     """The teleoperator failed or disconnected; the unfinished episode was dropped, saved ones are intact."""
 
 
-def read_trigger(teleop: Teleoperator) -> bool:
-    if not hasattr(teleop, "get_trigger"):
-        raise TypeError(f"teleoperator {type(teleop).__name__} has no trigger (a get_trigger() method); use a "
-                        "teleoperator with one, e.g. --teleop.type=rtot_sim_operator in simulation")
-    return bool(teleop.get_trigger())
+def intervening(teleop: Teleoperator) -> bool:
+    """The operator's trigger as LeRobot's teleops report it: `TeleopEvents.IS_INTERVENTION` in
+    `get_teleop_events()` (LeRobot's gamepad and keyboard_ee teleops, and every teleop of this package)."""
+    events = teleop.get_teleop_events() if hasattr(teleop, "get_teleop_events") else {}
+    if TeleopEvents.IS_INTERVENTION not in events:
+        raise TypeError(f"teleoperator {type(teleop).__name__} reports no intervention (TeleopEvents."
+                        "IS_INTERVENTION from get_teleop_events()), so it cannot take over; use one that does, e.g. "
+                        "--teleop.type=gamepad, rtot_gamepad, rtot_keyboard, or rtot_sim_operator in simulation")
+    return bool(events[TeleopEvents.IS_INTERVENTION])
 
 
 def hold_action(action: dict[str, Any]) -> dict[str, Any]:
     """Stand still: zero every velocity, keep every position (the gripper stays as it is)."""
     return {k: (0.0 if k.endswith(".vel") else v) for k, v in action.items()}
+
+
+@dataclass(frozen=True)
+class Processors:
+    """`lerobot-record`'s pipelines (`make_default_processors()`: identity). The dataset keeps what the robot
+    reports it applied (a LeRobot robot returns the clipped action), unless the robot action processor maps
+    actions into another space (an end-effector teleop on a joint-space arm): then it keeps the processed
+    teleop action, as `lerobot-record` does."""
+
+    teleop_action: RobotProcessorPipeline
+    robot_action: RobotProcessorPipeline
+    robot_observation: RobotProcessorPipeline
+
+    @classmethod
+    def default(cls) -> Processors:
+        return cls(*make_default_processors())
+
+    @property
+    def maps_actions(self) -> bool:
+        return not all(isinstance(step, IdentityProcessorStep) for step in self.robot_action.steps)
+
+    def send(self, robot: Robot, action: dict[str, Any], obs: dict[str, Any]) -> dict[str, Any]:
+        """Send `action` (in the dataset's action space); return the action to record."""
+        applied = robot.send_action(self.robot_action((action, obs)))
+        return action if self.maps_actions else applied
 
 
 @dataclass
@@ -64,13 +100,13 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
              fps: int, max_ticks: int, trigger: Trigger, policy: PolicyRunner | None = None,
              takeover: bool = True, stop: Callable[[], bool] | None = None, realtime: bool = False,
              on_tick: Callable[[dict[str, Any]], None] | None = None, handover_s: float = 2.0,
-             ood_alert: OodAlert | None = None) -> LoopStats:
+             ood_alert: OodAlert | None = None, processors: Processors | None = None) -> LoopStats:
     """Run one rollout (or one demo episode) for at most `max_ticks`; `stop()` ends it early.
 
     With `takeover`, each release ends an episode (context + takeover); without, the ticks held across the
     whole run form one trigger-gated demonstration, ended by the caller with `recorder.end()`.
     """
-    stats = LoopStats()
+    stats, proc = LoopStats(), processors or Processors.default()
     action_names = features["action"]["names"]
     last_sent: dict[str, Any] | None = None
     for tick in range(max_ticks):
@@ -78,11 +114,11 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         t = tick / fps
         recorder.poll()  # a writer that died stops the recording now, not at the end
         obs = robot.get_observation()
-        frame = build_dataset_frame(features, obs, "observation")
+        frame = build_dataset_frame(features, proc.robot_observation(obs), "observation")
         ood = math.nan
         try:
-            operator_action = teleop.get_action()
-            edge = trigger.update(read_trigger(teleop))
+            operator_action = proc.teleop_action((teleop.get_action(), obs))
+            edge = trigger.update(intervening(teleop))
         except Exception as e:
             trigger.force_release()
             recorder.drop(f"the teleoperator failed mid-episode ({e!r})")
@@ -101,14 +137,14 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
                 follower = {k: obs[k] for k in teleop.feedback_features if k in obs}
                 teleop_smooth_move_to(teleop, follower, duration_s=handover_s, fps=fps)
                 teleop.disable_torque()
-                operator_action = teleop.get_action()  # now the leader's pose is the follower's
+                operator_action = proc.teleop_action((teleop.get_action(), obs))  # the leader now at the follower
         if trigger.engaged:
-            sent = robot.send_action(operator_action)
+            sent = proc.send(robot, operator_action, obs)
             recorder.operator_frame({**frame, **build_dataset_frame(features, sent, "action")}, t)
             stats.operator_ticks += 1
             who = "operator"
         elif policy is not None:
-            sent = robot.send_action(policy.act(frame))
+            sent = proc.send(robot, policy.act(frame), obs)
             ood = getattr(policy, "ood_distance", math.nan)
             if ood_alert is not None:
                 ood_alert.update(ood, t)
@@ -117,7 +153,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             stats.policy_ticks += 1
             who = "policy"
         else:
-            sent = robot.send_action(hold_action(last_sent or operator_action))
+            sent = proc.send(robot, hold_action(last_sent or operator_action), obs)
             stats.idle_ticks += 1
             who = "idle"
         if edge is Edge.RELEASE and takeover:

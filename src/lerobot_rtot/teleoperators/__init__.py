@@ -1,4 +1,5 @@
-"""LeRobot teleoperators of this package, each with a trigger (`get_trigger()`) for takeovers."""
+"""LeRobot teleoperators of this package; each reports its trigger as LeRobot's intervention signal
+(`get_teleop_events()[TeleopEvents.IS_INTERVENTION]`), which starts and ends takeovers."""
 
 from .gamepad import GamepadTwist, GamepadTwistConfig
 from .keyboard import KeyboardTwist, KeyboardTwistConfig

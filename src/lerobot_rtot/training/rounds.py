@@ -16,8 +16,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from lerobot.datasets import LeRobotDatasetMetadata
-
 from ..datasets import DatasetRef, merge
 from ..scripts.record import rtot_record
 from .presets import train_policy
@@ -79,7 +77,7 @@ def run_round(cfg) -> dict[str, Any]:
         t0 = time.perf_counter()
         merge([base, takeovers], merged, overwrite=True)
         rnd.finish("merge", t0, repo_id=merged.repo_id, root=merged.path,
-                   episodes=LeRobotDatasetMetadata(merged.repo_id, root=merged.path).total_episodes)
+                   episodes=merged.meta().total_episodes)
     if not rnd.done("train"):
         t0 = time.perf_counter()
         logger.info("round %s: training π_IT^%s", cfg.round_name, cfg.round_name)

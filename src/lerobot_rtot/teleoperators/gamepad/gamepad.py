@@ -3,6 +3,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
+from lerobot.teleoperators.utils import TeleopEvents
 
 from ..twist_teleop import TwistTeleoperator
 from .config_gamepad import GamepadTwistConfig
@@ -78,9 +79,9 @@ class GamepadTwist(TwistTeleoperator):
     def _button(self, i: int) -> bool:
         return i < len(self._buttons) and self._buttons[i]
 
-    def get_trigger(self) -> bool:
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
         """The deadman state read by the latest `get_action` (the loop reads both each tick)."""
-        return self._button(self.config.trigger_button)
+        return {TeleopEvents.IS_INTERVENTION: self._button(self.config.trigger_button)}
 
     def disconnect(self) -> None:
         if self.backend is not None:

@@ -5,6 +5,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from lerobot.teleoperators.utils import TeleopEvents
 
 from ..twist_teleop import TwistTeleoperator
 from .config_keyboard import KeyboardTwistConfig
@@ -65,8 +66,8 @@ class KeyboardTwist(TwistTeleoperator):
                 twist[axis] += sign * (self.config.speed if axis < 3 else self.config.turn_speed)
         return self.twist_action(twist[:3], twist[3:], self._gripper)
 
-    def get_trigger(self) -> bool:
-        return self._held(self.config.trigger_key)
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
+        return {TeleopEvents.IS_INTERVENTION: self._held(self.config.trigger_key)}
 
     def disconnect(self) -> None:
         if self._listener is not None:

@@ -11,6 +11,7 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
+from lerobot.teleoperators.utils import TeleopEvents
 
 from ..twist_teleop import TwistTeleoperator
 from .config_network import NetworkBridgeConfig
@@ -143,9 +144,9 @@ class NetworkBridge(TwistTeleoperator):
             self._gripper = msg["gripper"]
         return self.twist_action(v, w, self._gripper)
 
-    def get_trigger(self) -> bool:
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
         msg = self._fresh()
-        return bool(msg and msg["trigger"])
+        return {TeleopEvents.IS_INTERVENTION: bool(msg and msg["trigger"])}
 
     def disconnect(self) -> None:
         sock, self._sock = self._sock, None

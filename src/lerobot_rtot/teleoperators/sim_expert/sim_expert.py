@@ -2,6 +2,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from lerobot.teleoperators.utils import TeleopEvents
+
 from ...robots.rtot_sim import LIVE_ROBOTS
 from ..twist_teleop import TwistTeleoperator
 from .config_sim_expert import SimExpertConfig
@@ -54,9 +56,9 @@ class SimExpert(TwistTeleoperator):
         a = self._expert.act()
         return self.twist_action(a[:3], a[3:6], a[6])
 
-    def get_trigger(self) -> bool:
-        """A demonstrator holds the trigger until its demonstration is done, then lets go."""
-        return not self.finished
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
+        """A demonstrator intervenes until its demonstration is done, then lets go."""
+        return {TeleopEvents.IS_INTERVENTION: not self.finished}
 
     @property
     def finished(self) -> bool:

@@ -4,6 +4,7 @@ import logging
 from typing import Any
 
 import numpy as np
+from lerobot.teleoperators.utils import TeleopEvents
 
 from ..sim_expert import SimExpert
 from .config_sim_operator import SimOperatorConfig
@@ -98,8 +99,8 @@ class SimOperator(SimExpert):
             logger.info("simulated operator hands back at %.1f s", t)
         return False
 
-    def get_trigger(self) -> bool:
-        return self.engaged
+    def get_teleop_events(self) -> dict[TeleopEvents, bool]:
+        return {TeleopEvents.IS_INTERVENTION: self.engaged}
 
     def request_takeover(self, why: str) -> None:
         """Somebody (the live OOD alert) asks the operator to step in: it does, after its reaction time."""
