@@ -34,7 +34,7 @@ def sim_args(root: Path, repo: str, episodes: int, size: int = 64) -> list[str]:
     return ["--robot.type=rtot_sim", "--robot.id=s", f"--robot.image_size={size}", "--teleop.robot_id=s",
             f"--dataset.repo_id={repo}", f"--dataset.root={root}", f"--dataset.num_episodes={episodes}",
             "--dataset.episode_time_s=15", "--dataset.fps=10", f"--dataset.single_task={TASK}",
-            "--dataset.push_to_hub=false"]
+            "--dataset.push_to_hub=false", "--play_sounds=false"]
 
 
 @pytest.fixture(scope="module")

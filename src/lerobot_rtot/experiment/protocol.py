@@ -118,7 +118,7 @@ class Protocol:
             policy = policy_config(driver.path)
             lineage = run_round(RoundConfig(
                 robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), policy=policy, round_name=r,
-                num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
+                play_sounds=False, num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
                 base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id,
                 train_config=str(self.train_file), train_args=self.train_args(name), output_dir=out,
                 dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,

@@ -23,9 +23,10 @@ from lerobot.utils.constants import HF_LEROBOT_HOME
 from lerobot.utils.keyboard_input import init_keyboard_listener
 
 from ..checkpoint import policy_config
+from ..datasets import DatasetRef
 from ..ood.detector import MahalanobisDetector
 from ..schema import robot_dataset_features
-from ..takeover.alert_sound import AlertSound
+from ..takeover.alert_sound import AlertSound, announcer
 from ..takeover.loop import run_loop
 from ..takeover.ood_alert import OodAlert
 from ..takeover.policy_runner import PolicyRunner
@@ -65,6 +66,7 @@ class RtotRecordConfig:
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
     ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
     ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
+    play_sounds: bool = True  # speak the episode starts, as lerobot-record does (spd-say/say)
     display_data: bool = False  # live view in rerun
     display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
     display_port: int | None = None
@@ -181,6 +183,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
     if policy is not None and policy.detector is not None:
         alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
                          AlertSound(cfg.ood_sound))
+    say = announcer(cfg.play_sounds)
     writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
             "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
@@ -202,8 +205,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
                 recorder.new_rollout()
             if policy is not None:
                 policy.reset()
-            logger.info("%s %d/%d", "rollout" if cfg.takeover else "episode", rollout + 1,
-                        cfg.dataset.num_episodes)
+            say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
             run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
                      trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
                      stop=stop, realtime=sim_world is None,
@@ -216,6 +218,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
             if not cfg.takeover:
                 recorder.end(reason="episode_end")
             rollout += 1
+    say("Stop recording")
     if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing
         shutil.rmtree(writer.root, ignore_errors=True)
     return Recorded(cfg.dataset.repo_id, writer.root, recorder.stats.saved,
@@ -225,11 +228,24 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
 @parser.wrap()
 def rtot_record_cli(cfg: RtotRecordConfig) -> None:
     rec = rtot_record(cfg)
-    if rec.episodes:
-        logger.info("recorded %d episodes (%d frames) into %s", rec.episodes, rec.frames, rec.root)
-    else:
+    if not rec.episodes:
         logger.warning("no %s saved in %d %s: nothing was written", "takeover" if cfg.takeover else "episode",
                        cfg.dataset.num_episodes, "rollouts" if cfg.takeover else "episodes")
+        return
+    logger.info("recorded %d episodes (%d frames) into %s", rec.episodes, rec.frames, rec.root)
+    if cfg.dataset.push_to_hub:
+        push_to_hub(rec, cfg.dataset)
+
+
+def push_to_hub(rec: Recorded, dcfg: DatasetRecordConfig) -> None:
+    """Upload as `lerobot-record` does (its default); a failed upload leaves the dataset as saved."""
+    try:
+        DatasetRef(rec.repo_id, rec.root).load().push_to_hub(tags=dcfg.tags, private=dcfg.private)
+    except Exception as e:
+        raise RuntimeError(f"the dataset is saved in {rec.root}, but pushing it to the Hub as {rec.repo_id} failed "
+                           f"({type(e).__name__}: {e}); push it later (LeRobotDataset.push_to_hub), or record with "
+                           "--dataset.push_to_hub=false") from e
+    logger.info("pushed %s to the Hub", rec.repo_id)
 
 
 def main() -> None:

@@ -7,15 +7,19 @@ player it falls back to the terminal bell. `bell` is the terminal bell only; `of
 
 from __future__ import annotations
 
+import functools
 import logging
+import platform
 import shutil
 import subprocess
 import sys
 import threading
 import wave
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from lerobot.utils.utils import log_say
 
 from .. import scratch
 
@@ -36,6 +40,16 @@ def chime(path: Path, notes: tuple[float, ...] = (880.0, 1320.0), note_s: float 
         w.setframerate(RATE)
         w.writeframes((pcm * 32767).astype("<i2").tobytes())
     return path
+
+
+def announcer(play_sounds: bool) -> Callable[[str], None]:
+    """LeRobot's `log_say` (`--play_sounds`, as `lerobot-record` speaks), text only where the machine has no
+    speech command: one warning instead of one per announcement."""
+    command = {"Linux": "spd-say", "Darwin": "say", "Windows": "PowerShell"}.get(platform.system())
+    if play_sounds and (command is None or shutil.which(command) is None):
+        logger.warning("--play_sounds: no %s on PATH; announcements are logged only", command or "speech command")
+        play_sounds = False
+    return functools.partial(log_say, play_sounds=play_sounds)
 
 
 class AlertSound:
