@@ -67,12 +67,14 @@ def test_trigger_gated_demos_hold_only_the_operators_ticks(demos):
     assert all(30 < m["operator_frames"] < 100 for m in meta.values())
     assert ds.num_frames == sum(m["operator_frames"] for m in meta.values())
     assert bool(ds[0][INTERVENTION]) and not bool(ds[0][CONTEXT])
+    assert not (demos / "images").exists()  # LeRobot's frame scratch folder, empty after encoding
 
 
 @pytest.fixture(scope="module")
 def takeovers(demos, policy) -> Path:
     root = demos.parent / "takeovers"
-    cli("rtot-record", "--takeover=true", f"--policy.path={policy}", "--teleop.type=rtot_sim_operator",
+    cli("rtot-record", "--takeover=true", f"--policy.path={policy.relative_to(demos.parent)}",
+        "--teleop.type=rtot_sim_operator",
         "--context_s=2", "--round_name=a", f"--display_save={demos.parent / 'live.rrd'}",
         *sim_args(root, "local/takeovers", 2), cwd=demos.parent)
     return root
@@ -92,7 +94,7 @@ def test_takeovers_by_the_simulated_operator(takeovers, policy):
     policy_action = np.asarray(cols[POLICY_ACTION]).reshape(len(ep), -1)
     for i, m in meta.items():
         rows = ep == i
-        assert m["source"] == "takeover" and m["round"] == "a" and m["policy"] == str(policy)
+        assert m["source"] == "takeover" and m["round"] == "a" and m["policy"] == str(policy)  # absolute
         assert ctx[rows].sum() == m["context_frames"] <= 20 and op[rows].sum() == m["operator_frames"]
         first_op = np.flatnonzero(op[rows])[0]
         assert ctx[rows][:first_op].all() and not ctx[rows][first_op:].any()  # context first, then the operator

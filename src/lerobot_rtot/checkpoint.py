@@ -16,7 +16,8 @@ HINT = "pass the folder a training run saved, e.g. outputs/train/<run>/checkpoin
 
 
 def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> PreTrainedConfig:
-    """The config of the policy saved at `path` (a local folder or, online, a Hub repo id)."""
+    """The config of the policy saved at `path` (a local folder or, online, a Hub repo id), with its
+    `pretrained_path`."""
     p = Path(path)
     if p.is_dir() and not (p / "config.json").is_file():
         inner = next((str(c) for c in (p / "pretrained_model", p / "checkpoints" / "last" / "pretrained_model")
@@ -27,7 +28,7 @@ def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> P
         raise FileNotFoundError(f"no trained policy at {p}: the folder does not exist"
                                 + (" (and the Hub is offline)" if constants.HF_HUB_OFFLINE else "") + f"; {HINT}")
     cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=cli_overrides or [])
-    cfg.pretrained_path = path
+    cfg.pretrained_path = p.resolve() if p.is_dir() else path  # absolute: episodes and lineages name it so
     return cfg
 
 

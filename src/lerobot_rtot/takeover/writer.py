@@ -11,6 +11,7 @@ then finalizes and exits; if it died mid-message (half a frame in the pipe), the
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import inspect
 import multiprocessing as mp
@@ -81,6 +82,8 @@ class _Owner:
             except BaseException as e:
                 return f"finalizing failed: {e!r}"
             drop(self.ds.root)  # finalized normally: no commit to go back to
+            with contextlib.suppress(OSError):  # LeRobot's frame scratch folder, empty once encoded
+                (Path(self.ds.root) / "images").rmdir()
             shutil.rmtree(self.cache, ignore_errors=True)
             return None
 
