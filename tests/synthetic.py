@@ -1,8 +1,12 @@
 """Small real LeRobotDatasets whose frames say where they came from (dataset tag, episode, frame)."""
 
+import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 from lerobot.datasets import LeRobotDataset
 
 from lerobot_rtot.datasets import DatasetRef
@@ -45,6 +49,32 @@ def make(root: Path, tag: int, lengths: list[int], context: int = 0, rtot: bool 
             append_episode_meta(root, e, source=source, round="a" if source == "takeover" else None)
     ds.finalize()
     return DatasetRef(f"local/d{tag}", root)
+
+
+def nan_free(root: Path) -> list[str]:
+    """The files under `root` holding a NaN or infinity: JSON a strict parser refuses, parquet floats."""
+    def refuse(constant: str):
+        raise ValueError(constant)
+
+    bad = []
+    for f in sorted(Path(root).rglob("*")):
+        try:
+            if f.suffix == ".json":
+                json.loads(f.read_text(), parse_constant=refuse)
+            elif f.suffix == ".jsonl":
+                for line in f.read_text().splitlines():
+                    json.loads(line, parse_constant=refuse)
+            elif f.suffix == ".parquet":
+                for col in pq.read_table(f).columns:
+                    values = col.combine_chunks()
+                    while pa.types.is_list(values.type) or pa.types.is_fixed_size_list(values.type):
+                        values = values.flatten()
+                    if pa.types.is_floating(values.type) and (
+                            values.null_count or not pc.all(pc.is_finite(values)).as_py()):
+                        raise ValueError(f"non-finite or null values in {col}")
+        except ValueError:
+            bad.append(f.relative_to(root).as_posix())
+    return bad
 
 
 def columns(ref: DatasetRef) -> dict[str, np.ndarray]:

@@ -14,8 +14,8 @@ from lerobot.datasets import LeRobotDataset
 from lerobot_rtot import scratch
 from lerobot_rtot.datasets import DatasetRef, dataset_info, merge, push_local, subset
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
-from synthetic import CAM, columns, make
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_MEASURED, POLICY_ACTION
+from synthetic import CAM, columns, make, nan_free
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,8 @@ def test_merge_keeps_every_frame_once_with_its_origin(sources):
     assert np.array_equal(np.unique(m["episode_index"]), np.arange(7))
     # RTOT columns: the plain dataset got operator frames with no policy action; context frames kept
     assert m[CONTEXT].sum() == 4 and (state[m[CONTEXT][:, 0], 2] < 2).all()
-    assert m[INTERVENTION][state[:, 0] == 3].all() and np.isnan(m[POLICY_ACTION][state[:, 0] == 3]).all()
+    plain = state[:, 0] == 3
+    assert m[INTERVENTION][plain].all() and (m[POLICY_ACTION][plain] == 0).all() and not m[OOD_MEASURED][plain].any()
     meta = read_episode_meta(out.path)
     assert [meta[e]["origin"]["repo_id"] for e in range(7)] == ["local/d1"] * 3 + ["local/d2"] * 2 + ["local/d3"] * 2
     assert [meta[e]["origin"]["episode_index"] for e in range(7)] == [0, 1, 2, 0, 1, 0, 1]
@@ -52,6 +53,7 @@ def test_merge_keeps_every_frame_once_with_its_origin(sources):
     assert info["all"].episodes == 7 and info["all"].takeovers == 2 and info["all"].context_frames == 4
     assert info["local/d2 [takeover, round a]"].seconds == pytest.approx(1.0)
     assert not list(base.glob(".*"))  # no scratch or partial folders left
+    assert nan_free(out.path) == []  # every JSON parser and stock tool reads it
 
 
 def test_a_lerobot_dagger_dataset_merges_with_its_policy_frames_as_context(sources):
@@ -65,7 +67,7 @@ def test_a_lerobot_dagger_dataset_merges_with_its_policy_frames_as_context(sourc
     np.testing.assert_array_equal(m[CONTEXT][ours, 0], policy_frames[ours])
     np.testing.assert_array_equal(m[INTERVENTION][ours, 0], ~policy_frames[ours])
     np.testing.assert_array_equal(m[POLICY_ACTION][ours & policy_frames], m["action"][ours & policy_frames])
-    assert np.isnan(m[POLICY_ACTION][ours & ~policy_frames]).all() and not m[CONTEXT][~ours].any()
+    assert (m[POLICY_ACTION][ours & ~policy_frames] == 0).all() and not m[CONTEXT][~ours].any()
     info = {r.source: r for r in dataset_info(DatasetRef("local/with_dagger", base / "with_dagger"))}
     assert info["local/d4 [unknown]"].takeovers == 2 and info["local/d4 [unknown]"].context_frames == 4
     raw = {r.source: r for r in dataset_info(dagger)}  # the DAgger dataset as LeRobot wrote it
@@ -139,6 +141,20 @@ def test_sweep_removes_the_folders_of_dead_processes_only(tmp_path):
         d.mkdir()
     assert scratch.sweep(tmp_path, ".x.partial-") == [theirs]
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([mine.name, ".x.partial-notapid-ef"])
+
+
+@pytest.mark.slow
+def test_stock_lerobot_edit_dataset_merges_rtot_datasets_into_one_that_loads(sources, tmp_path):
+    """No NaN in our columns, so LeRobot's pandas copy writes no nulls (they made every item fail to load)."""
+    _, srcs = sources
+    subprocess.run([str(Path(sys.executable).parent / "lerobot-edit-dataset"), "--operation.type=merge",
+                    f"--operation.repo_ids=[{srcs[0].repo_id}, {srcs[1].repo_id}]",
+                    f"--operation.roots=[{srcs[0].path}, {srcs[1].path}]", "--new_repo_id=local/stock",
+                    f"--new_root={tmp_path / 'stock'}"], env={**os.environ, "HF_HUB_OFFLINE": "1"}, check=True,
+                   capture_output=True)
+    ds = LeRobotDataset("local/stock", root=tmp_path / "stock")
+    assert ds.num_episodes == 5 and all(CONTEXT in ds[k] for k in range(ds.num_frames))
+    assert nan_free(tmp_path / "stock") == []
 
 
 @pytest.mark.slow

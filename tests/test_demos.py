@@ -15,7 +15,7 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.ood import MahalanobisDetector
 from lerobot_rtot.ood.embeddings import PolicyEmbedder
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, OOD_MEASURED, POLICY_ACTION
 from lerobot_rtot.scripts.demo import DemoConfig, run_demo
 from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
@@ -36,7 +36,8 @@ def test_demos_hold_the_rtot_columns_and_end_with_the_expert(pen_demos):
     assert all(r.score == 1.0 for r in recorded) and all(20 < r.frames < 120 for r in recorded)
     item = ds[0]
     assert bool(item[INTERVENTION]) and not bool(item[CONTEXT])  # an operator demo, no pre-takeover context
-    assert np.isnan(item[POLICY_ACTION].numpy()).all() and np.isnan(item[OOD_DISTANCE].numpy()).all()
+    assert not item[POLICY_ACTION].numpy().any() and not item[OOD_DISTANCE].numpy().any()  # not measured: 0
+    assert not bool(item[OOD_MEASURED])  # as its flag says
     meta = read_episode_meta(root)
     assert [meta[i]["trial"]["seed"] for i in range(3)] == [0, 1, 2]  # consecutive training configurations
 

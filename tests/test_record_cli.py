@@ -16,6 +16,7 @@ from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
 from lerobot_rtot.scripts.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.teleoperators.sim_expert import SimExpertConfig
+from synthetic import nan_free
 
 pytestmark = pytest.mark.slow  # every test here runs rtot-record, rtot-train or rtot-round
 BIN = Path(sys.executable).parent
@@ -99,7 +100,8 @@ def test_takeovers_by_the_simulated_operator(takeovers, policy):
         first_op = np.flatnonzero(op[rows])[0]
         assert ctx[rows][:first_op].all() and not ctx[rows][first_op:].any()  # context first, then the operator
     np.testing.assert_array_equal(action[ctx], policy_action[ctx])
-    assert np.isnan(policy_action[op]).all()
+    assert (policy_action[op] == 0).all()
+    assert nan_free(root) == []
 
 
 def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):

@@ -16,7 +16,14 @@ from lerobot.teleoperators.utils import TeleopEvents
 
 from lerobot_rtot.datasets.commit import needs_repair, repair
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, robot_dataset_features
+from lerobot_rtot.schema import (
+    CONTEXT,
+    INTERVENTION,
+    OOD_DISTANCE,
+    OOD_MEASURED,
+    POLICY_ACTION,
+    robot_dataset_features,
+)
 from lerobot_rtot.takeover.alert_sound import AlertSound
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
 from lerobot_rtot.takeover.loop import Processors, TeleopLost, intervening, run_loop
@@ -25,6 +32,7 @@ from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Edge, Trigger
 from lerobot_rtot.takeover.writer import DatasetWriter
+from synthetic import nan_free
 
 FPS = 10
 OPERATOR, POLICY = 1000.0, -1.0  # action values tell who commanded a frame, and at which tick
@@ -134,7 +142,8 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     assert (ctx == ~op).all() and ctx.sum() == 25 and op.sum() == 11
     np.testing.assert_array_equal(f["action"][ctx, 0], f[POLICY_ACTION][ctx, 0])  # context: the policy's own actions
     assert (f["action"][ctx, 0] == -(ticks[ctx] + 1)).all() and (f["action"][op, 0] == OPERATOR + ticks[op]).all()
-    assert np.isnan(f[POLICY_ACTION][op]).all()
+    assert (f[POLICY_ACTION][op] == 0).all()
+    assert nan_free(tmp_path / "ds") == []  # no NaN sentinel in any file: stats.json is JSON
     # the robot got the operator's command on the press tick and the policy's on the release tick
     assert robot.sent[30] == OPERATOR + 30 and robot.sent[29] == -30
     assert robot.sent[37] == -38 and policy.resets == 2
@@ -408,7 +417,10 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
     f = frames(tmp_path / "ds")
     ds_ood = LeRobotDataset("local/mock", root=tmp_path / "ds").hf_dataset.with_format("numpy")[OOD_DISTANCE]
     ood = np.asarray(ds_ood).reshape(-1)
-    assert ood[f[CONTEXT][:, 0]].tolist() == [0, 1, 2, 3, 4, 5] and np.isnan(ood[f[INTERVENTION][:, 0]]).all()
+    measured = np.asarray(LeRobotDataset("local/mock", root=tmp_path / "ds").hf_dataset.with_format("numpy")[
+        OOD_MEASURED]).reshape(-1)
+    assert ood[f[CONTEXT][:, 0]].tolist() == [0, 1, 2, 3, 4, 5] and measured[f[CONTEXT][:, 0]].all()
+    assert not ood[f[INTERVENTION][:, 0]].any() and not measured[f[INTERVENTION][:, 0]].any()
     # over 3.5 from tick 4 on: an alert; the takeover answers it; the policy, back at tick 9 and still over,
     # alerts again
     assert alert.count == 2 and ["4.0" in requests[0], "9.0" in requests[1]] == [True, True]

@@ -2,11 +2,14 @@
 
 None starts with `observation` or `action`, so policies never see them as inputs or targets. Initial demos
 carry them too (operator in control, no context, no policy action), so every dataset of a project merges
-without feature surgery.
+without feature surgery. No value is NaN: what was not measured is 0 beside the flag that says so (the policy's
+action exists where it drove, `intervention` false; the distance where `takeover.ood_measured`), so every JSON
+parser and stock LeRobot tool reads the files.
 """
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -21,6 +24,7 @@ INTERVENTION = "intervention"  # the name LeRobot's DAgger strategy writes
 CONTEXT = "takeover.context"
 POLICY_ACTION = "takeover.policy_action"
 OOD_DISTANCE = "takeover.ood_distance"
+OOD_MEASURED = "takeover.ood_measured"
 
 
 def rtot_features(action_names: list[str]) -> dict[str, dict]:
@@ -29,15 +33,19 @@ def rtot_features(action_names: list[str]) -> dict[str, dict]:
         CONTEXT: {"dtype": "bool", "shape": (1,), "names": None},
         POLICY_ACTION: {"dtype": "float32", "shape": (len(action_names),), "names": list(action_names)},
         OOD_DISTANCE: {"dtype": "float32", "shape": (1,), "names": None},
+        OOD_MEASURED: {"dtype": "bool", "shape": (1,), "names": None},
     }
 
 
 def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
-               policy_action: np.ndarray | None = None, ood_distance: float = float("nan")) -> dict[str, np.ndarray]:
-    """The RTOT columns of one frame; a missing policy action is NaN (the operator drove, no policy ran)."""
-    pa = np.full(n_actions, np.nan, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
+               policy_action: np.ndarray | None = None, ood_distance: float = math.nan) -> dict[str, np.ndarray]:
+    """The RTOT columns of one frame. No policy action (the operator drove) is zeros; a distance that is not a
+    finite number (no detector) is 0 with `takeover.ood_measured` false."""
+    pa = np.zeros(n_actions, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
+    measured = math.isfinite(ood_distance)
     return {INTERVENTION: np.array([intervention]), CONTEXT: np.array([context]), POLICY_ACTION: pa,
-            OOD_DISTANCE: np.array([ood_distance], np.float32)}
+            OOD_DISTANCE: np.array([ood_distance if measured else 0.0], np.float32),
+            OOD_MEASURED: np.array([measured])}
 
 
 def context_flags(ds: LeRobotDataset) -> np.ndarray:

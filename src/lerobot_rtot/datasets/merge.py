@@ -17,8 +17,7 @@ from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_dat
 
 from .. import scratch
 from ..episode_meta import read_episode_meta, write_episode_meta
-from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, POLICY_ACTION, context_flags, rtot_features
-from .nan_floats import restore_nans
+from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, OOD_MEASURED, POLICY_ACTION, context_flags, rtot_features
 from .staging import DatasetRef, staged
 
 logger = logging.getLogger(__name__)
@@ -62,12 +61,11 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, copies: Pa
     operator = (np.asarray(cols[INTERVENTION]).reshape(n, 1).astype(bool) if INTERVENTION in meta.features
                 else np.ones((n, 1), bool))
     values = {INTERVENTION: operator, CONTEXT: context_flags(ds).reshape(n, 1),
-              POLICY_ACTION: np.where(operator, np.float32(np.nan), action),
-              OOD_DISTANCE: np.full((n, 1), np.nan, np.float32)}
+              POLICY_ACTION: np.where(operator, np.float32(0.0), action),
+              OOD_DISTANCE: np.zeros((n, 1), np.float32), OOD_MEASURED: np.zeros((n, 1), bool)}
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))
     out = DatasetRef(src.repo_id, copies / f"{len(list(copies.iterdir()))}")
     add_features(ds, {k: (values[k], ft) for k, ft in missing.items()}, output_dir=out.path, repo_id=src.repo_id)
-    restore_nans(out.path)
     return out
 
 
@@ -89,7 +87,6 @@ def merge(sources: list[DatasetRef], dst: DatasetRef, overwrite: bool = False) -
     with staged(dst.path, overwrite) as tmp, scratch.folder(dst.path.parent, f".{dst.path.name}.scratch-") as copies:
         ready = [_with_rtot_columns(s, m, copies) for s, m in zip(sources, metas, strict=True)]
         aggregate_datasets([r.repo_id for r in ready], dst.repo_id, roots=[r.path for r in ready], aggr_root=tmp)
-        restore_nans(tmp)
         write_episode_meta(tmp, merged_episode_meta(sources, [m.total_episodes for m in metas]))
     logger.info("%s: %d episodes from %s", dst.path, sum(m.total_episodes for m in metas),
                 ", ".join(s.repo_id for s in sources))

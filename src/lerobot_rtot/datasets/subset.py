@@ -8,7 +8,6 @@ import shutil
 from lerobot.datasets import delete_episodes
 
 from ..episode_meta import read_episode_meta, write_episode_meta
-from .nan_floats import restore_nans
 from .staging import DatasetRef, staged
 
 logger = logging.getLogger(__name__)
@@ -32,7 +31,6 @@ def subset(src: DatasetRef, dst: DatasetRef, first: int | None = None, episodes:
         else:
             kept = set(keep)
             delete_episodes(ds, [e for e in range(total) if e not in kept], output_dir=tmp, repo_id=dst.repo_id)
-            restore_nans(tmp)
         meta = read_episode_meta(src.path)
         write_episode_meta(tmp, [{**meta[old], "episode_index": new} for new, old in enumerate(keep) if old in meta])
     logger.info("%s: %d of %d episodes of %s", dst.path, len(keep), total, src.repo_id)
