@@ -24,10 +24,12 @@ ENV = {**os.environ, "MUJOCO_GL": "egl", "HF_HUB_OFFLINE": "1", "WANDB_MODE": "d
 TASK = "Put the pen into the box."
 
 
-def cli(*args: str, cwd: Path, ok: bool = True) -> subprocess.CompletedProcess:
+def cli(*args: str, cwd: Path, ok: bool | None = True) -> subprocess.CompletedProcess:
+    """Run an installed command; `ok`: whether it must succeed (None: either)."""
     p = subprocess.run([str(BIN / args[0]), *args[1:]], cwd=cwd, env=ENV, capture_output=True, text=True,
                        timeout=600)
-    assert (p.returncode == 0) == ok, f"{args[0]} rc={p.returncode}:\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}"
+    assert ok is None or (p.returncode == 0) == ok, (
+        f"{args[0]} rc={p.returncode}:\n{p.stdout[-2000:]}\n{p.stderr[-3000:]}")
     return p
 
 
@@ -102,6 +104,16 @@ def test_takeovers_by_the_simulated_operator(takeovers, policy):
     np.testing.assert_array_equal(action[ctx], policy_action[ctx])
     assert (policy_action[op] == 0).all()
     assert nan_free(root) == []
+
+
+def test_lerobot_doctor_finds_no_failure_in_our_datasets(demos, takeovers, tmp_path):
+    """An outside judge (lerobot-doctor, a dev extra): no check fails; its warnings are judged in the README."""
+    for root in (demos, takeovers):
+        p = cli("lerobot-doctor", "check", str(root), "--json", cwd=tmp_path, ok=None)
+        report = json.loads(p.stdout)
+        failures = [f"{c['name']}: {m['message']}" for c in report["checks"] for m in c["messages"]
+                    if m["severity"] == "FAIL"]
+        assert report["overall_severity"] != "FAIL" and failures == [], failures
 
 
 def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):
