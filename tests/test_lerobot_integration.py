@@ -84,8 +84,14 @@ def test_lerobot_record_writes_a_dataset_that_loads(recorded):
     item = ds[5]
     assert item["observation.images.ee_cam"].shape == (3, 64, 64)
     assert item["observation.images.scene_cam"].shape == (3, 64, 64)
-    actions = np.stack([ds[i]["action"].numpy() for i in range(0, 20, 4)])
-    assert np.abs(actions[:, :3]).max() > 0.05  # the expert was really driving
+    cols = ds.hf_dataset.with_format("numpy")
+    state, action, episode = (np.asarray(cols[k]) for k in ("observation.state", "action", "episode_index"))
+    first, last = (state[episode == e] for e in (0, 1))
+    # lerobot-record announced episode 1 and the sim started the next trial: back at the start pose, not where
+    # episode 0 left off, and the expert drives again
+    np.testing.assert_allclose(last[0], first[0], atol=1e-3)
+    assert np.abs(last[0] - first[-1]).max() > 0.01
+    assert all(np.abs(action[episode == e][:, :3]).max() > 0.05 for e in (0, 1))
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ from ...sim.features import ACTION_NAMES, state_names
 from ...sim.tasks import TASKS
 from ...threads import forbid_realtime, limit_renderer_threads
 from .config_rtot_sim import RtotSimConfig
+from .record_cues import EpisodeCues
 
 logger = logging.getLogger(__name__)
 
@@ -37,6 +38,7 @@ class RtotSim(Robot):
         self.state_names = state_names(config.state)
         # the scalar observations that form `observation.environment_state` (see schema.robot_dataset_features)
         self.environment_state_names = TASKS[config.task].env_state_names if config.env_state else ()
+        self.cues = EpisodeCues(lambda same_trial: self.reset_episode(self.world.config if same_trial else None))
 
     @cached_property
     def observation_features(self) -> dict[str, Any]:
@@ -61,6 +63,7 @@ class RtotSim(Robot):
         self.episode = c.first_trial
         self.reset_episode()
         LIVE_ROBOTS[c.id] = self
+        logging.getLogger().addHandler(self.cues)  # stock lerobot-record's episode starts (record_cues.py)
         logger.info("%s connected: %s on %s", self, c.task, c.embodiment)
 
     @property
@@ -100,5 +103,6 @@ class RtotSim(Robot):
     @check_if_not_connected
     def disconnect(self) -> None:
         LIVE_ROBOTS.pop(self.config.id, None)
+        logging.getLogger().removeHandler(self.cues)
         self.world.close()
         self.world = None
