@@ -49,7 +49,7 @@ def test_each_command_says_what_is_wrong_in_one_line(case, damaged, tmp_path):
                             str(missing)),
         "damaged dataset": (["rtot-dataset", f"--repo_id={ref.repo_id}", f"--root={ref.path}",
                              "--operation.type=info"], str(data)),
-        "missing policy": (["rtot-sim-eval", f"--policy.path={missing}", f"--root={tmp_path / 'eval'}"],
+        "missing policy": (["rtot-sim-eval", f"--policy.path={missing}", f"--output_dir={tmp_path / 'eval'}"],
                            str(missing)),
         "dataset for training": (["rtot-train", "--policy.type=diffusion", "--dataset.repo_id=local/x",
                                   f"--dataset.root={missing}", f"--output_dir={tmp_path / 'train'}"], str(missing)),

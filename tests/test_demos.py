@@ -1,5 +1,6 @@
 """Scripted demonstrations through the LeRobot robot and teleop into a dataset, and their replay."""
 
+import json
 import os
 import subprocess
 import sys
@@ -104,7 +105,11 @@ def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_de
     assert np.isfinite(ood).all() and (ood > 0).all()
     # the same as a CLI (cameras and image size from the policy): the fixed list starts at the same trial
     out = subprocess.run([str(Path(sys.executable).parent / "rtot-sim-eval"), f"--policy.path={ckpt}",
-                          "--episodes=1", "--repo_id=local/t_cli", f"--root={tmp_path / 'cli'}"],
+                          "--policy.device=cpu", "--eval.n_episodes=1", "--repo_id=local/t_cli",
+                          f"--output_dir={tmp_path / 'cli'}"],
                          env={**os.environ, "HF_HUB_OFFLINE": "1"}, capture_output=True, text=True, check=True)
     assert "mean score" in out.stderr + out.stdout
-    assert read_episode_meta(tmp_path / "cli")[0]["trial"]["seed"] == recorded[0].config["seed"]
+    assert read_episode_meta(tmp_path / "cli" / "rollouts")[0]["trial"]["seed"] == recorded[0].config["seed"]
+    info = json.loads((tmp_path / "cli" / "eval_info.json").read_text())  # lerobot-eval's layout
+    assert info["overall"]["n_episodes"] == 1 and info["per_episode"][0]["seed"] == recorded[0].config["seed"]
+    assert info["overall"]["avg_sum_reward"] == info["per_episode"][0]["sum_reward"]

@@ -126,12 +126,13 @@ def test_expert_demos_send_no_rate_jitter(state_policy):
 @pytest.mark.slow
 def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_policy):
     base, ckpt = state_policy
-    subprocess.run([str(BIN / "rtot-sim-eval"), f"--policy.path={ckpt}", "--episodes=1", "--repo_id=local/st_eval",
-                    f"--root={base / 'eval'}"], env=ENV, capture_output=True, text=True, check=True)
-    rollout = LeRobotDataset("local/st_eval", root=base / "eval")
+    subprocess.run([str(BIN / "rtot-sim-eval"), f"--policy.path={ckpt}", "--eval.n_episodes=1",
+                    "--repo_id=local/st_eval", f"--output_dir={base / 'eval'}"], env=ENV, capture_output=True,
+                   text=True, check=True)
+    rollout = LeRobotDataset("local/st_eval", root=base / "eval" / "rollouts")
     assert rollout.features["observation.environment_state"]["shape"] == (10,)
-    assert read_episode_meta(base / "eval")[0]["trial"]["seed"] == 1_000_000
-    x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/st_eval", base / "eval")
+    assert read_episode_meta(base / "eval" / "rollouts")[0]["trial"]["seed"] == 1_000_000
+    x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/st_eval", base / "eval" / "rollouts")
     assert x.shape == (rollout.num_frames, 2 * (6 + 10)) and np.isfinite(x).all()  # 2 steps x (state + env)
     ev = base / "lerobot_eval"
     p = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",

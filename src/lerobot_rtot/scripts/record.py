@@ -62,7 +62,6 @@ class RtotRecordConfig:
     trigger_mode: str = "hold"  # hold | toggle
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
-    device: str = "cpu"
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
     ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
     ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
@@ -143,7 +142,8 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
     features = robot_dataset_features(robot, cfg.dataset.video)
     policy = None
     if cfg.takeover:  # loading checks the policy against the robot's features, before anything is created
-        policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.device, cfg.dataset.single_task, robot.name)
+        policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.policy.device or "cpu", cfg.dataset.single_task,
+                              robot.name)
         if cfg.ood_detector is not None:
             policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
     if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):

@@ -1,13 +1,17 @@
-"""A policy alone on a fixed list of sim trials, every rollout recorded as a LeRobotDataset episode with its
-trial, score and (with a detector) live OOD distance; prints the per-trial scores.
+"""A policy alone on a fixed list of sim trials, with `lerobot-eval`'s flags and its `eval_info.json`, and every
+rollout recorded as a LeRobotDataset episode with its trial, score and (with a detector) live OOD distance.
 
-    rtot-sim-eval --policy.path=outputs/rounds/a/train/checkpoints/last/pretrained_model --task=pen_in_box \
-        --split=paper --episodes=10 --repo_id=local/eval_pi_it_a --root=data/eval_pi_it_a \
-        [--ood_detector=outputs/ood/detectors/pi_it_a]
+    rtot-sim-eval --policy.path=outputs/rounds/a/train/checkpoints/last/pretrained_model --env.task=pen_in_box \
+        --env.trial_split=paper --eval.n_episodes=10 --output_dir=outputs/eval/pi_it_a \
+        [--policy.device=cuda] [--ood_detector=outputs/ood/detectors/pi_it_a]
+
+The rollouts are the dataset `--repo_id` in `<output_dir>/rollouts`.
 """
 
+import json
 import logging
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,23 +27,37 @@ logger = logging.getLogger(__name__)
 
 
 @dataclass
+class EvalEnv:
+    """The simulated task, as `--env.*` of `lerobot-eval --env.type=rtot_sim` names it; cameras, image size
+    and state layout are the policy's."""
+
+    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    trial_split: str = "paper"  # the fixed trial list: paper (10), extended (50) or train
+    image_size: int = 0  # 0: the policy's training image size
+
+
+@dataclass
+class EvalRun:
+    n_episodes: int = 10  # trials, from the first of the split
+    batch_size: int = 10  # robots in lockstep on one policy call per tick, as lerobot-eval's vector envs
+
+
+@dataclass
 class SimEvalConfig:
-    repo_id: str = "local/rtot_eval"
-    root: Path = Path("outputs/eval")
-    policy: PreTrainedConfig | None = None  # --policy.path
-    task: str = "pen_in_box"
-    embodiment: str = "floating"
-    image_size: int = 0  # 0: the policy's training image size (the cameras are the policy's too)
-    split: str = "paper"  # paper (10), extended (50) or train
-    episodes: int = 10
-    batch_size: int = 10  # robots in lockstep on one policy call per tick (as lerobot-eval's --eval.batch_size)
-    device: str = "cpu"  # where the policy runs (cuda on a GPU machine); the simulator is on the CPU
-    ood_detector: Path | None = None
+    policy: PreTrainedConfig | None = None  # --policy.path (and --policy.device: where it runs, e.g. cuda)
+    env: EvalEnv = field(default_factory=EvalEnv)
+    eval: EvalRun = field(default_factory=EvalRun)
+    output_dir: Path = Path("outputs/eval")  # eval_info.json, and the rollouts dataset in rollouts/
+    repo_id: str = "local/rtot_eval"  # the rollouts dataset's repo id
+    ood_detector: Path | None = None  # a detector for this policy (rtot-ood): the live distance per frame
 
     def __post_init__(self) -> None:
         self.policy = policy_from_cli() or self.policy
         if self.policy is None:
             raise ValueError("pass --policy.path=<checkpoint>/pretrained_model")
+        if (self.output_dir / "eval_info.json").exists() or (self.output_dir / "rollouts").exists():
+            raise FileExistsError(f"{self.output_dir} already holds an evaluation; pass a new --output_dir")
 
     @classmethod
     def __get_path_fields__(cls) -> list[str]:
@@ -47,23 +65,37 @@ class SimEvalConfig:
 
 
 def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
-    robot = RtotSimConfig.for_policy(cfg.policy, id="eval", task=cfg.task, embodiment=cfg.embodiment,
-                                     trial_split=cfg.split, first_trial=0)
-    if cfg.image_size:
-        robot.image_size = cfg.image_size
+    e = cfg.env
+    robot = RtotSimConfig.for_policy(cfg.policy, id="eval", task=e.task, embodiment=e.embodiment,
+                                     trial_split=e.trial_split, first_trial=0)
+    if e.image_size:
+        robot.image_size = e.image_size
     detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
-    return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.root, cfg.episodes,
-                                  detector, batch_size=cfg.batch_size, device=cfg.device)
+    return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.output_dir / "rollouts",
+                                  cfg.eval.n_episodes, detector, batch_size=cfg.eval.batch_size,
+                                  device=cfg.policy.device or "cpu")
+
+
+def eval_info(results: list[RecordedEpisode], seconds: float) -> dict:
+    """`lerobot-eval`'s layout (per episode, overall); the sum of rewards is the task score."""
+    scores = [r.score for r in results]
+    return {"per_episode": [{"episode_ix": r.index, "sum_reward": r.score, "success": r.success,
+                             "seed": r.config["seed"], "frames": r.frames} for r in results],
+            "overall": {"avg_sum_reward": float(np.mean(scores)),
+                        "pc_success": 100.0 * float(np.mean([r.success for r in results])),
+                        "n_episodes": len(results), "eval_s": seconds, "eval_ep_s": seconds / len(results)}}
 
 
 @parser.wrap()
 def sim_eval_cli(cfg: SimEvalConfig) -> None:
+    start = time.perf_counter()
     results = sim_eval(cfg)
-    scores = np.array([r.score for r in results])
+    info = eval_info(results, time.perf_counter() - start)
+    (cfg.output_dir / "eval_info.json").write_text(json.dumps(info, indent=2))
     rows = "\n".join(f"{r.config['seed']:>8} {r.score:>7.2f} {r.frames:>6}" for r in results)
-    logger.info("%s on %s (%s trials), rollouts in %s:\n%8s %7s %6s\n%s\nmean score %.3f ± %.3f",
-                cfg.policy.pretrained_path, cfg.task, cfg.split, cfg.root, "trial", "score", "frames", rows,
-                scores.mean(), scores.std())
+    logger.info("%s on %s (%s trials), rollouts in %s:\n%8s %7s %6s\n%s\nmean score %.3f, success %.0f %%",
+                cfg.policy.pretrained_path, cfg.env.task, cfg.env.trial_split, cfg.output_dir / "rollouts",
+                "trial", "score", "frames", rows, info["overall"]["avg_sum_reward"], info["overall"]["pc_success"])
 
 
 def main() -> None:

@@ -38,6 +38,7 @@ class RecordedEpisode:
     frames: int
     score: float
     config: dict
+    success: bool = False
 
 
 class _ExpertDriver:
@@ -118,7 +119,7 @@ def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: i
                     dataset.save_episode()
                     append_episode_meta(root, index, source=driver.source, trial=group[k], score=score.score,
                                         success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
-                    out.append(RecordedEpisode(index, len(frames[k]), score.score, group[k]))
+                    out.append(RecordedEpisode(index, len(frames[k]), score.score, group[k], score.success))
                     bar.update()
     finally:
         dataset.finalize()

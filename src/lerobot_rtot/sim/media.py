@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import av
 import cv2
 import numpy as np
 
@@ -20,16 +21,18 @@ def save_strip(path: Path, frames: list[dict[str, np.ndarray]], columns: int = 8
 
 
 def save_video(path: Path, frames: list[dict[str, np.ndarray]], fps: int) -> Path:
-    """All cameras side by side, one video frame per control tick."""
+    """All cameras side by side, one video frame per control tick; H.264 in yuv420p, as LeRobot writes it for
+    browsers (OpenCV's mp4v plays in none)."""
     if not frames:
         raise ValueError("no frames to encode; render cameras while running the episode")
     tiles = [np.concatenate(list(f.values()), axis=1) for f in frames]
     h, w = tiles[0].shape[:2]
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    try:
+    with av.open(str(path), "w") as out:
+        stream = out.add_stream("libx264", rate=fps)
+        stream.width, stream.height, stream.pix_fmt = w - w % 2, h - h % 2, "yuv420p"  # 4:2:0 needs even sizes
         for t in tiles:
-            writer.write(cv2.cvtColor(t, cv2.COLOR_RGB2BGR))
-    finally:
-        writer.release()
+            out.mux(stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(t[: h - h % 2, : w - w % 2]),
+                                                            format="rgb24")))
+        out.mux(stream.encode())
     return path
