@@ -1,13 +1,19 @@
 """A minimal sender for the `rtot_network` teleoperator: what a VR-controller or phone bridge must send.
 
-Holds the trigger for `--seconds` while commanding a slow horizontal circle, then releases it.
+Holds the trigger for `--seconds` while commanding a slow horizontal circle, then releases it. With a token,
+each datagram is the HMAC-SHA256 of the JSON message under the token (hex), a space, then the message; the
+token itself is never sent. Each start is a new `session`, so the bridge hears a restarted sender at once and
+refuses a recorded datagram replayed later.
 
     python examples/network_sender.py --host 127.0.0.1 --port 5555 [--token SECRET]
 """
 
 import argparse
+import hashlib
+import hmac
 import json
 import math
+import secrets
 import socket
 import time
 
@@ -20,15 +26,17 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--rate", type=float, default=50.0, help="messages per second")
     args = ap.parse_args()
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    start, seq = time.monotonic(), 0
+    family = socket.AF_INET6 if ":" in args.host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_DGRAM)
+    session, start, seq = secrets.token_hex(8), time.monotonic(), 0
     while (t := time.monotonic() - start) < args.seconds + 0.5:
         held = t < args.seconds
-        msg = {"seq": seq, "v": [0.05 * math.cos(t), 0.05 * math.sin(t), 0.0] if held else [0.0] * 3,
-               "w": [0.0, 0.0, 0.0], "trigger": held, "gripper": 0.0}
+        v = [0.05 * math.cos(t), 0.05 * math.sin(t), 0.0] if held else [0.0] * 3
+        msg = {"seq": seq, "session": session, "v": v, "w": [0.0, 0.0, 0.0], "trigger": held, "gripper": 0.0}
+        payload = json.dumps(msg).encode()
         if args.token:
-            msg["token"] = args.token
-        sock.sendto(json.dumps(msg).encode(), (args.host, args.port))
+            payload = hmac.new(args.token.encode(), payload, hashlib.sha256).hexdigest().encode() + b" " + payload
+        sock.sendto(payload, (args.host, args.port))
         seq += 1
         time.sleep(1.0 / args.rate)
 

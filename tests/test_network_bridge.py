@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from lerobot_rtot.takeover.loop import intervening
-from lerobot_rtot.teleoperators.network import NetworkBridge, NetworkBridgeConfig, parse_message
+from lerobot_rtot.teleoperators.network import NetworkBridge, NetworkBridgeConfig, parse_message, sign
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,9 +24,11 @@ def bridge():
     b.disconnect()
 
 
-def send(bridge, **msg):
+def send(bridge, token: str | None = "s3cret", **msg):
+    """One datagram, signed under `token` (the fixture bridge's secret)."""
+    payload = json.dumps(msg).encode()
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.sendto(json.dumps(msg).encode() if isinstance(msg, dict) else msg, bridge.address)
+    s.sendto(sign(payload, token) if token else payload, bridge.address)
     s.close()
 
 
@@ -40,7 +42,7 @@ def wait_for(cond, timeout=1.0):
 
 
 def test_a_valid_message_drives_until_it_goes_stale(bridge):
-    send(bridge, token="s3cret", seq=1, v=[0.1, 0.0, -0.05], w=[0.0, 0.0, 0.3], trigger=True, gripper=1.0)
+    send(bridge, seq=1, v=[0.1, 0.0, -0.05], w=[0.0, 0.0, 0.3], trigger=True, gripper=1.0)
     assert wait_for(lambda: intervening(bridge))
     a = bridge.get_action()
     assert (a["ee.vx.vel"], a["ee.vz.vel"], a["ee.wz.vel"], a["gripper.pos"]) == (0.1, -0.05, 0.3, 1.0)
@@ -51,16 +53,17 @@ def test_a_valid_message_drives_until_it_goes_stale(bridge):
 
 def test_refused_messages_never_reach_the_robot(bridge):
     send(bridge, token="wrong", seq=1, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
-    send(bridge, token="s3cret", seq=2, v=[0.1, 0], w=[0, 0, 0], trigger=True)
-    send(bridge, token="s3cret", seq=3, v=[0.1, 0, 0], w=[0, 0, 0], trigger="yes")
-    assert wait_for(lambda: sum(bridge.rejected.values()) == 3)
-    send(bridge, token="s3cret", seq=10, v=[5.0, 0, 0], w=[0, 0, 9.0], trigger=True)
+    send(bridge, token=None, seq=1, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # unsigned
+    send(bridge, seq=2, v=[0.1, 0], w=[0, 0, 0], trigger=True)
+    send(bridge, seq=3, v=[0.1, 0, 0], w=[0, 0, 0], trigger="yes")
+    assert wait_for(lambda: sum(bridge.rejected.values()) == 4)
+    send(bridge, seq=10, v=[5.0, 0, 0], w=[0, 0, 9.0], trigger=True)
     assert wait_for(lambda: intervening(bridge))
     a = bridge.get_action()
     assert a["ee.vx.vel"] == 0.25 and a["ee.wz.vel"] == pytest.approx(1.5)  # clamped to the limits
-    send(bridge, token="s3cret", seq=9, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # older than the last one
+    send(bridge, seq=9, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # older than the last one
     assert wait_for(lambda: bridge.rejected["out of order"] == 1) and intervening(bridge)
-    assert bridge.rejected["bad token"] == bridge.rejected[VECTORS] == bridge.rejected["trigger not a bool"] == 1
+    assert bridge.rejected["bad mac"] == 2 and bridge.rejected[VECTORS] == bridge.rejected["trigger not a bool"] == 1
 
 
 VECTORS = "v and w must be three finite numbers each"
@@ -88,10 +91,14 @@ def test_hostile_datagrams_are_named_and_dropped(data, why):
     assert parse_message(data, None) == (None, why)
 
 
-@pytest.mark.parametrize("sent", ["wrong", "sécret", 12, None, ["s3cret"]])
-def test_any_token_but_the_secret_is_refused(sent):
-    assert parse_message(message(token=sent), "s3cret") == (None, "bad token")
-    assert parse_message(message(token="s3cret"), "s3cret")[0] is not None
+def test_only_a_datagram_signed_under_the_secret_is_heard():
+    """The token never travels: the MAC of the exact bytes does; any change to them, or another key, is refused."""
+    good = sign(message(), "s3cret")
+    assert parse_message(good, "s3cret")[0] is not None and b"s3cret" not in good
+    tampered = good.replace(b'"trigger": true', b'"trigger": false')
+    for data in (sign(message(), "wrong"), sign(message(), "sécret"), message(), message(token="s3cret"), tampered,
+                 good[:64] + good[65:], good[:63] + b" " + good[64:], b"", good[:64]):
+        assert parse_message(data, "s3cret") == (None, "bad mac")
 
 
 def test_no_datagram_stops_the_receiver(bridge):
@@ -99,30 +106,49 @@ def test_no_datagram_stops_the_receiver(bridge):
     rng = random.Random(0)
     hostile = [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 600))) for _ in range(200)]
     hostile += [b"[" * n + b"]" * n for n in (10, 1000, 2000)] + [b'{"a":' * 1000 + b"1" + b"}" * 1000]
-    keys, values = ["seq", "v", "w", "trigger", "gripper", "token"], [None, True, -1, 1e308, 10**30, "x", "s3cret",
+    keys, values = ["seq", "v", "w", "trigger", "gripper", "session"], [None, True, -1, 1e308, 10**30, "x", "s3cret",
                                                                        [0, 0, 0], [1e999] * 3, {}, [], "é" * 50]
     for _ in range(300):
         fields = {k: rng.choice(values) for k in rng.sample(keys, rng.randrange(len(keys) + 1))}
         hostile.append(json.dumps(fields).encode())
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    for data in hostile:  # one at a time, so the kernel drops none: each is refused, and the thread lives on
-        n = sum(bridge.rejected.values())
+    for data in (d for h in hostile for d in (h, sign(h, "s3cret"))):  # signed, they reach the parser
+        n = sum(bridge.rejected.values())  # one at a time, so the kernel drops none: each is refused
         s.sendto(data, bridge.address)
         assert wait_for(lambda n=n: sum(bridge.rejected.values()) > n), (data[:80], bridge.rejected)
     s.close()
     assert bridge._thread.is_alive() and not intervening(bridge)
-    send(bridge, token="s3cret", seq=2**52, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
+    send(bridge, seq=2**52, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
     assert wait_for(lambda: intervening(bridge))
 
 
-def test_a_restarted_sender_is_heard_once_the_old_stream_went_stale(bridge):
-    send(bridge, token="s3cret", seq=10**15, v=[0, 0, 0], w=[0, 0, 0], trigger=True)
+def test_a_replayed_datagram_is_refused_and_a_restarted_sender_is_heard(bridge):
+    """Signed: order is per session, so a recording of an old stream replayed later is refused, and a restarted
+    sender (a new session id) is heard at once."""
+    send(bridge, seq=10**15, session="a", v=[0, 0, 0], w=[0, 0, 0], trigger=True)
     assert wait_for(lambda: intervening(bridge))
-    send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # while fresh: out of order
+    send(bridge, seq=5, session="a", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # older: out of order
     assert wait_for(lambda: bridge.rejected["out of order"] == 1)
     assert wait_for(lambda: not intervening(bridge))  # stale
-    send(bridge, token="s3cret", seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted
+    send(bridge, seq=5, session="a", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # replayed: still refused
+    assert wait_for(lambda: bridge.rejected["out of order"] == 2) and not intervening(bridge)
+    send(bridge, seq=0, session="b", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted
     assert wait_for(lambda: intervening(bridge)) and bridge.get_action()["ee.vx.vel"] == 0.1
+
+
+def test_an_unsigned_stream_may_restart_once_it_went_stale():
+    b = NetworkBridge(NetworkBridgeConfig(port=0, stale_ms=150))  # loopback, no token
+    b.connect()
+    try:
+        send(b, token=None, seq=10**15, v=[0, 0, 0], w=[0, 0, 0], trigger=True)
+        assert wait_for(lambda: intervening(b))
+        send(b, token=None, seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # while fresh: out of order
+        assert wait_for(lambda: b.rejected["out of order"] == 1)
+        assert wait_for(lambda: not intervening(b))
+        send(b, token=None, seq=0, v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
+        assert wait_for(lambda: intervening(b)) and b.get_action()["ee.vx.vel"] == 0.1
+    finally:
+        b.disconnect()
 
 
 def test_ipv6_loopback_is_a_loopback_bridge():

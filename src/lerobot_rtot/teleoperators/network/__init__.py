@@ -1,4 +1,4 @@
 from .config_network import NetworkBridgeConfig
-from .network import NetworkBridge, parse_message
+from .network import NetworkBridge, parse_message, sign
 
-__all__ = ["NetworkBridge", "NetworkBridgeConfig", "parse_message"]
+__all__ = ["NetworkBridge", "NetworkBridgeConfig", "parse_message", "sign"]

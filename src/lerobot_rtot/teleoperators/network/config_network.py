@@ -14,7 +14,7 @@ class NetworkBridgeConfig(TeleoperatorConfig):
 
     host: str = "127.0.0.1"  # loopback by default (IPv4 or IPv6, e.g. ::1); any other address needs a token
     port: int = 5555
-    token: str | None = None  # shared secret every message must carry
+    token: str | None = None  # shared secret: every datagram carries its HMAC-SHA256 under it (network.sign)
     stale_ms: float = 200.0  # no valid message for this long: zero velocity, trigger released
     v_max: float = 0.25  # m/s per axis; larger commands are clamped
     w_max: float = 1.5  # rad/s

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import hashlib
 import hmac
 import json
 import logging
@@ -20,6 +21,21 @@ logger = logging.getLogger(__name__)
 
 
 SEQ_MAX = 2**53  # sequence numbers are JSON integers a float64 sender holds exactly
+MAC_HEX = 64  # HMAC-SHA256, hex
+SESSION_MAX = 64  # characters of a sender's session id
+
+
+def sign(payload: bytes, token: str) -> bytes:
+    """The datagram that carries the JSON `payload` under `token`: HMAC-SHA256(token, payload) in hex, a
+    space, the payload. The token itself never travels."""
+    return hmac.new(token.encode(), payload, hashlib.sha256).hexdigest().encode() + b" " + payload
+
+
+def _verified(data: bytes, token: str) -> bytes | None:
+    """The payload of a datagram signed under `token`, or None."""
+    mac, space, payload = data[:MAC_HEX], data[MAC_HEX:MAC_HEX + 1], data[MAC_HEX + 1:]
+    good = hmac.new(token.encode(), payload, hashlib.sha256).hexdigest().encode()
+    return payload if space == b" " and hmac.compare_digest(mac, good) else None
 
 
 def _number(x: Any) -> bool:
@@ -35,9 +51,12 @@ def _refuse_constant(name: str) -> None:
 
 
 def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None, str | None]:
-    """(message, None) for a valid datagram, else (None, why it was rejected). Never raises: every field is
-    checked for type and range before use (finite numbers, lists of three, a bool trigger, an integer `seq` in
-    [0, 2**53))."""
+    """(message, None) for a valid datagram, else (None, why it was rejected). Never raises. With a token the
+    datagram must be `sign`ed (its MAC is checked before anything is parsed); every field is checked for type
+    and range before use (finite numbers, lists of three, a bool trigger, an integer `seq` in [0, 2**53), a
+    `session` string)."""
+    if token is not None and (data := _verified(data, token)) is None:
+        return None, "bad mac"
     try:
         msg = json.loads(data.decode(), parse_constant=_refuse_constant)  # NaN, Infinity: not JSON
     except (UnicodeDecodeError, ValueError):
@@ -46,10 +65,6 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
         return None, "nested too deep"
     if not isinstance(msg, dict):
         return None, "not an object"
-    if token is not None:
-        sent = msg.get("token")
-        if not isinstance(sent, str) or not hmac.compare_digest(sent.encode(), token.encode()):
-            return None, "bad token"
     if any(k not in msg for k in ("seq", "v", "w", "trigger")):
         return None, "missing field"
     seq, v, w, trigger, gripper = msg["seq"], msg["v"], msg["w"], msg["trigger"], msg.get("gripper", 0.0)
@@ -61,18 +76,24 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
         return None, "trigger not a bool"
     if not _number(gripper):
         return None, "gripper not a finite number"
+    session = msg.get("session", "")
+    if not (isinstance(session, str) and len(session) <= SESSION_MAX):
+        return None, f"session not a string of up to {SESSION_MAX} characters"
     return {"v": [float(x) for x in v], "w": [float(x) for x in w], "trigger": trigger,
-            "gripper": min(max(float(gripper), 0.0), 1.0), "seq": seq}, None
+            "gripper": min(max(float(gripper), 0.0), 1.0), "seq": seq, "session": session}, None
 
 
 class NetworkBridge(TwistTeleoperator):
-    """Receives `{"seq", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "token"?}` JSON datagrams.
+    """Receives `{"seq", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "session"?}` JSON datagrams,
+    each `sign`ed when a token is set.
 
-    A receiver thread keeps the newest valid message (older sequence numbers are ignored, unless the last
-    message went stale: a restarted sender counts from 0 again); malformed, unauthenticated or out-of-order
-    messages are counted and dropped, and no datagram can stop the thread. If none arrived within `stale_ms`,
-    the command is zero velocity with the trigger released: a dropped connection can never leave the robot
-    moving or the operator in control.
+    A receiver thread keeps the newest valid message; malformed, unauthenticated or out-of-order messages are
+    counted and dropped, and no datagram can stop the thread. Order is per sender session: a message counts only
+    if its `seq` is above every one seen in its session. With a token, a restarted sender starts a new session
+    (any new id), so a recorded datagram replayed later is refused; without one, a stream that went stale may
+    also count from 0 again in the same session. If no message arrived within `stale_ms`, the command is zero
+    velocity with the trigger released: a dropped connection can never leave the robot moving or the operator
+    in control.
     """
 
     config_class = NetworkBridgeConfig
@@ -86,6 +107,7 @@ class NetworkBridge(TwistTeleoperator):
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
         self._latest: dict[str, Any] | None = None
+        self._highest: dict[str, int] = {}  # per session, the largest seq accepted
         self._received_at = -math.inf
         self._gripper = 0.0
 
@@ -120,10 +142,15 @@ class NetworkBridge(TwistTeleoperator):
             with self._lock:
                 if msg is None:
                     self.rejected[why] += 1
-                elif self._is_fresh() and msg["seq"] <= self._latest["seq"]:
+                elif not self._in_order(msg):
                     self.rejected["out of order"] += 1
                 else:
                     self._latest, self._received_at = msg, time.monotonic()
+                    self._highest[msg["session"]] = msg["seq"]
+
+    def _in_order(self, msg: dict[str, Any]) -> bool:
+        restart = self.config.token is None and not self._is_fresh()  # unauthenticated: a stale stream may restart
+        return restart or msg["seq"] > self._highest.get(msg["session"], -1)
 
     def _is_fresh(self) -> bool:
         return self._latest is not None and time.monotonic() - self._received_at <= self.config.stale_ms / 1000
