@@ -18,17 +18,17 @@ from .registration import GYM_IDS, NAMESPACE, gym_id, register_envs
 class RtotSimEnvConfig(EnvConfig):
     """One of the three tasks; `trial_split=paper|extended` evaluates on the fixed trial list, in order."""
 
-    task: str | None = "pen_in_box"
-    fps: int = 10
-    embodiment: str = "floating"
-    cameras: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])
-    image_size: int = 96
+    task: str | None = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
+    fps: int = 10  # control ticks per second
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    cameras: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])  # rendered cameras ([]: none)
+    image_size: int = 96  # square camera images, pixels
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
-    trial_split: str | None = "paper"
+    trial_split: str | None = "paper"  # the fixed trial list: paper (10), extended (50) or train
     state: str = "pose"  # observation.state layout, as --robot.state: pose | tcp
     env_state: bool = False  # also observe observation.environment_state, as --robot.env_state
-    features: dict[str, PolicyFeature] = field(default_factory=dict)
-    features_map: dict[str, str] = field(default_factory=dict)
+    features: dict[str, PolicyFeature] = field(default_factory=dict)  # derived from the fields above
+    features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys
 
     def __post_init__(self) -> None:
         if self.task not in GYM_IDS:

@@ -13,13 +13,13 @@ from ..sim.world import CAMERAS
 @dataclass
 class ExperimentConfig:
     name: str = "custom"  # the preset (smoke, cpu, gpu): names the output folder and the datasets
-    task: str = "pen_in_box"
+    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
     camera: str = "ee_cam"  # the one camera the policies see (the paper: EE or scene, one per policy)
     state_only: bool = False  # no camera at all: the state lane (with env_state, the policies see the objects)
     state: str = "pose"  # observation.state layout (--robot.state): pose (the paper's) or tcp
     env_state: bool = False  # observe the task's object state (--robot.env_state): what the state lane learns from
-    embodiment: str = "floating"
-    image_size: int = 64
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    image_size: int = 64  # square camera images, pixels
     demos: int = 60  # D_I^60, by the scripted expert
     subsets: list[int] = field(default_factory=lambda: [20, 40])  # D_I^20, D_I^40: the first N of D_I^60
     rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<first subset>, then b, ...
@@ -35,7 +35,7 @@ class ExperimentConfig:
     eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
     eval_device: str = "cpu"  # where evaluation runs the policy (cuda with the gpu preset); the sim is on the CPU
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
-    ood_alpha: float = 0.05
+    ood_alpha: float = 0.05  # the detectors' calibrated false-alarm rate on held-out training frames
     ood_ridge: float = 1e-3  # MCD's regularized path where a policy's data has fewer frames than dimensions
     bootstrap: int = 2000  # resamples for the bootstrap intervals (0.95 coverage)
     seed: int = 1000  # training seed (initialization, data order) of a one-seed run; the bootstrap's seed

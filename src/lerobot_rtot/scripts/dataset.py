@@ -65,10 +65,10 @@ class RepairOperation(OperationConfig):
 class RtotDatasetConfig:
     operation: OperationConfig
     repo_id: str | None = None  # the source (subset, push, info, repair)
-    root: str | None = None
+    root: str | None = None  # its folder (default: $HF_LEROBOT_HOME/<repo_id>)
     new_repo_id: str | None = None  # the destination (subset, merge; push: the name on the hub)
-    new_root: str | None = None
-    overwrite: bool = False
+    new_root: str | None = None  # its folder (default: $HF_LEROBOT_HOME/<new_repo_id>)
+    overwrite: bool = False  # replace an existing destination
 
 
 def _ref(repo_id: str | None, root: str | None, flag: str) -> DatasetRef:

@@ -24,11 +24,11 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class DemoConfig:
-    tasks: list[str] = field(default_factory=lambda: list(TASKS))
-    embodiment: str = "floating"
-    episodes: int = 3
-    image_size: int = 96
-    output_dir: Path = Path("outputs/demo")
+    tasks: list[str] = field(default_factory=lambda: list(TASKS))  # which tasks to demonstrate
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    episodes: int = 3  # expert episodes per task
+    image_size: int = 96  # square camera images, pixels
+    output_dir: Path = Path("outputs/demo")  # one dataset and strip per task
     overwrite: bool = True  # a re-run replaces the previous datasets
 
 

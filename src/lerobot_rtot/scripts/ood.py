@@ -20,13 +20,13 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class OodConfig:
-    models: list[ModelSpec] = field(default_factory=list)
-    rollouts: list[RolloutSpec] = field(default_factory=list)
+    models: list[ModelSpec] = field(default_factory=list)  # [{name, policy, repo_id, root}]: a detector each
+    rollouts: list[RolloutSpec] = field(default_factory=list)  # [{repo_id, root, name?}]: frames to score
     estimators: list[str] = field(default_factory=lambda: ["mcd"])  # mcd | sklearn_mcd | empirical | oas | ledoit_wolf
     alpha: float = 0.05  # the calibrated threshold's false-alarm rate on in-distribution frames
-    ridge: float = 0.0
-    batch_size: int = 64
-    output_dir: Path = Path("outputs/ood")
+    ridge: float = 0.0  # added to the covariance diagonal (for fewer frames than dimensions)
+    batch_size: int = 64  # frames per embedding batch
+    output_dir: Path = Path("outputs/ood")  # distances.parquet, figures, detectors/
 
     def __post_init__(self) -> None:
         if not self.models or not self.rollouts:

@@ -54,7 +54,7 @@ class RtotRecordConfig:
     robot: RobotConfig
     teleop: TeleoperatorConfig
     dataset: DatasetRecordConfig
-    policy: PreTrainedConfig | None = None
+    policy: PreTrainedConfig | None = None  # --policy.path: the checkpoint that drives (with --takeover)
     takeover: bool = False  # the policy drives and the operator takes over; needs --policy.path
     context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
     min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
@@ -68,7 +68,7 @@ class RtotRecordConfig:
     play_sounds: bool = True  # speak the episode starts, as lerobot-record does (spd-say/say)
     display_data: bool = False  # live view in rerun
     display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
-    display_port: int | None = None
+    display_port: int | None = None  # that viewer's port
     display_save: Path | None = None  # write the live view to this .rrd file instead
 
     def __post_init__(self) -> None:

@@ -30,11 +30,11 @@ logger = logging.getLogger(__name__)
 @dataclass
 class RoundConfig(RtotRecordConfig):
     base_repo_id: str = ""  # the policy's training data so far (D_I, or the previous round's merge)
-    base_root: str | None = None
+    base_root: str | None = None  # its folder (default: $HF_LEROBOT_HOME/<base_repo_id>)
     merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
     train_config: str = "tiny"  # a preset (tiny, cpu, gpu: configs/train/) or an rtot-train config file
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
-    output_dir: Path = Path("outputs/rounds/a")
+    output_dir: Path = Path("outputs/rounds/a")  # takeovers/, dataset/, train/, lineage.json
 
     def __post_init__(self) -> None:
         self.takeover = True

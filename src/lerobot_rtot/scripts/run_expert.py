@@ -22,12 +22,12 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class RunExpertConfig:
-    task: str = "pen_in_box"
-    embodiment: str = "floating"
-    episodes: int = 5
+    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    episodes: int = 5  # trials, from the first of the split
     split: str = "extended"  # trial list: paper (10), extended (50) or train
-    image_size: int = 96
-    output_dir: Path = Path("outputs/expert")
+    image_size: int = 96  # square camera images, pixels
+    output_dir: Path = Path("outputs/expert")  # strips and videos
     strip: bool = True  # PNG strip of the first episode
     video: bool = False  # mp4 of every episode
 

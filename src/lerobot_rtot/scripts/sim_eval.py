@@ -46,8 +46,8 @@ class EvalRun:
 @dataclass
 class SimEvalConfig:
     policy: PreTrainedConfig | None = None  # --policy.path (and --policy.device: where it runs, e.g. cuda)
-    env: EvalEnv = field(default_factory=EvalEnv)
-    eval: EvalRun = field(default_factory=EvalRun)
+    env: EvalEnv = field(default_factory=EvalEnv)  # --env.task, --env.trial_split, ...
+    eval: EvalRun = field(default_factory=EvalRun)  # --eval.n_episodes, --eval.batch_size
     output_dir: Path = Path("outputs/eval")  # eval_info.json, and the rollouts dataset in rollouts/
     repo_id: str = "local/rtot_eval"  # the rollouts dataset's repo id
     ood_detector: Path | None = None  # a detector for this policy (rtot-ood): the live distance per frame

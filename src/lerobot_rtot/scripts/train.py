@@ -34,9 +34,9 @@ CONTEXT_MODES = ("mask", "include")
 
 @dataclass
 class RtotTrainConfig(TrainPipelineConfig):
-    context: str = "mask"
-    takeover_share: float | None = None
-    camera: str | None = None
+    context: str = "mask"  # mask: no loss on takeover context actions (the policy's own); include: train on them
+    takeover_share: float | None = None  # oversample takeover episodes to this share of each batch (None: as recorded)
+    camera: str | None = None  # the one camera the policy sees (None: every camera of the dataset)
 
     def validate(self) -> None:
         super().validate()

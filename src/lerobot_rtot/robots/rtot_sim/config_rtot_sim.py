@@ -16,14 +16,14 @@ from ...sim.world import CAMERAS
 class RtotSimConfig(RobotConfig):
     """A simulated task as a LeRobot robot: `--robot.type=rtot_sim --robot.task=rice_scoop --robot.embodiment=panda`."""
 
-    task: str = "pen_in_box"
-    embodiment: str = "floating"
+    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
     # simulated cameras, rendered offscreen; not `cameras`, which LeRobot reserves for CameraConfig dicts
     camera_names: list[str] = field(default_factory=lambda: list(CAMERAS))
-    image_size: int = 96
-    fps: int = 10
+    image_size: int = 96  # square camera images, pixels
+    fps: int = 10  # control ticks per second; one send_action is one tick
     trial_split: str = "train"  # where each new episode's initial conditions come from
-    first_trial: int = 0
+    first_trial: int = 0  # the first episode's trial, counted in trial_split
     # observation.state layout: pose (the paper's 4x4 tcp pose + gripper) or tcp (position, heading, gripper)
     state: str = "pose"
     # also observe observation.environment_state, the task's privileged object state (the state lane)

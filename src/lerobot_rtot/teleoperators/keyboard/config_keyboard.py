@@ -14,8 +14,8 @@ class KeyboardTwistConfig(TeleoperatorConfig):
     i.e. for `repeat_timeout_s` after its last event (longer than the usual 0.5 s repeat delay).
     """
 
-    trigger_key: str = "space"
+    trigger_key: str = "space"  # hold to take over
     gripper_key: str = "g"  # toggles open / closed
     speed: float = 0.1  # m/s per held key
     turn_speed: float = 0.5  # rad/s per held key
-    repeat_timeout_s: float = 0.6
+    repeat_timeout_s: float = 0.6  # a key counts as held this long after its last repeat

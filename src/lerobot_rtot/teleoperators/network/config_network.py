@@ -13,7 +13,7 @@ class NetworkBridgeConfig(TeleoperatorConfig):
     """6-D velocity + trigger + gripper over UDP, from a VR controller or a phone (as Quest2ROS relays them)."""
 
     host: str = "127.0.0.1"  # loopback by default (IPv4 or IPv6, e.g. ::1); any other address needs a token
-    port: int = 5555
+    port: int = 5555  # UDP port (0: any free one)
     token: str | None = None  # shared secret: every datagram carries its HMAC-SHA256 under it (network.sign)
     stale_ms: float = 200.0  # no valid message for this long: zero velocity, trigger released
     v_max: float = 0.25  # m/s per axis; larger commands are clamped

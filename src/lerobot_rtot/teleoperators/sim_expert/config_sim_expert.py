@@ -10,4 +10,4 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 class SimExpertConfig(TeleoperatorConfig):
     """The task's scripted expert as a teleoperator of the `rtot_sim` robot with the same `id`."""
 
-    robot_id: str | None = None
+    robot_id: str | None = None  # the --robot.id of the rtot_sim robot it drives

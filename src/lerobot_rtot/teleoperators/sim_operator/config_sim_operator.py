@@ -10,7 +10,7 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 class SimOperatorConfig(TeleoperatorConfig):
     """A simulated operator on standby beside a policy driving the `rtot_sim` robot with the same id."""
 
-    robot_id: str | None = None
+    robot_id: str | None = None  # the --robot.id of the rtot_sim robot it watches and takes over
     reaction_s: float = 0.3  # from noticing trouble to pressing the trigger
     patience_s: float = 6.0  # no task progress for this long: the policy is stuck
     drift_s: float = 1.5  # the tool moving against the expert's direction for this long: drifting
