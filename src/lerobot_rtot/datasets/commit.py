@@ -12,9 +12,10 @@ from __future__ import annotations
 import base64
 import json
 import logging
-import os
 import shutil
 from pathlib import Path
+
+from ..atomic import write_json
 
 logger = logging.getLogger(__name__)
 
@@ -33,12 +34,7 @@ def commit(root: Path) -> None:
     record = {"files": _files(root),
               "copies": {rel: base64.b64encode((root / rel).read_bytes()).decode() for rel in COPIED
                          if (root / rel).is_file()}}
-    tmp = root / f"{RECORD}.tmp"
-    with open(tmp, "w") as f:
-        json.dump(record, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, root / RECORD)
+    write_json(root / RECORD, record)
 
 
 def drop(root: Path) -> None:

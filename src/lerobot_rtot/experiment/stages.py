@@ -16,6 +16,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ..atomic import write_json
+
 logger = logging.getLogger(__name__)
 
 
@@ -48,10 +50,7 @@ class Stages:
 
     def _write(self, name: str, entry: dict[str, Any]) -> None:
         self.log[name] = entry
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.log, indent=2, default=str))
-        tmp.replace(self.path)
+        write_json(self.path, self.log, indent=2)
 
     def seconds(self) -> dict[str, float]:
         return {name: s["seconds"] for name, s in self.log.items() if "seconds" in s}

@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from ..atomic import write_json
 from ..datasets import DatasetRef, merge
 from ..scripts.record import rtot_record
 from .presets import train_policy
@@ -46,10 +47,7 @@ class Round:
 
     def finish(self, step: str, started: float, **result: Any) -> None:
         self.lineage["done"][step] = {**result, "seconds": round(time.perf_counter() - started, 1)}
-        self.out.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.lineage, indent=2, default=str))
-        tmp.replace(self.path)
+        write_json(self.path, self.lineage, indent=2)
 
 
 def run_round(cfg) -> dict[str, Any]:
