@@ -27,3 +27,17 @@ def test_an_episode_video_is_h264_with_every_frame(tmp_path):
 def test_a_strip_has_one_row_per_camera(tmp_path):
     png = cv2.imread(str(save_strip(tmp_path / "s.png", frames(20, (16, 16)), columns=4)))
     assert png.shape == (32, 64, 3)
+
+
+def test_the_expert_command_saves_a_strip_and_a_video_per_trial(tmp_path):
+    from lerobot_rtot.scripts.run_expert import RunExpertConfig, run_expert
+    from lerobot_rtot.scripts.trial_flags import TrialEnv, TrialRun
+
+    cfg = RunExpertConfig(env=TrialEnv(task="pen_in_box", image_size=32), eval=TrialRun(n_episodes=1),
+                          output_dir=tmp_path, video=True)
+    (result,) = run_expert(cfg)
+    assert result.score.success
+    seed = result.config["seed"]
+    assert (tmp_path / f"pen_in_box_floating_trial{seed}.png").exists()
+    with av.open(str(tmp_path / f"pen_in_box_floating_trial{seed}.mp4")) as f:
+        assert sum(1 for _ in f.decode(video=0)) == result.ticks + 1  # the start, then one frame per tick

@@ -1,11 +1,12 @@
 """Run a task's scripted expert over trial configurations; print per-trial scores, save a PNG strip / video.
 
-    rtot-sim-expert --task=rice_scoop --embodiment=panda --episodes=3 --split=paper --video=true
+    rtot-sim-expert --env.task=rice_scoop --env.embodiment=panda --eval.n_episodes=3 --env.trial_split=paper \
+        --video=true
 """
 
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -16,30 +17,29 @@ from ..sim import SimWorld, trial_configs
 from ..sim.media import save_strip, save_video
 from ..sim.rollout import EpisodeResult, run_episode
 from .entry import run_cli
+from .trial_flags import TrialEnv, TrialRun
 
 logger = logging.getLogger(__name__)
 
 
 @dataclass
 class RunExpertConfig:
-    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
-    embodiment: str = "floating"  # floating (a gripper alone) or panda
-    episodes: int = 5  # trials, from the first of the split
-    split: str = "extended"  # trial list: paper (10), extended (50) or train
-    image_size: int = 96  # square camera images, pixels
+    env: TrialEnv = field(default_factory=TrialEnv)  # --env.task, --env.embodiment, --env.trial_split, ...
+    eval: TrialRun = field(default_factory=TrialRun)  # --eval.n_episodes
     output_dir: Path = Path("outputs/expert")  # strips and videos
     strip: bool = True  # PNG strip of the first episode
     video: bool = False  # mp4 of every episode
 
 
 def run_expert(cfg: RunExpertConfig) -> list[EpisodeResult]:
-    configs = trial_configs(cfg.task, cfg.split, cfg.episodes)
+    e = cfg.env
+    configs = trial_configs(e.task, e.trial_split, cfg.eval.n_episodes)
     results = []
-    with SimWorld(cfg.task, cfg.embodiment, image_size=cfg.image_size) as world:
-        for i, config in enumerate(tqdm(configs, desc=f"{cfg.task} expert on {cfg.embodiment}", unit="trial")):
+    with SimWorld(e.task, e.embodiment, image_size=e.image_size) as world:
+        for i, config in enumerate(tqdm(configs, desc=f"{e.task} expert on {e.embodiment}", unit="trial")):
             keep = cfg.video or (cfg.strip and i == 0)
             r = run_episode(world, config, keep_frames=keep)
-            stem = cfg.output_dir / f"{cfg.task}_{cfg.embodiment}_trial{config['seed']}"
+            stem = cfg.output_dir / f"{e.task}_{e.embodiment}_trial{config['seed']}"
             if cfg.strip and i == 0:
                 logger.info("strip: %s", save_strip(stem.with_suffix(".png"), r.frames))
             if cfg.video:
@@ -61,7 +61,7 @@ def format_results(task: str, results: list[EpisodeResult]) -> str:
 
 @parser.wrap()
 def run_expert_cli(cfg: RunExpertConfig) -> None:
-    logger.info("\n%s", format_results(cfg.task, run_expert(cfg)))
+    logger.info("\n%s", format_results(cfg.env.task, run_expert(cfg)))
 
 
 def main() -> None:

@@ -22,24 +22,20 @@ from ..robots.rtot_sim import RtotSimConfig
 from ..sim.demos import RecordedEpisode, record_policy_rollouts
 from .entry import run_cli
 from .record import policy_from_cli
+from .trial_flags import TrialEnv, TrialRun
 
 logger = logging.getLogger(__name__)
 
 
 @dataclass
-class EvalEnv:
-    """The simulated task, as `--env.*` of `lerobot-eval --env.type=rtot_sim` names it; cameras, image size
-    and state layout are the policy's."""
+class EvalEnv(TrialEnv):
+    """The cameras and state layout are the policy's, and so is the image size unless given."""
 
-    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
-    embodiment: str = "floating"  # floating (a gripper alone) or panda
-    trial_split: str = "paper"  # the fixed trial list: paper (10), extended (50) or train
     image_size: int = 0  # 0: the policy's training image size
 
 
 @dataclass
-class EvalRun:
-    n_episodes: int = 10  # trials, from the first of the split
+class EvalRun(TrialRun):
     batch_size: int = 10  # robots in lockstep on one policy call per tick, as lerobot-eval's vector envs
 
 

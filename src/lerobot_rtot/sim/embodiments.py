@@ -31,6 +31,13 @@ class MotionLimits:
     max_lead_rot: float = 0.5  # rad, the same for orientation
     workspace: np.ndarray = field(default_factory=lambda: np.array([[-0.35, -0.35, 0.005], [0.35, 0.35, 0.45]]))
 
+    def clamp(self, v: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A twist within the limits, as a teleop device saturates: each linear axis to ±v_max, the angular
+        rate scaled down to a norm of w_max (its direction kept)."""
+        v, w = np.clip(np.asarray(v, float), -self.v_max, self.v_max), np.asarray(w, float)
+        n = float(np.linalg.norm(w))
+        return v, (w * (self.w_max / n) if n > self.w_max else w)
+
 
 class Embodiment(abc.ABC):
     name: ClassVar[str]

@@ -103,10 +103,7 @@ class SimWorld:
             self._warn("nonfinite", f"non-finite command {a.tolist()}: those components set to 0 (no motion)")
             a = np.where(finite, a, 0.0)
         lim = self.robot.limits
-        v = np.clip(a[:3], -lim.v_max, lim.v_max)
-        w = a[3:6]
-        if (wn := np.linalg.norm(w)) > lim.w_max:
-            w = w * (lim.w_max / wn)
+        v, w = lim.clamp(a[:3], a[3:6])
         grip = float(np.clip(a[6], 0.0, 1.0))
         # float32, as datasets store it: a recorded command replays bit for bit
         out = np.concatenate([v, w, [grip]]).astype(np.float32).astype(float)

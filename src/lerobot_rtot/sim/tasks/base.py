@@ -55,9 +55,7 @@ class Expert(abc.ABC):
         v = kp * (np.asarray(pos, float) - robot.tcp_pos())
         w = kr * rotvec_between(quat, robot.tcp_quat())
         lim = robot.limits  # a teleop device saturates the same way
-        v = np.clip(v, -lim.v_max, lim.v_max)
-        if (wn := np.linalg.norm(w)) > lim.w_max:
-            w *= lim.w_max / wn
+        v, w = lim.clamp(v, w)
         w[np.abs(w) < RATE_DEADBAND] = 0.0
         return np.concatenate([v, w, [grip]])
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from lerobot.teleoperators.utils import TeleopEvents
 
+from ...sim.embodiments import MotionLimits
 from ..twist_teleop import TwistTeleoperator
 from .config_network import NetworkBridgeConfig
 
@@ -103,6 +104,7 @@ class NetworkBridge(TwistTeleoperator):
         super().__init__(config)
         self.config = config
         self.rejected: Counter[str] = Counter()
+        self.limits = MotionLimits(v_max=config.v_max, w_max=config.w_max)
         self._sock: socket.socket | None = None
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -164,10 +166,7 @@ class NetworkBridge(TwistTeleoperator):
         if msg is None:
             v = w = np.zeros(3)
         else:
-            v = np.clip(msg["v"], -self.config.v_max, self.config.v_max)
-            w = np.asarray(msg["w"], float)
-            if (n := np.linalg.norm(w)) > self.config.w_max:
-                w = w * (self.config.w_max / n)
+            v, w = self.limits.clamp(msg["v"], msg["w"])
             self._gripper = msg["gripper"]
         return self.twist_action(v, w, self._gripper)
 

@@ -1,0 +1,17 @@
+"""The flag groups of the commands that run fixed sim trials, named as `lerobot-eval` names them:
+`--env.task`, `--env.embodiment`, `--env.trial_split`, `--env.image_size`, `--eval.n_episodes`."""
+
+from dataclasses import dataclass
+
+
+@dataclass
+class TrialEnv:
+    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
+    embodiment: str = "floating"  # floating (a gripper alone) or panda
+    trial_split: str = "paper"  # the fixed trial list: paper (10), extended (50) or train
+    image_size: int = 96  # square camera images, pixels
+
+
+@dataclass
+class TrialRun:
+    n_episodes: int = 10  # trials, from the first of the split
