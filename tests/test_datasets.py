@@ -8,13 +8,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from lerobot.datasets import LeRobotDataset
 
 from lerobot_rtot import scratch
 from lerobot_rtot.datasets import DatasetRef, dataset_info, merge, push_local, subset
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_MEASURED, POLICY_ACTION
+from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_MEASURED, POLICY_ACTION, rtot_frame
 from synthetic import CAM, columns, make, nan_free
 
 
@@ -54,6 +55,28 @@ def test_merge_keeps_every_frame_once_with_its_origin(sources):
     assert info["local/d2 [takeover, round a]"].seconds == pytest.approx(1.0)
     assert not list(base.glob(".*"))  # no scratch or partial folders left
     assert nan_free(out.path) == []  # every JSON parser and stock tool reads it
+
+
+def test_a_merge_of_merges_of_resumed_recordings_loads(tmp_path):
+    """A recording that resumed keeps several metadata files (rtot-record saves each episode so); LeRobot's
+    aggregate packs their rows into one file but kept the old file numbers, and merging the result again
+    looked for files that do not exist (round b of every experiment)."""
+    resumed = make(tmp_path / "resumed", 5, [4, 3], context=2, source="takeover", camera=False)
+    ds = LeRobotDataset.resume(resumed.repo_id, root=resumed.path)
+    for i in range(5):
+        ds.add_frame({"observation.state": np.array([5, 2, i], np.float32), "action": np.full(1, 50 + i, np.float32),
+                      "task": "t", **rtot_frame(1, intervention=True)})
+    ds.save_episode()
+    ds.finalize()
+    assert len(list(resumed.path.glob("meta/episodes/*/*.parquet"))) == 2
+    plain = [make(tmp_path / f"p{t}", t, [3, 4], camera=False) for t in (6, 7)]
+    first = merge([plain[0], resumed], DatasetRef("local/m1", tmp_path / "m1"))
+    second = merge([first, plain[1]], DatasetRef("local/m2", tmp_path / "m2"))
+    m = columns(second)
+    assert m["episode_index"].max() == 6 and [tuple(s) for s in m["observation.state"][-4:].astype(int)] == [
+        (7, 1, i) for i in range(4)]
+    rows = pq.read_table(next((tmp_path / "m1").glob("meta/episodes/*/*.parquet"))).to_pydict()
+    assert set(rows["meta/episodes/file_index"]) == {0}
 
 
 def test_a_lerobot_dagger_dataset_merges_with_its_policy_frames_as_context(sources):

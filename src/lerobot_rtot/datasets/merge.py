@@ -13,6 +13,9 @@ import logging
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
 from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_datasets
 
 from .. import scratch
@@ -81,12 +84,33 @@ def merged_episode_meta(sources: list[DatasetRef], counts: list[int]) -> list[di
     return rows
 
 
+def point_episode_rows_at_their_files(root: Path) -> int:
+    """Set each `meta/episodes` row's `meta/episodes/chunk_index, file_index` to the file it is in; returns how
+    many rows were wrong. LeRobot 0.6.1's `aggregate_datasets` copies them from a source with several metadata
+    files (a recording that resumed: ours saves each episode so) but packs the rows into one file, and the next
+    aggregate of the result then looks for files that do not exist."""
+    wrong = 0
+    for path in sorted(Path(root).glob("meta/episodes/chunk-*/file-*.parquet")):
+        chunk, file = (int(part.split("-")[1]) for part in (path.parent.name, path.stem))
+        table = pq.read_table(path)
+        cols = {"meta/episodes/chunk_index": chunk, "meta/episodes/file_index": file}
+        bad = pc.sum(pc.or_(*(pc.not_equal(table[c], v) for c, v in cols.items()))).as_py() or 0
+        if bad:
+            for c, v in cols.items():
+                i = table.schema.get_field_index(c)
+                table = table.set_column(i, table.schema.field(i), pa.array([v] * table.num_rows, table[c].type))
+            pq.write_table(table, path)
+            wrong += bad
+    return wrong
+
+
 def merge(sources: list[DatasetRef], dst: DatasetRef, overwrite: bool = False) -> DatasetRef:
     """Merge `sources` in order into `dst` (episodes renumbered consecutively); all or nothing."""
     metas = check_mergeable(sources)
     with staged(dst.path, overwrite) as tmp, scratch.folder(dst.path.parent, f".{dst.path.name}.scratch-") as copies:
         ready = [_with_rtot_columns(s, m, copies) for s, m in zip(sources, metas, strict=True)]
         aggregate_datasets([r.repo_id for r in ready], dst.repo_id, roots=[r.path for r in ready], aggr_root=tmp)
+        point_episode_rows_at_their_files(tmp)
         write_episode_meta(tmp, merged_episode_meta(sources, [m.total_episodes for m in metas]))
     logger.info("%s: %d episodes from %s", dst.path, sum(m.total_episodes for m in metas),
                 ", ".join(s.repo_id for s in sources))
