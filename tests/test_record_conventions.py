@@ -8,16 +8,12 @@ from lerobot.configs.dataset import DatasetRecordConfig
 
 from lerobot_rtot.scripts.record import Recorded, push_to_hub
 from lerobot_rtot.takeover.alert_sound import announcer
+from stand_ins import command_on_path
 from synthetic import make
 
 
 def test_announcements_are_spoken_by_the_machines_speech_command(tmp_path, monkeypatch):
-    heard = tmp_path / "heard.txt"
-    speaker = tmp_path / "bin" / "spd-say"
-    speaker.parent.mkdir()
-    speaker.write_text(f'#!/bin/sh\necho "$@" >> {heard}\n')
-    speaker.chmod(0o755)
-    monkeypatch.setenv("PATH", f"{speaker.parent}:/usr/bin:/bin")
+    heard = command_on_path(tmp_path, monkeypatch, "spd-say")
     announcer(True)("Recording episode 1 of 3")
     deadline = time.monotonic() + 10
     while not heard.exists() and time.monotonic() < deadline:  # spoken without blocking the caller

@@ -32,6 +32,7 @@ from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Edge, Trigger
 from lerobot_rtot.takeover.writer import DatasetWriter
+from stand_ins import command_on_path
 from synthetic import nan_free
 
 FPS = 10
@@ -428,12 +429,7 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
 
 def test_ood_alert_plays_a_chime_through_the_audio_player_without_blocking(tmp_path, monkeypatch):
     """The speaker is the hardware not here: an `aplay` on PATH stands for it and records what it was given."""
-    played = tmp_path / "played"
-    player = tmp_path / "bin" / "aplay"
-    player.parent.mkdir()
-    player.write_text(f'#!/bin/sh\n{shutil.which("sleep")} 0.5\necho "$@" > {played}\n')
-    player.chmod(0o755)
-    monkeypatch.setenv("PATH", str(player.parent))
+    played = command_on_path(tmp_path, monkeypatch, "aplay", before=f"{shutil.which('sleep')} 0.5")
     alert = OodAlert(threshold=1.0, sound=AlertSound("tone"))
     assert alert.update(2.0, 0.1) and alert.sound.playing.is_alive()  # the tick does not wait for the audio
     alert.sound.playing.join(5)
