@@ -136,7 +136,7 @@ def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_po
     assert x.shape == (rollout.num_frames, 2 * (6 + 10)) and np.isfinite(x).all()  # 2 steps x (state + env)
     ev = base / "lerobot_eval"
     p = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",
-                        "--env.type=rtot_sim", "--env.task=pen_in_box", "--env.cameras=[]", "--env.state=tcp",
+                        "--env.type=rtot_sim", "--env.task=pen_in_box", "--env.camera_names=[]", "--env.state=tcp",
                         "--env.env_state=true", "--env.episode_length=10", "--eval.n_episodes=2",
                         "--eval.batch_size=2", "--eval.use_async_envs=false", f"--output_dir={ev}"],
                        env=ENV, capture_output=True, text=True, timeout=600)

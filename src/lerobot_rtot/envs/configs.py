@@ -21,7 +21,8 @@ class RtotSimEnvConfig(EnvConfig):
     task: str | None = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
     fps: int = 10  # control ticks per second
     embodiment: str = "floating"  # floating (a gripper alone) or panda
-    cameras: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])  # rendered cameras ([]: none)
+    # rendered cameras ([]: none), named as --robot.camera_names names them
+    camera_names: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])
     image_size: int = 96  # square camera images, pixels
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
     trial_split: str | None = "paper"  # the fixed trial list: paper (10), extended (50) or train
@@ -40,7 +41,7 @@ class RtotSimEnvConfig(EnvConfig):
             n = len(TASKS[self.task].env_state_names)
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(n,))
             self.features_map["environment_state"] = OBS_ENV_STATE
-        for cam in self.cameras:
+        for cam in self.camera_names:
             self.features[f"pixels/{cam}"] = PolicyFeature(type=FeatureType.VISUAL,
                                                            shape=(self.image_size, self.image_size, 3))
             self.features_map[f"pixels/{cam}"] = f"{OBS_IMAGES}.{cam}"
@@ -56,7 +57,7 @@ class RtotSimEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
-        return {"embodiment": self.embodiment, "cameras": tuple(self.cameras), "image_size": self.image_size,
+        return {"embodiment": self.embodiment, "cameras": tuple(self.camera_names), "image_size": self.image_size,
                 "fps": self.fps, "max_episode_steps": self.episode_length, "trial_split": self.trial_split,
                 "state": self.state, "env_state": self.env_state}
 
