@@ -20,8 +20,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from lerobot.configs import PreTrainedConfig
 
 from lerobot_rtot.datasets import DatasetRef
+from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
-from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts
 from lerobot_rtot.training.presets import train_policy
 
 logger = logging.getLogger("eval_throughput")

@@ -18,10 +18,10 @@ from lerobot.utils.feature_utils import build_dataset_frame
 
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.ood import MahalanobisDetector
+from lerobot_rtot.policy.runner import PolicyRunner
+from lerobot_rtot.recording.demos import TASK_TEXT
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.sim.demos import TASK_TEXT
-from lerobot_rtot.takeover.policy_runner import PolicyRunner
 
 logger = logging.getLogger("live_ood")
 

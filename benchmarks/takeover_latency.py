@@ -35,12 +35,12 @@ from lerobot.rollout.strategies.dagger import DAggerPhase
 from lerobot.teleoperators.utils import TeleopEvents
 
 from lerobot_rtot.datasets import DatasetRef
+from lerobot_rtot.policy.runner import PolicyRunner
+from lerobot_rtot.recording.demos import record_expert_demos
+from lerobot_rtot.recording.record import dataset_writer
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.scripts.record import dataset_writer
-from lerobot_rtot.sim.demos import record_expert_demos
 from lerobot_rtot.takeover.loop import run_loop
-from lerobot_rtot.takeover.policy_runner import PolicyRunner
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Trigger

@@ -32,8 +32,8 @@ from lerobot.datasets.factory import resolve_delta_timestamps
 from lerobot.policies import make_pre_post_processors
 from lerobot.policies.factory import make_policy
 
+from lerobot_rtot.recording.demos import record_expert_demos
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
-from lerobot_rtot.sim.demos import record_expert_demos
 
 logger = logging.getLogger("train_throughput")
 ROOT = Path(__file__).parents[1]

@@ -14,11 +14,11 @@ from lerobot.datasets import LeRobotDataset
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.ood import MahalanobisDetector
-from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.policy.embeddings import PolicyEmbedder
+from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, OOD_MEASURED, POLICY_ACTION
 from lerobot_rtot.scripts.demo import DemoConfig, run_demo
-from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
 from lerobot_rtot.training.presets import train_policy
 

@@ -14,9 +14,9 @@ from sklearn.covariance import MinCovDet, empirical_covariance
 from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
 from lerobot_rtot.ood.analysis import RolloutSpec
-from lerobot_rtot.ood.embeddings import PolicyEmbedder
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
-from lerobot_rtot.takeover.policy_runner import PolicyRunner
+from lerobot_rtot.policy.embeddings import PolicyEmbedder
+from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
 

@@ -12,9 +12,9 @@ from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.datasets import LeRobotDataset
 
 from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.recording.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
-from lerobot_rtot.scripts.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.teleoperators.sim_expert import SimExpertConfig
 from synthetic import nan_free
 

@@ -6,7 +6,7 @@ import time
 import pytest
 from lerobot.configs.dataset import DatasetRecordConfig
 
-from lerobot_rtot.scripts.record import Recorded, push_to_hub
+from lerobot_rtot.recording.record import Recorded, push_to_hub
 from lerobot_rtot.takeover.alert_sound import announcer
 from stand_ins import command_on_path
 from synthetic import make

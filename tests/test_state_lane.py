@@ -17,10 +17,10 @@ from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.envs.configs import RtotSimEnvConfig
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.ood.embeddings import PolicyEmbedder
+from lerobot_rtot.policy.embeddings import PolicyEmbedder
+from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.sim.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.sim.features import TCP_NAMES
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.training.presets import train_policy

@@ -16,16 +16,15 @@ from typing import Any
 
 from lerobot.configs.dataset import DatasetRecordConfig
 
-from ..checkpoint import policy_config
 from ..datasets import DatasetRef, push_local, subset
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
+from ..policy.checkpoint import policy_config
+from ..recording.demos import TASK_TEXT, record_expert_demos, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
-from ..scripts.round import RoundConfig
-from ..sim.demos import TASK_TEXT, record_expert_demos, record_policy_rollouts
 from ..sim.tasks import TASKS
 from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training.presets import config_file, train_policy
-from ..training.rounds import run_round
+from ..training.rounds import RoundConfig, run_round
 from .config import ExperimentConfig
 from .stages import Stages
 

@@ -22,8 +22,8 @@ import numpy as np
 import pandas as pd
 
 from ..datasets import DatasetRef
+from ..policy.embeddings import PolicyEmbedder
 from .detector import MahalanobisDetector
-from .embeddings import PolicyEmbedder
 from .failure_prediction import own_rollout_prediction
 
 logger = logging.getLogger(__name__)

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from lerobot.configs import parser
 
+from ..recording.demos import record_expert_demos, replay_demos
 from ..robots.rtot_sim import RtotSimConfig
-from ..sim.demos import record_expert_demos, replay_demos
 from ..sim.media import save_strip
 from ..sim.tasks import TASKS
 from .entry import run_cli

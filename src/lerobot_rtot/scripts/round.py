@@ -15,36 +15,13 @@ run it again after an interruption and it goes on from the first unfinished step
 """
 
 import logging
-from dataclasses import dataclass, field
-from pathlib import Path
 
 from lerobot.configs import parser
 
-from ..training.rounds import run_round
+from ..training.rounds import RoundConfig, run_round
 from .entry import run_cli
-from .record import RtotRecordConfig
 
 logger = logging.getLogger(__name__)
-
-
-@dataclass
-class RoundConfig(RtotRecordConfig):
-    base_repo_id: str = ""  # the policy's training data so far (D_I, or the previous round's merge)
-    base_root: str | None = None  # its folder (default: $HF_LEROBOT_HOME/<base_repo_id>)
-    merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
-    train_config: str = "tiny"  # a preset (tiny, cpu, gpu: configs/train/) or an rtot-train config file
-    train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
-    output_dir: Path = Path("outputs/rounds/a")  # takeovers/, dataset/, train/, lineage.json
-
-    def __post_init__(self) -> None:
-        self.takeover = True
-        super().__post_init__()
-        if not self.base_repo_id:
-            raise ValueError("pass --base_repo_id (and --base_root): the dataset the policy was trained on")
-        if not self.round_name:
-            raise ValueError("pass --round_name (a, b, ...): it names the new policy, π_IT^<round_name>")
-        if self.num_takeovers <= 0:
-            raise ValueError("pass --num_takeovers=N: how many takeover demonstrations this round collects")
 
 
 @parser.wrap()

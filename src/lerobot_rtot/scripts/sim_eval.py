@@ -18,10 +18,10 @@ import numpy as np
 from lerobot.configs import PreTrainedConfig, parser
 
 from ..ood.detector import MahalanobisDetector
+from ..policy.checkpoint import policy_from_cli
+from ..recording.demos import RecordedEpisode, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
-from ..sim.demos import RecordedEpisode, record_policy_rollouts
 from .entry import run_cli
-from .record import policy_from_cli
 from .trial_flags import TrialEnv, TrialRun
 
 logger = logging.getLogger(__name__)

@@ -34,8 +34,8 @@ from lerobot.teleoperators.utils import TeleopEvents
 from lerobot.utils.feature_utils import build_dataset_frame
 from lerobot.utils.robot_utils import precise_sleep
 
+from ..policy.runner import PolicyRunner
 from .ood_alert import OodAlert
-from .policy_runner import PolicyRunner
 from .recorder import TakeoverRecorder
 from .trigger import Edge, Trigger
 

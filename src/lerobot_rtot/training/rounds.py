@@ -12,17 +12,37 @@ import json
 import logging
 import shutil
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..atomic import write_json
 from ..datasets import DatasetRef, merge
-from ..scripts.record import rtot_record
+from ..recording.record import RtotRecordConfig, rtot_record
 from .presets import train_policy
 
 logger = logging.getLogger(__name__)
 LINEAGE = "lineage.json"
+
+
+@dataclass
+class RoundConfig(RtotRecordConfig):
+    base_repo_id: str = ""  # the policy's training data so far (D_I, or the previous round's merge)
+    base_root: str | None = None  # its folder (default: $HF_LEROBOT_HOME/<base_repo_id>)
+    merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
+    train_config: str = "tiny"  # a preset (tiny, cpu, gpu: configs/train/) or an rtot-train config file
+    train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
+    output_dir: Path = Path("outputs/rounds/a")  # takeovers/, dataset/, train/, lineage.json
+
+    def __post_init__(self) -> None:
+        self.takeover = True
+        super().__post_init__()
+        if not self.base_repo_id:
+            raise ValueError("pass --base_repo_id (and --base_root): the dataset the policy was trained on")
+        if not self.round_name:
+            raise ValueError("pass --round_name (a, b, ...): it names the new policy, π_IT^<round_name>")
+        if self.num_takeovers <= 0:
+            raise ValueError("pass --num_takeovers=N: how many takeover demonstrations this round collects")
 
 
 class Round:
@@ -50,8 +70,8 @@ class Round:
         write_json(self.path, self.lineage, indent=2)
 
 
-def run_round(cfg) -> dict[str, Any]:
-    """`cfg` is a `RoundConfig` (scripts/round.py); returns the lineage."""
+def run_round(cfg: RoundConfig) -> dict[str, Any]:
+    """Run (or go on with) the round `cfg` describes; returns the lineage."""
     out = Path(cfg.output_dir)
     base = DatasetRef(cfg.base_repo_id, Path(cfg.base_root) if cfg.base_root else None)
     inputs = {"round": cfg.round_name, "policy": str(cfg.policy.pretrained_path), "dataset": base.repo_id,

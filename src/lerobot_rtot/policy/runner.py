@@ -14,10 +14,10 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.utils import make_robot_action, prepare_observation_for_inference
 
-from ..checkpoint import load_policy, policy_config
 from ..ood.detector import MahalanobisDetector
-from ..ood.embeddings import PolicyEmbedder
 from ..threads import loop_threads
+from .checkpoint import load_policy, policy_config
+from .embeddings import PolicyEmbedder
 
 
 def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -> None:

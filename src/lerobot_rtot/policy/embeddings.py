@@ -16,8 +16,8 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.utils.constants import OBS_IMAGES
 from tqdm import tqdm
 
-from ..checkpoint import load_policy, policy_config
 from ..datasets import DatasetRef
+from .checkpoint import load_policy, policy_config
 
 
 class PolicyEmbedder:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from huggingface_hub import constants
-from lerobot.configs import PreTrainedConfig
+from lerobot.configs import PreTrainedConfig, parser
 from lerobot.policies import get_policy_class, make_pre_post_processors
 
 HINT = "pass the folder a training run saved, e.g. outputs/train/<run>/checkpoints/last/pretrained_model"
@@ -39,3 +39,11 @@ def load_policy(cfg: PreTrainedConfig, device: str = "cpu"):
     pre, post = make_pre_post_processors(cfg, pretrained_path=str(cfg.pretrained_path),
                                          preprocessor_overrides={"device_processor": {"device": device}})
     return policy, pre, post
+
+
+def policy_from_cli() -> PreTrainedConfig | None:
+    """The checkpoint's config from `--policy.path` (with any `--policy.x=y` overrides), as LeRobot's CLIs load it."""
+    path = parser.get_path_arg("policy")
+    if not path:
+        return None
+    return policy_config(path, parser.get_cli_overrides("policy"))

@@ -19,12 +19,12 @@ from tqdm import tqdm
 
 from ..episode_meta import append_episode_meta, read_episode_meta
 from ..ood.detector import MahalanobisDetector
+from ..policy.runner import PolicyRunner
 from ..robots.rtot_sim import RtotSim, RtotSimConfig
 from ..schema import robot_dataset_features, rtot_frame
-from ..takeover.policy_runner import PolicyRunner
+from ..sim.features import ACTION_NAMES
+from ..sim.trials import trial_configs
 from ..teleoperators.sim_expert import SimExpert, SimExpertConfig
-from .features import ACTION_NAMES
-from .trials import trial_configs
 
 logger = logging.getLogger(__name__)
 

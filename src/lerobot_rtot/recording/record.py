@@ -1,0 +1,219 @@
+"""The recording session behind `rtot-record` (and each round of `rtot-round`): connect the devices, run the
+episodes, hand the takeovers to the writer process; `scripts/record.py` is its command line."""
+
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot.configs import PreTrainedConfig
+from lerobot.configs.dataset import DatasetRecordConfig
+from lerobot.robots import RobotConfig, make_robot_from_config
+from lerobot.robots.robot import Robot
+from lerobot.teleoperators import Teleoperator, TeleoperatorConfig, make_teleoperator_from_config
+from lerobot.utils.constants import HF_LEROBOT_HOME
+from lerobot.utils.keyboard_input import init_keyboard_listener
+
+from ..datasets import DatasetRef
+from ..ood.detector import MahalanobisDetector
+from ..policy.checkpoint import policy_from_cli
+from ..policy.runner import PolicyRunner
+from ..schema import robot_dataset_features
+from ..takeover.alert_sound import AlertSound, announcer
+from ..takeover.loop import run_loop
+from ..takeover.ood_alert import OodAlert
+from ..takeover.recorder import TakeoverRecorder
+from ..takeover.session import recording
+from ..takeover.trigger import TRIGGER_MODES, Trigger
+from ..takeover.writer import DatasetWriter
+from ..teleoperators.keyboard import KeyboardTwist
+from ..viz.live import LiveView
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class RtotRecordConfig:
+    robot: RobotConfig
+    teleop: TeleoperatorConfig
+    dataset: DatasetRecordConfig
+    policy: PreTrainedConfig | None = None  # --policy.path: the checkpoint that drives (with --takeover)
+    takeover: bool = False  # the policy drives and the operator takes over; needs --policy.path
+    context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
+    min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
+    num_takeovers: int = 0  # with --takeover: stop once this many are saved (0: after --dataset.num_episodes rollouts)
+    trigger_mode: str = "hold"  # hold | toggle
+    handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
+    round_name: str = ""  # stored with every episode (e.g. "a", "b")
+    ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
+    ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
+    ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
+    play_sounds: bool = True  # speak the episode starts, as lerobot-record does (spd-say/say)
+    display_data: bool = False  # live view in rerun
+    display_ip: str | None = None  # stream to a remote rerun viewer instead of spawning one
+    display_port: int | None = None  # that viewer's port
+    display_save: Path | None = None  # write the live view to this .rrd file instead
+
+    def __post_init__(self) -> None:
+        self.policy = policy_from_cli() or self.policy
+        if self.takeover and self.policy is None:
+            raise ValueError("--takeover=true needs the policy that drives: pass --policy.path=<checkpoint>/"
+                             "pretrained_model (or drop --takeover to record initial demonstrations)")
+        if not self.takeover and self.policy is not None:
+            raise ValueError("--policy.path is only used with --takeover=true; pass both, or neither")
+        if self.ood_detector is not None and not self.takeover:
+            raise ValueError("--ood_detector scores the policy's observations: it needs --takeover=true")
+        if self.trigger_mode not in TRIGGER_MODES:
+            raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
+        if not self.dataset.repo_id:
+            raise ValueError("pass --dataset.repo_id (and --dataset.root for a local folder)")
+        if self.dataset.fps <= 0 or self.dataset.episode_time_s <= 0:
+            raise ValueError(f"--dataset.fps={self.dataset.fps} and --dataset.episode_time_s="
+                             f"{self.dataset.episode_time_s} must both be > 0")
+
+    @classmethod
+    def __get_path_fields__(cls) -> list[str]:
+        return ["policy"]
+
+
+def dataset_root(dcfg: DatasetRecordConfig) -> Path:
+    return Path(dcfg.root) if dcfg.root else HF_LEROBOT_HOME / dcfg.repo_id
+
+
+def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
+                   takeover: bool) -> DatasetWriter:
+    """The writer process for a new dataset. Images go to writer threads there, and in takeover mode videos
+    are encoded while recording, so closing an episode does not wait for a whole video."""
+    return DatasetWriter(dict(
+        repo_id=dcfg.repo_id, fps=dcfg.fps, features=features, root=dataset_root(dcfg), robot_type=robot.name,
+        use_videos=dcfg.video,
+        image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
+        image_writer_processes=dcfg.num_image_writer_processes,
+        streaming_encoding=dcfg.streaming_encoding or (takeover and dcfg.video),
+        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads,
+        rgb_encoder=dcfg.rgb_encoder, depth_encoder=dcfg.depth_encoder))
+
+
+def connect(*devices: Robot | Teleoperator) -> None:
+    """Connect every device or none: a failure disconnects those that did and names the one that did not."""
+    done: list[Robot | Teleoperator] = []
+    for device in devices:
+        try:
+            device.connect()
+        except Exception as e:
+            for d in done:
+                d.disconnect()
+            kind = "--robot" if isinstance(device, Robot) else "--teleop"
+            raise ConnectionError(f"{type(device).__name__} did not connect ({e}); check that it is powered, "
+                                  f"plugged in and not in use by another program, and its {kind}.* flags") from e
+        done.append(device)
+
+
+@dataclass
+class Recorded:
+    """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none)."""
+
+    repo_id: str
+    root: Path
+    episodes: int
+    frames: int
+
+
+def rtot_record(cfg: RtotRecordConfig) -> Recorded:
+    robot = make_robot_from_config(cfg.robot)
+    teleop = make_teleoperator_from_config(cfg.teleop)
+    features = robot_dataset_features(robot, cfg.dataset.video)
+    policy = None
+    if cfg.takeover:  # loading checks the policy against the robot's features, before anything is created
+        policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.policy.device or "cpu", cfg.dataset.single_task,
+                              robot.name)
+        if cfg.ood_detector is not None:
+            policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
+    if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
+        raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
+                         "simulated operator can); a person gets the alert")
+    if dataset_root(cfg.dataset).exists():
+        raise FileExistsError(f"{dataset_root(cfg.dataset)} already exists: rtot-record starts a new dataset; pass "
+                              "a new --dataset.root (datasets are joined afterwards with rtot-dataset "
+                              "--operation.type=merge)")
+    connect(teleop, robot)  # before anything is created: a device that does not answer leaves nothing behind
+    view = listener = None
+    try:
+        if cfg.display_data or cfg.display_save:
+            view = LiveView(list(robot.action_features), save_to=cfg.display_save, ip=cfg.display_ip,
+                            port=cfg.display_port)
+        if isinstance(teleop, KeyboardTwist):  # one terminal, one listener: the teleop passes LeRobot's keys on
+            events = teleop.session_events
+        else:  # LeRobot's keys: → ends a rollout, Esc stops recording
+            listener, events = init_keyboard_listener()
+        return _record(cfg, robot, teleop, features, policy, view, events)
+    finally:
+        for device in (robot, teleop):
+            if device.is_connected:
+                device.disconnect()
+        if view is not None:
+            view.close()
+        if listener is not None:
+            listener.stop()
+
+
+def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
+            policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
+    """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
+    ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
+    sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+    alert = None
+    if policy is not None and policy.detector is not None:
+        alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
+                         AlertSound(cfg.ood_sound))
+    say = announcer(cfg.play_sounds)
+    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
+    meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
+            "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
+    recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
+                                context_s=cfg.context_s if cfg.takeover else 0.0,
+                                min_operator_s=cfg.min_takeover_s, meta=meta)
+
+    def enough() -> bool:
+        return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
+
+    def stop() -> bool:
+        return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())
+    with recording(recorder):
+        rollout, redo = 0, False
+        while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
+            events["exit_early"] = events["rerecord_episode"] = False
+            if (rollout or redo) and hasattr(robot, "reset_episode"):
+                robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
+                recorder.new_rollout()
+            if policy is not None:
+                policy.reset()
+            say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
+            run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
+                     trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
+                     stop=stop, realtime=sim_world is None,
+                     on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s,
+                     ood_alert=alert)
+            redo = events["rerecord_episode"] and not cfg.takeover
+            if redo:
+                recorder.drop("re-recording this episode (←)")
+                continue
+            if not cfg.takeover:
+                recorder.end(reason="episode_end")
+            rollout += 1
+    say("Stop recording")
+    if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing
+        shutil.rmtree(writer.root, ignore_errors=True)
+    return Recorded(cfg.dataset.repo_id, writer.root, recorder.stats.saved,
+                    sum(e.context_frames + e.operator_frames for e in recorder.stats.kept))
+
+
+def push_to_hub(rec: Recorded, dcfg: DatasetRecordConfig) -> None:
+    """Upload as `lerobot-record` does (its default); a failed upload leaves the dataset as saved."""
+    try:
+        DatasetRef(rec.repo_id, rec.root).load().push_to_hub(tags=dcfg.tags, private=dcfg.private)
+    except Exception as e:
+        raise RuntimeError(f"the dataset is saved in {rec.root}, but pushing it to the Hub as {rec.repo_id} failed "
+                           f"({type(e).__name__}: {e}); push it later (LeRobotDataset.push_to_hub), or record with "
+                           "--dataset.push_to_hub=false") from e
+    logger.info("pushed %s to the Hub", rec.repo_id)
