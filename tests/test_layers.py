@@ -8,7 +8,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lerobot_rtot"
 # Lowest first. A name is a subpackage or module of lerobot_rtot (dotted for a module inside a subpackage that
 # sits higher than its siblings); a module's layer is that of its longest listed prefix.
 LAYERS = [
-    {"threads", "scratch", "atomic", "schema", "episode_meta"},  # foundations: no simulator, no policy
+    {"threads", "scratch", "atomic", "lazy", "schema", "episode_meta"},  # foundations: no simulator, no policy
     {"sim"},  # MuJoCo scenes, tasks, experts
     {"robots"},  # the simulator as a LeRobot robot
     {"teleoperators", "envs", "datasets"},  # devices, the gym/lerobot-eval env, dataset tools
@@ -71,3 +71,17 @@ def test_no_module_imports_from_a_layer_above_its_own():
 def test_the_check_sees_an_upward_import():
     assert layer("sim.world") < layer("policy.runner") < layer("recording.demos")
     assert "policy.runner" in imported(PACKAGE / "recording" / "demos.py")
+
+
+def test_registering_the_plugin_loads_no_simulator_and_sets_no_environment():
+    """What every LeRobot CLI pays on a machine with the plugin installed, even one driving a real arm."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import os, sys; import lerobot_robot_rtot; "
+            "print(sorted(m for m in ('mujoco', 'matplotlib', 'lerobot_rtot.sim.world', 'cv2') if m in sys.modules), "
+            "'MUJOCO_GL' in os.environ)")
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split("\n")[-2] == "[] False", out.stdout

@@ -9,7 +9,6 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from ..sim.features import ACTION_NAMES, state_names
-from ..sim.tasks import TASKS
 from .registration import GYM_IDS, NAMESPACE, gym_id, register_envs
 
 
@@ -38,6 +37,8 @@ class RtotSimEnvConfig(EnvConfig):
                          "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(state_names(self.state)),))}
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
         if self.env_state:
+            from ..sim.tasks import TASKS  # the simulator loads when a config is made, not at registration
+
             n = len(TASKS[self.task].env_state_names)
             self.features["environment_state"] = PolicyFeature(type=FeatureType.ENV, shape=(n,))
             self.features_map["environment_state"] = OBS_ENV_STATE

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..ood.estimators import ESTIMATORS
+from ..sim.features import CAMERAS
 from ..sim.tasks import TASKS
-from ..sim.world import CAMERAS
 
 
 @dataclass

@@ -1,9 +1,13 @@
-"""MuJoCo stand-ins for the paper's three tasks, driven by a 6-D end-effector twist plus a gripper command."""
+"""MuJoCo stand-ins for the paper's three tasks, driven by a 6-D end-effector twist plus a gripper command.
 
-from .embodiments import EMBODIMENTS, MotionLimits
-from .tasks import TASKS, TaskScore, make_task
-from .trials import trial_configs
-from .world import ACTION_DIM, CAMERAS, Observation, SimWorld
+The names here load on first use (`lazy.py`): `sim.features` (the state, action and camera names a config
+checks against) costs nothing, and MuJoCo is imported only with the world, the tasks or the embodiments.
+"""
 
-__all__ = ["ACTION_DIM", "CAMERAS", "EMBODIMENTS", "TASKS", "MotionLimits", "Observation", "SimWorld", "TaskScore",
-           "make_task", "trial_configs"]
+from ..lazy import exports
+
+_WHERE = {"ACTION_DIM": ".world", "Observation": ".world", "SimWorld": ".world", "CAMERAS": ".features",
+          "EMBODIMENTS": ".embodiments", "MotionLimits": ".embodiments", "TASKS": ".tasks", "TaskScore": ".tasks",
+          "make_task": ".tasks", "trial_configs": ".trials"}
+__all__ = sorted(_WHERE)
+__getattr__ = exports(__name__, _WHERE)

@@ -14,6 +14,7 @@ TCP_NAMES: tuple[str, ...] = ("ee.x.pos", "ee.y.pos", "ee.z.pos", "ee.heading_x.
                               "gripper.pos")
 STATE_LAYOUTS: dict[str, tuple[str, ...]] = {"pose": POSE_NAMES, "tcp": TCP_NAMES}
 STATE_NAMES = POSE_NAMES  # the default layout
+CAMERAS: tuple[str, ...] = ("ee_cam", "scene_cam")  # the scene's cameras, rendered offscreen
 ACTION_NAMES: tuple[str, ...] = ("ee.vx.vel", "ee.vy.vel", "ee.vz.vel", "ee.wx.vel", "ee.wy.vel", "ee.wz.vel",
                                  "gripper.pos")
 

@@ -13,13 +13,12 @@ import numpy as np
 
 from . import geometry as geo
 from .embodiments import MotionLimits, make_embodiment
-from .features import STATE_LAYOUTS
+from .features import CAMERAS, STATE_LAYOUTS
 from .mjcf import TABLE, compose
 from .tasks import Task, TaskScore, TrialConfig, make_task
 
 logger = logging.getLogger(__name__)
 
-CAMERAS = ("ee_cam", "scene_cam")
 ACTION_DIM = 7  # vx vy vz wx wy wz grip
 
 

@@ -4,11 +4,7 @@ from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
-from ...sim.embodiments import EMBODIMENTS
-from ...sim.features import STATE_LAYOUTS
-from ...sim.tasks import TASKS
-from ...sim.trials import SPLITS
-from ...sim.world import CAMERAS
+from ...sim.features import CAMERAS, STATE_LAYOUTS
 
 
 @RobotConfig.register_subclass("rtot_sim")
@@ -31,6 +27,10 @@ class RtotSimConfig(RobotConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        from ...sim.embodiments import EMBODIMENTS  # the simulator loads when a config is made, not at registration
+        from ...sim.tasks import TASKS
+        from ...sim.trials import SPLITS
+
         checks = [("task", self.task, TASKS), ("embodiment", self.embodiment, EMBODIMENTS),
                   ("trial_split", self.trial_split, SPLITS), ("state", self.state, STATE_LAYOUTS)]
         for name, value, allowed in checks:

@@ -1,4 +1,6 @@
+from ...lazy import exports
 from .config_keyboard import KeyboardTwistConfig
-from .keyboard import KEYMAP, KeyboardTwist
 
+# the device: imported when first used
+__getattr__ = exports(__name__, {"KEYMAP": ".keyboard", "KeyboardTwist": ".keyboard"})
 __all__ = ["KEYMAP", "KeyboardTwist", "KeyboardTwistConfig"]
