@@ -97,7 +97,7 @@ def test_gym_env_and_env_config_carry_the_environment_state(paper_trial):
             [paper_trial("pen_in_box")["pen_x"], paper_trial("pen_in_box")["pen_y"]], abs=2e-3)
     finally:
         env.close()
-    cfg = RtotSimEnvConfig(cameras=[], state="tcp", env_state=True)
+    cfg = RtotSimEnvConfig(camera_names=[], state="tcp", env_state=True)
     assert cfg.features["environment_state"].shape == (10,)
     assert cfg.features_map["environment_state"] == "observation.environment_state"
 

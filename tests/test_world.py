@@ -141,6 +141,6 @@ def test_env_config_rejects_unknown_tasks():
 
     with pytest.raises(ValueError, match=r"--env\.task"):
         RtotSimEnvConfig(task="PenInBox-v0")
-    cfg = RtotSimEnvConfig(task="trousers_fold", cameras=["scene_cam"], image_size=48)
+    cfg = RtotSimEnvConfig(task="trousers_fold", camera_names=["scene_cam"], image_size=48)
     assert cfg.features["pixels/scene_cam"].shape == (48, 48, 3)
     assert cfg.features_map["pixels/scene_cam"] == "observation.images.scene_cam"

@@ -28,7 +28,7 @@ def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> P
         raise FileNotFoundError(f"no trained policy at {p}: the folder does not exist"
                                 + (" (and the Hub is offline)" if constants.HF_HUB_OFFLINE else "") + f"; {HINT}")
     cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=cli_overrides or [])
-    cfg.pretrained_path = p.resolve() if p.is_dir() else path  # absolute: episodes and lineages name it so
+    cfg.pretrained_path = p.absolute() if p.is_dir() else path  # absolute (links kept: checkpoints/last)
     return cfg
 
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from unittest import mock
 
 import lerobot.scripts.lerobot_train as lerobot_train
+from huggingface_hub import constants
 from lerobot.configs import parser
 from lerobot.configs.train import TrainPipelineConfig
 from lerobot.configs.types import FeatureType
@@ -75,6 +76,8 @@ def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
 
 
 def rtot_train(cfg: RtotTrainConfig) -> None:
+    if cfg.dataset.root or constants.HF_HUB_OFFLINE:  # a local dataset: name a missing folder or damaged file
+        DatasetRef(cfg.dataset.repo_id, cfg.dataset.root).meta()  # before LeRobot looks for it on the Hub
     if cfg.policy is not None and cfg.context == "mask" and hasattr(cfg.policy, "do_mask_loss_for_padding"):
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:

@@ -82,8 +82,10 @@ class _Owner:
             except BaseException as e:
                 return f"finalizing failed: {e!r}"
             drop(self.ds.root)  # finalized normally: no commit to go back to
-            with contextlib.suppress(OSError):  # LeRobot's frame scratch folder, empty once encoded
-                (Path(self.ds.root) / "images").rmdir()
+            images = Path(self.ds.root) / "images"  # LeRobot's frame scratch folders, empty once encoded
+            for d in sorted((p for p in images.rglob("*") if p.is_dir()), reverse=True) + [images]:
+                with contextlib.suppress(OSError):
+                    d.rmdir()  # only if empty
             shutil.rmtree(self.cache, ignore_errors=True)
             return None
 
