@@ -52,11 +52,11 @@ class DatasetRef:
         try:
             return cls(self.repo_id, root=self.path, **kwargs)
         except Exception as e:
-            broken = unreadable_parquet(self.path)
-            if not broken and not needs_repair(self.path):
+            broken, interrupted = unreadable_parquet(self.path), needs_repair(self.path)
+            if not broken and not interrupted:
                 raise
             fix = (f"rtot-dataset --repo_id={self.repo_id} --root={self.path} --operation.type=repair takes it "
-                   "back to its last saved episode" if needs_repair(self.path) else
+                   "back to its last saved episode" if interrupted else
                    "restore it from a copy, or remove the episodes it holds (lerobot-edit-dataset)")
             what = f"{broken[0]} is damaged" if broken else "its recording did not end normally"
             raise ValueError(f"cannot read the dataset at {self.path}: {what} ({type(e).__name__}: {e}); {fix}") from e

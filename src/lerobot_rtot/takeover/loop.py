@@ -23,6 +23,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -75,7 +76,7 @@ class Processors:
     def default(cls) -> Processors:
         return cls(*make_default_processors())
 
-    @property
+    @cached_property  # asked every tick; the pipelines do not change
     def maps_actions(self) -> bool:
         return not all(isinstance(step, IdentityProcessorStep) for step in self.robot_action.steps)
 
