@@ -19,9 +19,9 @@ from lerobot.utils.feature_utils import build_dataset_frame
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.ood import MahalanobisDetector
 from lerobot_rtot.policy.runner import PolicyRunner
-from lerobot_rtot.recording.demos import TASK_TEXT
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
+from lerobot_rtot.sim.catalog import task_facts
 
 logger = logging.getLogger("live_ood")
 
@@ -44,7 +44,7 @@ def main() -> None:
     robot = RtotSim(RtotSimConfig.for_policy(cfg, id="bench_live", task=task))
     robot.connect()
     features = robot_dataset_features(robot)
-    runner = PolicyRunner(path, features, task=TASK_TEXT[task], robot_type=robot.name)
+    runner = PolicyRunner(path, features, task=task_facts(task).instruction, robot_type=robot.name)
     runner.attach_detector(detector)
     times = {"without": [], "with": []}
     runner.reset()

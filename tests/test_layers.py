@@ -8,7 +8,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lerobot_rtot"
 # Lowest first. A name is a subpackage or module of lerobot_rtot (dotted for a module inside a subpackage that
 # sits higher than its siblings); a module's layer is that of its longest listed prefix.
 LAYERS = [
-    {"threads", "scratch", "atomic", "lazy", "schema", "episode_meta"},  # foundations: no simulator, no policy
+    # foundations: no simulator, no policy
+    {"threads", "scratch", "atomic", "lazy", "schema", "episode_meta", "shipped"},
     {"sim"},  # MuJoCo scenes, tasks, experts
     {"robots"},  # the simulator as a LeRobot robot
     {"teleoperators", "envs", "datasets"},  # devices, the gym/lerobot-eval env, dataset tools

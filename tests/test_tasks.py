@@ -1,9 +1,13 @@
 """Each task's criteria: the expert succeeds, deliberate failures are scored as failures, experts resume mid-task."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+from lerobot_rtot.envs import gym_id, register_envs
+from lerobot_rtot.sim.catalog import TASK_FACTS
 from lerobot_rtot.sim.rollout import run_episode
+from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.sim.tasks.pen_in_box import BOX_CENTER
 from lerobot_rtot.sim.tasks.rice_scoop import GRAIN_G, GRAINS
 
@@ -13,6 +17,13 @@ def run_expert_for(world, ticks: int, expert=None):
     for _ in range(ticks):
         world.step(expert.act())
     return expert
+
+
+def test_every_scene_has_its_facts_and_a_gym_env():
+    register_envs()
+    assert set(TASKS) == set(TASK_FACTS)
+    for task in TASKS:
+        assert gym.spec(gym_id(task)).kwargs == {"task": task}
 
 
 @pytest.mark.parametrize("embodiment", ["floating", "panda"])

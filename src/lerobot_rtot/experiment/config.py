@@ -6,8 +6,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..ood.estimators import ESTIMATORS
+from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
-from ..sim.tasks import TASKS
 
 
 @dataclass
@@ -45,8 +45,8 @@ class ExperimentConfig:
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
 
     def __post_init__(self) -> None:
-        if self.task not in TASKS:
-            raise ValueError(f"--task={self.task!r}: choose one of {sorted(TASKS)}")
+        if self.task not in TASK_FACTS:
+            raise ValueError(f"--task={self.task!r}: choose one of {sorted(TASK_FACTS)}")
         if not self.state_only and self.camera not in CAMERAS:
             raise ValueError(f"--camera={self.camera!r}: choose one of {list(CAMERAS)} (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:

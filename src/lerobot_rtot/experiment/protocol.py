@@ -19,11 +19,13 @@ from lerobot.configs.dataset import DatasetRecordConfig
 from ..datasets import DatasetRef, push_local, subset
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..policy.checkpoint import policy_config
-from ..recording.demos import TASK_TEXT, record_expert_demos, record_policy_rollouts
+from ..recording.demos import record_expert_demos, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
+from ..shipped import config_file
+from ..sim.catalog import task_facts
 from ..sim.tasks import TASKS
 from ..teleoperators.sim_operator import SimOperatorConfig
-from ..training.presets import config_file, train_policy
+from ..training.presets import train_policy
 from ..training.rounds import RoundConfig, run_round
 from .config import ExperimentConfig
 from .stages import Stages
@@ -55,7 +57,7 @@ class Protocol:
     def __init__(self, cfg: ExperimentConfig) -> None:
         self.cfg = cfg
         self.stages = Stages(cfg.output_dir)
-        self.train_file = config_file(cfg.train_config)
+        self.train_file = config_file(cfg.train_config, "train")
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
         c = self.cfg
@@ -121,7 +123,8 @@ class Protocol:
                 base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id,
                 train_config=str(self.train_file), train_args=self.train_args(name), output_dir=out,
                 dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,
-                                            num_episodes=c.takeover_rollouts, single_task=TASK_TEXT[c.task],
+                                            num_episodes=c.takeover_rollouts,
+                                            single_task=task_facts(c.task).instruction,
                                             episode_time_s=TASKS[c.task].episode_s, push_to_hub=False)))
             done = lineage["done"]
             if done["collect"]["episodes"] < c.takeovers:

@@ -20,20 +20,12 @@ import pandas as pd
 from ..datasets import DatasetRef
 from ..ood.failure_prediction import own_rollout_prediction
 from ..schema import INTERVENTION
+from ..sim.catalog import task_facts
 from .config import ExperimentConfig
 from .protocol import SPLITS, Policy, Protocol, eval_rollouts
 
 logger = logging.getLogger(__name__)
 
-# The paper's tables (10 trials each): rice in grams (mean, std); pen and trousers: aggregate score in %, per camera
-PAPER = {
-    "rice_scoop": {"π_I^20": (4.0, 4.0), "π_I^40": (19.8, 12.9), "π_IT^a": (35.4, 11.0), "π_I^60": (41.0, 13.5),
-                   "π_IT^b": (49.2, 9.4)},
-    "pen_in_box": {"ee_cam": {"π_I^20": 30, "π_I^40": 60, "π_IT^a": 100, "π_I^60": 60, "π_IT^b": 90},
-                   "scene_cam": {"π_I^20": 40, "π_I^40": 40, "π_IT^a": 90, "π_I^60": 70, "π_IT^b": 100}},
-    "trousers_fold": {"ee_cam": {"π_I^20": 30, "π_I^40": 57.5, "π_IT^a": 70, "π_I^60": 70, "π_IT^b": 82.5},
-                      "scene_cam": {"π_I^20": 30, "π_I^40": 45, "π_IT^a": 70, "π_I^60": 70, "π_IT^b": 80}},
-}
 PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
 PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
 
@@ -62,7 +54,8 @@ class Report:
         self.proto, self.policies, self.evals, self.ood_dir = proto, policies, evals, Path(ood["dir"])
         self.out = self.cfg.output_dir / "report"
         self.rng = np.random.default_rng(self.cfg.seed)
-        self.grams = self.cfg.task == "rice_scoop"
+        self.facts = task_facts(self.cfg.task)
+        self.grams = self.facts.grams
 
     def fmt(self, mean: float, std: float | None = None) -> str:
         if self.grams:
@@ -73,7 +66,7 @@ class Report:
         """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
         where π_I^20 stands); "—" where the protocol's shape or the camera differs from the paper's."""
         roles = dict(zip([p.name for p in self.policies], PAPER_ORDER, strict=False))
-        published = PAPER[self.cfg.task] if self.grams else PAPER[self.cfg.task].get(self.cfg.camera, {})
+        published = self.facts.paper if self.grams else self.facts.paper.get(self.cfg.camera, {})
         if len(self.policies) != len(PAPER_ORDER) or self.cfg.rounds != ["a", "b"] or not published:
             return "—"
         value = published[roles[policy.name]]

@@ -22,14 +22,13 @@ from ..ood.detector import MahalanobisDetector
 from ..policy.runner import PolicyRunner
 from ..robots.rtot_sim import RtotSim, RtotSimConfig
 from ..schema import robot_dataset_features, rtot_frame
+from ..sim.catalog import task_facts
 from ..sim.features import ACTION_NAMES
 from ..sim.trials import trial_configs
 from ..teleoperators.sim_expert import SimExpert, SimExpertConfig
 
 logger = logging.getLogger(__name__)
 
-TASK_TEXT = {"pen_in_box": "Put the pen into the box.", "trousers_fold": "Fold both trouser legs over the waist.",
-             "rice_scoop": "Scoop rice from the full bowl into the empty bowl."}
 
 
 @dataclass
@@ -100,7 +99,7 @@ def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: i
     cfg = robots[0].config
     dataset = LeRobotDataset.create(repo_id, fps=cfg.fps, features=robot_dataset_features(robots[0], use_videos),
                                     root=root, robot_type=robots[0].name, use_videos=use_videos)
-    text = TASK_TEXT[cfg.task]
+    text = task_facts(cfg.task).instruction
     trials = trial_configs(cfg.task, cfg.trial_split, cfg.first_trial + episodes)[cfg.first_trial:]
     out = []
     try:
@@ -172,7 +171,7 @@ def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id:
     for robot in robots:
         robot.connect()
     features = robot_dataset_features(robots[0])
-    runner = PolicyRunner(policy_path, features, device=device, task=TASK_TEXT[robot_cfg.task],
+    runner = PolicyRunner(policy_path, features, device=device, task=task_facts(robot_cfg.task).instruction,
                           robot_type=robots[0].name)
     if detector is not None:
         runner.attach_detector(detector)

@@ -15,8 +15,8 @@ from lerobot.configs import parser
 
 from ..recording.demos import record_expert_demos, replay_demos
 from ..robots.rtot_sim import RtotSimConfig
+from ..sim.catalog import TASK_FACTS
 from ..sim.media import save_strip
-from ..sim.tasks import TASKS
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -24,7 +24,7 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class DemoConfig:
-    tasks: list[str] = field(default_factory=lambda: list(TASKS))  # which tasks to demonstrate
+    tasks: list[str] = field(default_factory=lambda: list(TASK_FACTS))  # which tasks to demonstrate
     embodiment: str = "floating"  # floating (a gripper alone) or panda
     episodes: int = 3  # expert episodes per task
     image_size: int = 96  # square camera images, pixels

@@ -1,5 +1,6 @@
-"""What every rtot command does around its work: LeRobot's logging, the device plugins where it needs them, and
-an error a user can act on said in one line (exit 1) instead of a traceback. `RTOT_TRACEBACK=1` shows it."""
+"""What every rtot command does around its work: LeRobot's logging, the device plugins where it needs them, a
+shipped config taken by name, and an error a user can act on said in one line (exit 1) instead of a traceback.
+`RTOT_TRACEBACK=1` shows it."""
 
 from __future__ import annotations
 
@@ -12,15 +13,20 @@ from draccus.utils import ParsingError
 from lerobot.utils.import_utils import register_third_party_plugins
 from lerobot.utils.utils import init_logging
 
+from ..shipped import with_shipped_config
+
 # what bad input, a missing file, a device that does not answer or a failed write raise; the messages name the fix
 USER_ERRORS = (ValueError, OSError, RuntimeError)
 
 
-def run_cli(cli: Callable[[], object], plugins: bool = False) -> None:
+def run_cli(cli: Callable[[], object], plugins: bool = False, configs: str | None = None) -> None:
+    """Run `cli` (a `parser.wrap` function); `configs`: the kind of shipped config `--config_path` may name."""
     init_logging()
     if plugins:  # third-party robots and teleoperators (LeRobot's own CLIs do the same)
         register_third_party_plugins()
     try:
+        if configs:
+            sys.argv = with_shipped_config(sys.argv, configs)
         cli()
     except (*USER_ERRORS, ParsingError) as e:
         cause = e.__cause__ if isinstance(e, ParsingError) else e  # a config's own check, raised while parsing

@@ -41,7 +41,7 @@ def experiment_cli(cfg: ExperimentConfig) -> None:
 
 
 def main() -> None:
-    run_cli(experiment_cli, plugins=True)
+    run_cli(experiment_cli, plugins=True, configs="experiment")
 
 
 if __name__ == "__main__":

@@ -94,7 +94,7 @@ def rtot_train_cli(cfg: RtotTrainConfig) -> None:
 
 
 def main() -> None:
-    run_cli(rtot_train_cli, plugins=True)
+    run_cli(rtot_train_cli, plugins=True, configs="train")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
+from ...sim.catalog import TASK_FACTS
 from ...sim.features import CAMERAS, STATE_LAYOUTS
 
 
@@ -28,10 +29,9 @@ class RtotSimConfig(RobotConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         from ...sim.embodiments import EMBODIMENTS  # the simulator loads when a config is made, not at registration
-        from ...sim.tasks import TASKS
         from ...sim.trials import SPLITS
 
-        checks = [("task", self.task, TASKS), ("embodiment", self.embodiment, EMBODIMENTS),
+        checks = [("task", self.task, TASK_FACTS), ("embodiment", self.embodiment, EMBODIMENTS),
                   ("trial_split", self.trial_split, SPLITS), ("state", self.state, STATE_LAYOUTS)]
         for name, value, allowed in checks:
             if value not in allowed:
