@@ -40,10 +40,9 @@ from lerobot_rtot.recording.demos import record_expert_demos
 from lerobot_rtot.recording.record import dataset_writer
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.takeover.loop import run_loop
+from lerobot_rtot.takeover.loop import LoopOptions, run_loop
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
-from lerobot_rtot.takeover.trigger import Trigger
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
 from lerobot_rtot.training.presets import train_policy
 
@@ -135,8 +134,8 @@ def run_rtot(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: Da
     recorder = TakeoverRecorder(dataset_writer(dcfg, robot, features, takeover=True), dcfg.single_task,
                                 len(features["action"]["names"]), context_s=context_s)
     with recording(recorder):
-        stats = run_loop(robot, teleop, recorder, features, fps=fps or dcfg.fps, max_ticks=len(pattern),
-                         trigger=Trigger(), policy=policy, realtime=fps > 0)
+        stats = run_loop(robot, teleop, recorder, features,
+                         LoopOptions(fps=fps or dcfg.fps, max_ticks=len(pattern), realtime=fps > 0), policy)
     ticks.controller = stats.controller
     ticks.sleeps = [max(0.0, 1.0 / fps - s) for s in stats.tick_s] if fps else []
     robot.disconnect()

@@ -11,23 +11,14 @@ import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset
 
-from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.ood import MahalanobisDetector
 from lerobot_rtot.policy.embeddings import PolicyEmbedder
-from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
+from lerobot_rtot.recording.demos import record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, OOD_DISTANCE, OOD_MEASURED, POLICY_ACTION
 from lerobot_rtot.scripts.demo import DemoConfig, run_demo
 from lerobot_rtot.teleoperators.sim_expert import SimExpert, SimExpertConfig
-from lerobot_rtot.training.presets import train_policy
-
-
-@pytest.fixture(scope="module")
-def pen_demos(tmp_path_factory):
-    root = tmp_path_factory.mktemp("demos") / "pen"
-    cfg = RtotSimConfig(id="t_pen", task="pen_in_box", image_size=64)
-    return cfg, root, record_expert_demos(cfg, "local/t_pen", root, episodes=3)
 
 
 def test_demos_hold_the_rtot_columns_and_end_with_the_expert(pen_demos):
@@ -81,9 +72,9 @@ def test_expert_teleop_needs_its_robot_connected():
 
 
 @pytest.mark.slow
-def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_demos, tmp_path):
+def test_policy_rollouts_on_fixed_trials_keep_outcomes_and_live_distances(pen_demos, pen_policy, tmp_path):
     cfg, root, _ = pen_demos
-    ckpt = train_policy(DatasetRef("local/t_pen", root), tmp_path / "train", "tiny", tool="lerobot-train")
+    ckpt = pen_policy
     x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/t_pen", root)
     detector = MahalanobisDetector.fit(x, "oas")
     eval_cfg = replace(cfg, id="t_eval", trial_split="paper", first_trial=0)

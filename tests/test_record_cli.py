@@ -51,14 +51,8 @@ def demos(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def policy(demos) -> Path:
-    out = demos.parent / "train"
-    cli("lerobot-train", "--dataset.repo_id=local/demos", f"--dataset.root={demos}", "--policy.type=diffusion",
-        "--policy.device=cpu", "--policy.push_to_hub=false", "--policy.pretrained_backbone_weights=null",
-        "--policy.down_dims=[32,64]", "--policy.horizon=8", "--policy.n_action_steps=4", "--policy.crop_shape=null",
-        "--policy.num_inference_steps=2", "--steps=2", "--batch_size=2", "--num_workers=0", f"--output_dir={out}",
-        "--wandb.enable=false", "--env_eval_freq=0", "--save_freq=2", cwd=demos.parent)
-    return out / "checkpoints" / "last" / "pretrained_model"
+def policy(pen_policy) -> Path:
+    return pen_policy
 
 
 def test_trigger_gated_demos_hold_only_the_operators_ticks(demos):
@@ -76,7 +70,7 @@ def test_trigger_gated_demos_hold_only_the_operators_ticks(demos):
 @pytest.fixture(scope="module")
 def takeovers(demos, policy) -> Path:
     root = demos.parent / "takeovers"
-    cli("rtot-record", "--takeover=true", f"--policy.path={policy.relative_to(demos.parent)}",
+    cli("rtot-record", "--takeover=true", f"--policy.path={os.path.relpath(policy, demos.parent)}",
         "--teleop.type=rtot_sim_operator",
         "--context_s=2", "--round_name=a", f"--display_save={demos.parent / 'live.rrd'}",
         *sim_args(root, "local/takeovers", 2), cwd=demos.parent)

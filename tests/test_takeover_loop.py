@@ -26,7 +26,7 @@ from lerobot_rtot.schema import (
 )
 from lerobot_rtot.takeover.alert_sound import AlertSound
 from lerobot_rtot.takeover.context_buffer import ContextBuffer
-from lerobot_rtot.takeover.loop import Processors, TeleopLost, intervening, run_loop
+from lerobot_rtot.takeover.loop import LoopOptions, LoopStats, Processors, TeleopLost, intervening, run_loop
 from lerobot_rtot.takeover.ood_alert import OodAlert
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
@@ -116,6 +116,12 @@ def pattern(*runs: tuple[bool, int]) -> list[bool]:
     return [v for v, n in runs for _ in range(n)]
 
 
+def drive(robot, rec, features, trig: list[bool], policy=None, teleop=None, **options) -> LoopStats:
+    """One run of the loop, the trigger pressed on the ticks `trig` marks (by a scripted teleop by default)."""
+    return run_loop(robot, teleop or ScriptedTeleop(trig), rec, features,
+                    LoopOptions(fps=FPS, max_ticks=len(trig), **options), policy)
+
+
 def frames(root) -> dict[str, np.ndarray]:
     ds = LeRobotDataset("local/mock", root=root)
     cols = ds.hf_dataset.with_format("numpy")
@@ -131,8 +137,7 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1, context_s=2.0)
     trig = pattern((False, 30), (True, 7), (False, 5), (True, 4), (False, 3))
     with recording(rec):
-        stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
-                         trigger=Trigger("hold"), policy=policy)
+        stats = drive(robot, rec, features, trig, policy)
     assert [e.context_frames for e in rec.stats.kept] == [20, 5]  # min(buffer of 2 s, policy ticks before)
     assert [e.operator_frames for e in rec.stats.kept] == [7, 4]  # every tick held
     f = frames(tmp_path / "ds")
@@ -188,8 +193,7 @@ def test_actions_and_observations_go_through_lerobots_processors(tmp_path, where
             "observation": replace(d, robot_observation=replace(d.robot_observation, steps=[Shift()]))}[where]
     trig = pattern((False, 12), (True, 6), (False, 2))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot), processors=proc)
+        drive(robot, rec, features, trig, CountingPolicy(robot), processors=proc)
     f = frames(tmp_path / "ds")
     op = f[INTERVENTION][:, 0]
     ticks = np.arange(2, 18)  # the 10-frame context (1 s) and the 6 operator ticks
@@ -219,8 +223,8 @@ def test_policy_queues_reset_before_it_acts_again(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
     trig = pattern((False, 4), (True, 3), (False, 4))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=policy, on_tick=lambda info: seen.append((info["controller"], policy.acts_since_reset)))
+        drive(robot, rec, features, trig, policy,
+              on_tick=lambda info: seen.append((info["controller"], policy.acts_since_reset)))
     assert [c for c, _ in seen] == ["policy"] * 4 + ["operator"] * 3 + ["policy"] * 4
     assert seen[7] == ("policy", 1)  # first policy tick after release acts on fresh queues
 
@@ -231,8 +235,7 @@ def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1)
     trig = pattern((False, 3), (True, 5), (False, 4), (True, 6), (False, 2))
     with recording(rec):
-        stats = run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig),
-                         trigger=Trigger(), takeover=False)
+        stats = drive(robot, rec, features, trig, takeover=False)
         rec.end(reason="episode_end")
     f = frames(tmp_path / "ds")
     assert f["observation.state"][:, 0].astype(int).tolist() == [*range(3, 8), *range(12, 18)]
@@ -251,8 +254,7 @@ def test_toggle_trigger_and_short_presses(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0, min_operator_s=0.3)
     trig = pattern((False, 5), (True, 2), (False, 5), (True, 3), (False, 1))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot))
+        drive(robot, rec, features, trig, CountingPolicy(robot))
     assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.kept] == [3]
     assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
 
@@ -265,8 +267,7 @@ def test_one_frame_episodes_are_never_saved(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1)
     trig = pattern((False, 2), (True, 1), (False, 3), (True, 2), (False, 1))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot))
+        drive(robot, rec, features, trig, CountingPolicy(robot))
     assert rec.stats.discarded == 1 and [e.operator_frames for e in rec.stats.kept] == [2]
     assert LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 1
 
@@ -277,8 +278,7 @@ def test_teleop_failure_mid_takeover_keeps_saved_episodes(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
     trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
     with pytest.raises(TeleopLost), recording(rec):
-        run_loop(robot, ScriptedTeleop(trig, fail_at=28), rec, features, fps=FPS, max_ticks=len(trig),
-                 trigger=Trigger(), policy=CountingPolicy(robot))
+        drive(robot, rec, features, trig, CountingPolicy(robot), teleop=ScriptedTeleop(trig, fail_at=28))
     loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
     assert loaded.num_episodes == 1 and loaded.num_frames == 10 + 4 and rec.stats.dropped == 1
 
@@ -289,8 +289,7 @@ def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
     trig = pattern((False, 10), (True, 4), (False, 10), (True, 10))
     with pytest.raises(KeyboardInterrupt), recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot))
+        drive(robot, rec, features, trig, CountingPolicy(robot))
     loaded = LeRobotDataset("local/mock", root=tmp_path / "ds")
     assert loaded.num_episodes == 1 and loaded.num_frames == 5 + 4
     assert loaded[0][INTERVENTION].item() is False  # the first frame is context
@@ -314,8 +313,7 @@ def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
             ds._proc.join()
 
     with pytest.raises(RuntimeError, match="the dataset writer process died"), recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot), on_tick=kill_writer_once_saved)
+        drive(robot, rec, features, trig, CountingPolicy(robot), on_tick=kill_writer_once_saved)
     assert len(robot.sent) == 31  # the tick after the kill never reached the robot
     assert ds.on_disk == [0]
 
@@ -326,8 +324,7 @@ def test_a_save_acknowledged_during_a_queue_put_is_still_reported(tmp_path):
     ds, features = make_dataset(tmp_path, robot)
     rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
     trig = pattern((False, 3), (True, 3), (False, 1))
-    run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-             policy=CountingPolicy(robot))
+    drive(robot, rec, features, trig, CountingPolicy(robot))
     deadline = time.monotonic() + 60
     while not ds.on_disk:  # a put (not the recorder's poll) takes the acknowledgement
         ds.clear_episode()
@@ -392,8 +389,8 @@ def test_a_position_leader_is_brought_to_the_follower_before_it_takes_over(tmp_p
     rec = TakeoverRecorder(ds, "t", 1)
     leader = LeaderArm(pattern((False, 3), (True, 3), (False, 2)))
     with recording(rec):
-        run_loop(robot, leader, rec, features, fps=100, max_ticks=8, trigger=Trigger(), policy=CountingPolicy(robot),
-                 handover_s=0.05)
+        run_loop(robot, leader, rec, features, LoopOptions(fps=100, max_ticks=8, handover_s=0.05),
+                 CountingPolicy(robot))
     assert robot.sent[3] == pytest.approx(2.0)  # the first operator command is the follower's own pose: no jump
     assert [entry[:2] for entry in leader.log] == [("torque", True), ("torque", False), ("torque", True)]
 
@@ -413,8 +410,7 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
     alert = OodAlert(threshold=3.5, request_takeover=requests.append)
     trig = pattern((False, 6), (True, 3), (False, 4))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=ScoredPolicy(robot), ood_alert=alert)
+        drive(robot, rec, features, trig, ScoredPolicy(robot), ood_alert=alert)
     f = frames(tmp_path / "ds")
     ds_ood = LeRobotDataset("local/mock", root=tmp_path / "ds").hf_dataset.with_format("numpy")[OOD_DISTANCE]
     ood = np.asarray(ds_ood).reshape(-1)
@@ -641,7 +637,6 @@ def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path, monke
     rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
     trig = pattern(*[(False, 3), (True, 3)] * 4, (False, 2))
     with recording(rec):
-        run_loop(robot, ScriptedTeleop(trig), rec, features, fps=FPS, max_ticks=len(trig), trigger=Trigger(),
-                 policy=CountingPolicy(robot))
+        drive(robot, rec, features, trig, CountingPolicy(robot))
     assert rec.stats.saved == 4 and LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 4
     assert not list(home_cache.glob("**/*.arrow"))

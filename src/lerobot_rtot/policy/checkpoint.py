@@ -6,6 +6,7 @@ repo id and fail offline without saying which path it tried.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from huggingface_hub import constants
@@ -28,7 +29,8 @@ def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> P
         raise FileNotFoundError(f"no trained policy at {p}: the folder does not exist"
                                 + (" (and the Hub is offline)" if constants.HF_HUB_OFFLINE else "") + f"; {HINT}")
     cfg = PreTrainedConfig.from_pretrained(path, cli_overrides=cli_overrides or [])
-    cfg.pretrained_path = p.absolute() if p.is_dir() else path  # absolute (links kept: checkpoints/last)
+    # absolute and without `..`, links kept (checkpoints/last stays last)
+    cfg.pretrained_path = Path(os.path.abspath(p)) if p.is_dir() else path
     return cfg
 
 

@@ -20,11 +20,11 @@ from ..policy.checkpoint import policy_from_cli
 from ..policy.runner import PolicyRunner
 from ..schema import robot_dataset_features
 from ..takeover.alert_sound import AlertSound, announcer
-from ..takeover.loop import run_loop
+from ..takeover.loop import LoopOptions, run_loop
 from ..takeover.ood_alert import OodAlert
 from ..takeover.recorder import TakeoverRecorder
 from ..takeover.session import recording
-from ..takeover.trigger import TRIGGER_MODES, Trigger
+from ..takeover.trigger import TRIGGER_MODES
 from ..takeover.writer import DatasetWriter
 from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
@@ -160,7 +160,6 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
 def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
             policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
     """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
-    ticks = round(cfg.dataset.episode_time_s * cfg.dataset.fps)
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
     alert = None
     if policy is not None and policy.detector is not None:
@@ -179,6 +178,11 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
 
     def stop() -> bool:
         return events["exit_early"] or enough() or (sim_world is not None and sim_world.is_done())
+
+    options = LoopOptions(fps=cfg.dataset.fps, max_ticks=round(cfg.dataset.episode_time_s * cfg.dataset.fps),
+                          takeover=cfg.takeover, trigger_mode=cfg.trigger_mode, realtime=sim_world is None,
+                          handover_s=cfg.handover_s, stop=stop, on_tick=view.log_tick if view is not None else None,
+                          ood_alert=alert)
     with recording(recorder):
         rollout, redo = 0, False
         while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
@@ -189,11 +193,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
             if policy is not None:
                 policy.reset()
             say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
-            run_loop(robot, teleop, recorder, features, fps=cfg.dataset.fps, max_ticks=ticks,
-                     trigger=Trigger(cfg.trigger_mode), policy=policy, takeover=cfg.takeover,
-                     stop=stop, realtime=sim_world is None,
-                     on_tick=view.log_tick if view is not None else None, handover_s=cfg.handover_s,
-                     ood_alert=alert)
+            run_loop(robot, teleop, recorder, features, options, policy)
             redo = events["rerecord_episode"] and not cfg.takeover
             if redo:
                 recorder.drop("re-recording this episode (←)")

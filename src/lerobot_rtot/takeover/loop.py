@@ -87,6 +87,24 @@ class Processors:
 
 
 @dataclass
+class LoopOptions:
+    """How one run of the loop goes; the pieces it drives (robot, teleop, recorder, policy) are its arguments."""
+
+    fps: int
+    max_ticks: int
+    # each release ends an episode (context + takeover); else the ticks held across the whole run form one
+    # trigger-gated demonstration, ended by the caller with `recorder.end()`
+    takeover: bool = True
+    trigger_mode: str = "hold"  # hold | toggle (a fresh trigger each run: a run starts released)
+    realtime: bool = False  # sleep out each tick's period (a real robot); a simulation runs as fast as it steps
+    handover_s: float = 2.0  # an absolute-position leader arm's move to the follower at a press (0: off)
+    stop: Callable[[], bool] | None = None  # asked after every tick: True ends the run early
+    on_tick: Callable[[dict[str, Any]], None] | None = None  # each tick's facts, e.g. to a live view
+    ood_alert: OodAlert | None = None  # the live OOD alert on the policy's distance
+    processors: Processors = field(default_factory=Processors.default)
+
+
+@dataclass
 class LoopStats:
     ticks: int = 0
     policy_ticks: int = 0
@@ -97,20 +115,14 @@ class LoopStats:
     controller: list[str] = field(default_factory=list)  # per tick: "policy" | "operator" | "idle"
 
 
-def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, features: dict[str, dict], *,
-             fps: int, max_ticks: int, trigger: Trigger, policy: PolicyRunner | None = None,
-             takeover: bool = True, stop: Callable[[], bool] | None = None, realtime: bool = False,
-             on_tick: Callable[[dict[str, Any]], None] | None = None, handover_s: float = 2.0,
-             ood_alert: OodAlert | None = None, processors: Processors | None = None) -> LoopStats:
-    """Run one rollout (or one demo episode) for at most `max_ticks`; `stop()` ends it early.
-
-    With `takeover`, each release ends an episode (context + takeover); without, the ticks held across the
-    whole run form one trigger-gated demonstration, ended by the caller with `recorder.end()`.
-    """
-    stats, proc = LoopStats(), processors or Processors.default()
+def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, features: dict[str, dict],
+             options: LoopOptions, policy: PolicyRunner | None = None) -> LoopStats:
+    """Run one rollout (or one demo episode) for at most `options.max_ticks`, with or without a policy."""
+    o, stats, trigger = options, LoopStats(), Trigger(options.trigger_mode)
+    fps, proc, ood_alert, takeover = o.fps, o.processors, o.ood_alert, o.takeover
     action_names = features["action"]["names"]
     last_sent: dict[str, Any] | None = None
-    for tick in range(max_ticks):
+    for tick in range(o.max_ticks):
         start = time.perf_counter()
         t = tick / fps
         recorder.poll()  # a writer that died stops the recording now, not at the end
@@ -134,9 +146,9 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             stats.presses += 1
             if ood_alert is not None:
                 ood_alert.reset()
-            if actuated and handover_s > 0:
+            if actuated and o.handover_s > 0:
                 follower = {k: obs[k] for k in teleop.feedback_features if k in obs}
-                teleop_smooth_move_to(teleop, follower, duration_s=handover_s, fps=fps)
+                teleop_smooth_move_to(teleop, follower, duration_s=o.handover_s, fps=fps)
                 teleop.disable_torque()
                 operator_action = proc.teleop_action((teleop.get_action(), obs))  # the leader now at the follower
         if trigger.engaged:
@@ -162,16 +174,16 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         last_sent = sent
         stats.ticks += 1
         stats.controller.append(who)
-        if on_tick is not None:
-            on_tick({"tick": tick, "t": t, "controller": who, "observation": obs,
+        if o.on_tick is not None:
+            o.on_tick({"tick": tick, "t": t, "controller": who, "observation": obs,
                      "action": np.array([sent[k] for k in action_names], np.float32),
                      "buffer_fill": len(recorder.buffer) / max(1, recorder.buffer.capacity),
                      "ood_distance": ood, "ood_alert": ood_alert is not None and ood_alert.active,
                      "ood_threshold": ood_alert.threshold if ood_alert is not None else math.nan})
         stats.tick_s.append(time.perf_counter() - start)
-        if stop is not None and stop():
+        if o.stop is not None and o.stop():
             break
-        if realtime:
+        if o.realtime:
             precise_sleep(max(0.0, 1.0 / fps - (time.perf_counter() - start)))
     if takeover and trigger.engaged:  # the rollout ended under the operator's hand: keep the segment
         recorder.end(reason="rollout_end")
