@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..atomic import write_json
+from ..ledger import Ledger
 
 logger = logging.getLogger(__name__)
 
@@ -27,8 +27,8 @@ def fingerprint(inputs: dict[str, Any]) -> str:
 
 class Stages:
     def __init__(self, out: Path) -> None:
-        self.path = Path(out) / "stages.json"
-        self.log: dict[str, dict[str, Any]] = json.loads(self.path.read_text()) if self.path.exists() else {}
+        self.ledger = Ledger(Path(out) / "stages.json")
+        self.log = self.ledger.steps
         self.ran: list[str] = []  # stages run (not skipped) by this process
 
     def run(self, name: str, inputs: dict[str, Any], fn: Callable[[bool], dict[str, Any]]) -> dict[str, Any]:
@@ -41,16 +41,11 @@ class Stages:
             return last
         resume = last.get("key") == key
         logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
-        self._write(name, {"key": key, "started": True})
+        self.ledger.mark(name, {"key": key, "started": True})
         t0 = time.perf_counter()
-        result = {**fn(resume), "key": key, "seconds": round(time.perf_counter() - t0, 1)}
-        self._write(name, result)
+        result = self.ledger.finish(name, t0, **fn(resume), key=key)
         self.ran.append(name)
         return result
-
-    def _write(self, name: str, entry: dict[str, Any]) -> None:
-        self.log[name] = entry
-        write_json(self.path, self.log, indent=2)
 
     def seconds(self) -> dict[str, float]:
         return {name: s["seconds"] for name, s in self.log.items() if "seconds" in s}

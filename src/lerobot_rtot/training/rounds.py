@@ -16,8 +16,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..atomic import write_json
 from ..datasets import DatasetRef, merge
+from ..ledger import Ledger
 from ..recording.record import RtotRecordConfig, rtot_record
 from .presets import train_policy
 
@@ -46,28 +46,24 @@ class RoundConfig(RtotRecordConfig):
 
 
 class Round:
-    """The folder of one round and what is done in it."""
+    """The folder of one round and what is done in it (its lineage: the inputs, then each finished step)."""
 
     def __init__(self, out: Path, inputs: dict[str, Any]) -> None:
         self.out = Path(out)
-        self.path = self.out / LINEAGE
-        if self.path.exists():
-            self.lineage = json.loads(self.path.read_text())
-            if self.lineage["inputs"] != inputs:
-                raise ValueError(f"{self.out} holds a round with other inputs ({self.lineage['inputs']}); "
-                                 "pass another --output_dir, or remove it to start over")
-        else:
-            self.lineage = {"inputs": inputs, "done": {}}
+        self.ledger = Ledger(self.out / LINEAGE, within="done", inputs=inputs)
+        self.lineage = self.ledger.doc
+        if self.lineage["inputs"] != inputs:
+            raise ValueError(f"{self.out} holds a round with other inputs ({self.lineage['inputs']}); "
+                             "pass another --output_dir, or remove it to start over")
 
     def done(self, step: str) -> bool:
-        if step in self.lineage["done"]:
+        if step in self.ledger.steps:
             logger.info("round %s: %s already done, skipped", self.lineage["inputs"]["round"], step)
             return True
         return False
 
     def finish(self, step: str, started: float, **result: Any) -> None:
-        self.lineage["done"][step] = {**result, "seconds": round(time.perf_counter() - started, 1)}
-        write_json(self.path, self.lineage, indent=2)
+        self.ledger.finish(step, started, **result)
 
 
 def run_round(cfg: RoundConfig) -> dict[str, Any]:
