@@ -22,13 +22,13 @@ class Ledger:
                                     else {**fields, within: {}} if within else {})
         self.steps: dict[str, dict[str, Any]] = self.doc[within] if within else self.doc
 
-    def mark(self, name: str, entry: dict[str, Any]) -> None:
-        """Record `entry` for `name` now (e.g. that it started), finished or not."""
-        self.steps[name] = entry
+    def mark(self, step: str, entry: dict[str, Any]) -> None:
+        """Record `entry` for `step` now (e.g. that it started), finished or not."""
+        self.steps[step] = entry
         write_json(self.path, self.doc, indent=2)
 
-    def finish(self, name: str, started: float, **result: Any) -> dict[str, Any]:
-        """Record `name` as done: its result and the seconds since `started` (a `time.perf_counter()`)."""
+    def finish(self, step: str, started: float, /, **result: Any) -> dict[str, Any]:
+        """Record `step` as done: its result and the seconds since `started` (a `time.perf_counter()`)."""
         entry = {**result, "seconds": round(time.perf_counter() - started, 1)}
-        self.mark(name, entry)
+        self.mark(step, entry)
         return entry

@@ -171,18 +171,32 @@ class Report:
 
     # the report ---------------------------------------------------------------------------------------------------
 
-    def write(self) -> Path:
-        c = self.cfg
-        shutil.rmtree(self.out, ignore_errors=True)
-        self.out.mkdir(parents=True)
+    def results(self) -> dict[str, Any]:
+        """Every number of the report (its results.json); the markdown is rendered from these alone."""
         refs = self.demo_refs()
         sets = {n: self.seconds(ref) for n, ref in refs.items()}
-        operator = {n: self.operator_seconds(ref) for n, ref in refs.items()}
-        scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()})
-        comps, fails = self.comparisons(), self.failure_table()
-        self.plot_demo_time(sets, self.out / "demo_time.png")
+        scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()})  # before comparisons: one rng
+        return {"scores": scores, "comparisons": self.comparisons(), "trials": self.trials(),
+                "demo_seconds": {n: v.tolist() for n, v in sets.items()},
+                "operator_seconds": {n: self.operator_seconds(ref) for n, ref in refs.items()},
+                "failure_prediction": self.failure_table(), "stage_seconds": self.proto.stages.seconds()}
+
+    def write(self) -> Path:
+        shutil.rmtree(self.out, ignore_errors=True)
+        self.out.mkdir(parents=True)
+        results = self.results()
+        self.plot_demo_time({n: np.asarray(v) for n, v in results["demo_seconds"].items()}, self.out / "demo_time.png")
         self.plot_trials(self.out / "trials.png")
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
+        path = self.out / "report.md"
+        path.write_text(self.markdown(results, [Path(f).name for f in figures]))
+        (self.out / "results.json").write_text(json.dumps(results, indent=2, default=float))
+        logger.info("report: %s", path)
+        return path
+
+    def markdown(self, r: dict[str, Any], figures: list[str]) -> str:
+        c = self.cfg
+        sets = {n: np.asarray(v) for n, v in r["demo_seconds"].items()}
         n_ext = c.eval_extended
         context = "masked" if c.context == "mask" else "included (the ablation)"
         lines = [f"# RTOT in simulation: {c.task}, {c.view}", "",
@@ -193,15 +207,15 @@ class Report:
                  f"## Task score ({'grams of rice, mean ± std' if self.grams else 'aggregate score'})", "",
                  f"| model | # demos | demo time [s] | paper trials ({c.eval_paper}) | the paper | "
                  f"extended trials ({n_ext}), 95 % CI |", "|---|---|---|---|---|---|"]
-        for p, s in zip(self.policies, scores.values(), strict=True):
+        for p, s in zip(self.policies, r["scores"].values(), strict=True):
             lo, hi = s["extended_ci"]
             lines.append(f"| {s['label']} | {s['demos']} | {s['demo_s']:.1f} | "
                          f"{self.fmt(s['paper_mean'], s['paper_std'])} | {self.paper_value(p)} | "
                          f"{self.fmt(s['extended_mean'])} [{self.fmt(lo)}, {self.fmt(hi)}] |")
         lines += ["", "Paired differences on the extended trials (same trial configurations):", "",
                   "| policy | against | difference | 95 % CI |", "|---|---|---|---|"]
-        lines += [f"| {r['policy']} | {r['against']} | {self.fmt(r['diff'])} | [{self.fmt(r['ci'][0])}, "
-                  f"{self.fmt(r['ci'][1])}] |" for r in comps]
+        lines += [f"| {d['policy']} | {d['against']} | {self.fmt(d['diff'])} | [{self.fmt(d['ci'][0])}, "
+                  f"{self.fmt(d['ci'][1])}] |" for d in r["comparisons"]]
         total = {n: v.sum() for n, v in sets.items()}
         last_it, full = f"D_IT^{c.rounds[-1]}", f"D_I^{c.demos}"
         lines += ["", "## Demonstration time", "", "![](demo_time.png)", "",
@@ -209,32 +223,25 @@ class Report:
                   f"({abs(100 * (1 - total[last_it] / total[full])):.0f} % "
                   f"{'shorter' if total[last_it] <= total[full] else 'longer'}); {PAPER_DEMO_TIME}.", "",
                   "| dataset | demos | total [s] | mean [s] | operator [s] |", "|---|---|---|---|---|"]
-        lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} | {operator[n]:.1f} |" for n, v in sets.items()]
+        lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} | {r['operator_seconds'][n]:.1f} |"
+                  for n, v in sets.items()]
         lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
                   "the policy's frames)"]
         lines += ["", "## Per trial", "", "![](trials.png)", "", "## Out of distribution (Algorithm 1)", "",
                   f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]
-        lines += [f"![]({Path(f).name})" for f in figures]
+        lines += [f"![]({f})" for f in figures]
         lines += ["", "Does the distance predict failure? Every policy's own rollouts (paper + extended), distance "
                   "over its threshold, pooled:", "",
                   "| estimator | score | AUROC | TPR at 5 % FPR | lead time [s] | failures caught | successes | "
                   "failures |", "|---|---|---|---|---|---|---|---|"]
-        for r in fails:
-            if "undefined" in r:
-                lines.append(f"| {r['estimator']} | — | undefined: {r['undefined']} | | | | | |")
+        for f in r["failure_prediction"]:
+            if "undefined" in f:
+                lines.append(f"| {f['estimator']} | — | undefined: {f['undefined']} | | | | | |")
             else:
-                lines.append(f"| {r['estimator']} | {r['score']} | {r['auroc']:.3f} | {r['tpr_at_5fpr']:.2f} | "
-                             f"{r['lead_time_s']:.1f} | {100 * r['caught']:.0f} % | {r['n_success']} | "
-                             f"{r['n_failure']} |")
+                lines.append(f"| {f['estimator']} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
+                             f"{f['lead_time_s']:.1f} | {100 * f['caught']:.0f} % | {f['n_success']} | "
+                             f"{f['n_failure']} |")
         lines += ["", "## Time per stage", "", "| stage | seconds |", "|---|---|"]
-        lines += [f"| {n} | {s:.0f} |" for n, s in self.proto.stages.seconds().items()]
-        path = self.out / "report.md"
-        path.write_text("\n".join(lines) + "\n")
-        (self.out / "results.json").write_text(json.dumps(
-            {"scores": scores, "comparisons": comps, "trials": self.trials(),
-             "demo_seconds": {n: v.tolist() for n, v in sets.items()},
-             "operator_seconds": operator,
-             "failure_prediction": fails, "stage_seconds": self.proto.stages.seconds()}, indent=2, default=float))
-        logger.info("report: %s", path)
-        return path
+        lines += [f"| {n} | {s:.0f} |" for n, s in r["stage_seconds"].items()]
+        return "\n".join(lines) + "\n"

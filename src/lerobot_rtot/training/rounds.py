@@ -62,7 +62,7 @@ class Round:
             return True
         return False
 
-    def finish(self, step: str, started: float, **result: Any) -> None:
+    def finish(self, step: str, started: float, /, **result: Any) -> None:
         self.ledger.finish(step, started, **result)
 
 
