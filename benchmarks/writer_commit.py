@@ -39,7 +39,8 @@ def ours(root: Path, episodes: int) -> list[float]:
                                 use_videos=True, streaming_encoding=True))
     rng, out = np.random.default_rng(0), []
     for e in range(episodes):
-        writer.add_frames(frames(rng))
+        for frame in frames(rng):
+            writer.add_frame(frame)
         start = time.perf_counter()
         writer.save_episode(episode_index=e)
         while len(writer.on_disk) <= e:

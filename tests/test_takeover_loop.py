@@ -25,7 +25,7 @@ from lerobot_rtot.schema import (
     robot_dataset_features,
 )
 from lerobot_rtot.takeover.alert_sound import AlertSound
-from lerobot_rtot.takeover.context_buffer import ContextBuffer
+from lerobot_rtot.takeover.context_buffer import context_capacity
 from lerobot_rtot.takeover.loop import LoopOptions, LoopStats, Processors, TeleopLost, intervening, run_loop
 from lerobot_rtot.takeover.ood_alert import OodAlert
 from lerobot_rtot.takeover.recorder import TakeoverRecorder
@@ -336,15 +336,19 @@ def test_a_save_acknowledged_during_a_queue_put_is_still_reported(tmp_path):
     assert rec.stats.saved == 1
 
 
-def test_context_buffer_holds_its_bounds_over_long_rollouts():
-    buf = ContextBuffer(context_s=2.0, fps=10, max_memory_mb=1)
+def test_the_context_is_bounded_by_seconds_and_memory_over_long_rollouts(tmp_path):
     frame = {"img": np.zeros((32, 32, 3), np.uint8)}
-    for _ in range(2000):  # LeRobot's own buffer miscounts bytes here and ends up holding one frame
-        buf.append(dict(frame))
-    assert len(buf) == 20 and buf.estimated_bytes == 20 * frame["img"].nbytes
-    assert len(ContextBuffer(0.0, 10)) == 0
+    assert context_capacity(2.0, 10, frame) == 20 and context_capacity(0.0, 10, frame) == 0
+    assert context_capacity(100.0, 10, frame, max_memory_mb=1) == 2**20 // frame["img"].nbytes
     with pytest.raises(ValueError, match="context_s"):
-        ContextBuffer(-1.0, 10)
+        TakeoverRecorder(None, "t", 1, context_s=-1.0)
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=2.0)
+    with recording(rec):  # LeRobot's RolloutRingBuffer miscounts bytes this long and ends up holding one frame
+        drive(robot, rec, features, pattern((False, 2000), (True, 3)), CountingPolicy(robot))
+    assert [e.context_frames for e in rec.stats.kept] == [20]
+    assert frames(tmp_path / "ds")["observation.state"][:, 0].astype(int).tolist() == list(range(1980, 2003))
 
 
 class LeaderArm(ScriptedTeleop):
@@ -460,7 +464,8 @@ if not flood:  # the test stops the writer, then these saves wait in its queue
     print(writer._proc.pid, flush=True)
     sys.stdin.readline()
 for e in range(int(sys.argv[3])):
-    writer.add_frames([frame() for _ in range(4)])
+    for _ in range(4):
+        writer.add_frame(frame())
     writer.save_episode(episode_index=e)
 if not flood:
     time.sleep(1.0)  # the queue's feeder thread writes them to the pipe
@@ -545,8 +550,9 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
                                         "names": ["height", "width", "channels"]}}
     writer = DatasetWriter(dict(repo_id="local/rt", fps=FPS, features=feats, root=tmp_path / "ds", robot_type="mock",
                                 use_videos=True, streaming_encoding=True))
-    writer.add_frames([{"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
-                        "observation.images.cam": np.zeros((64, 64, 3), np.uint8)} for _ in range(3)])
+    for _ in range(3):
+        writer.add_frame({"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
+                          "observation.images.cam": np.zeros((64, 64, 3), np.uint8)})
     tasks = f"/proc/{writer._proc.pid}/task"
     deadline = time.monotonic() + 60
     while len(os.listdir(tasks)) < 8:  # the encoder's thread pool is up once the first frames are encoding
@@ -571,10 +577,10 @@ feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.
          "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
 writer = DatasetWriter(dict(repo_id="local/kw", fps=10, features=feats, root=root, robot_type="mock", use_videos=True,
                             streaming_encoding=True))  # as rtot-record --takeover writes videos
-episode = lambda e: writer.add_frames([{"observation.state": np.array([e, i], np.float32), "task": "t",
-                                        "action": np.zeros(1, np.float32),
-                                        "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)}
-                                       for i in range(6)])
+episode = lambda e: [writer.add_frame({"observation.state": np.array([e, i], np.float32), "task": "t",
+                                       "action": np.zeros(1, np.float32),
+                                       "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)})
+                     for i in range(6)]
 for e in range(k):
     episode(e)
     writer.save_episode(episode_index=e)

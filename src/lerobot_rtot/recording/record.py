@@ -189,7 +189,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
             events["exit_early"] = events["rerecord_episode"] = False
             if (rollout or redo) and hasattr(robot, "reset_episode"):
                 robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
-                recorder.new_rollout()
+                recorder.forget_context()
             if policy is not None:
                 policy.reset()
             say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")

@@ -1,28 +1,27 @@
-"""The pre-takeover ring buffer: the last `context_s` seconds of frames the policy drove.
+"""The pre-takeover context: the last `context_s` seconds of frames the policy drove, held by the writer process.
 
-LeRobot's `RolloutRingBuffer` bounds frames by count through `deque(maxlen=...)`, which drops the oldest
-frame without updating its byte count; after long enough the count exceeds the memory cap and every append
-empties the buffer. This subclass evicts by count itself, so both bounds hold for any rollout length.
+Each policy frame goes to the writer in the tick it happens (one one-frame queue put); the writer keeps the last
+`capacity` of them in a ring, and a press makes them the new episode's first frames with a marker, so the tick
+that takes over sends no frames. The capacity is `context_s` seconds, at most `max_memory_mb` of frames; all
+frames of one recording have the same features, so both bounds are one count, the same in either process.
+(LeRobot's `RolloutRingBuffer` bounds both as well, but its byte count drifts once `deque(maxlen=...)` starts
+evicting, and after long enough every append empties it.)
 """
 
 from __future__ import annotations
 
-from lerobot.rollout.ring_buffer import RolloutRingBuffer, _estimate_frame_bytes
+from typing import Any
+
+from lerobot.rollout.ring_buffer import _estimate_frame_bytes
 
 
-class ContextBuffer(RolloutRingBuffer):
-    def __init__(self, context_s: float, fps: float, max_memory_mb: int = 1024) -> None:
-        if context_s < 0:
-            raise ValueError(f"context_s={context_s} must be >= 0 (seconds of pre-takeover frames to keep)")
-        super().__init__(max_seconds=context_s, max_memory_mb=max_memory_mb, fps=fps)
+def check_context_s(context_s: float) -> None:
+    if context_s < 0:
+        raise ValueError(f"context_s={context_s} must be >= 0 (seconds of pre-takeover frames to keep)")
 
-    @property
-    def capacity(self) -> int:
-        return self._max_frames
 
-    def append(self, frame: dict) -> None:
-        if self._max_frames == 0:
-            return
-        if len(self._buffer) == self._max_frames:
-            self._current_bytes -= _estimate_frame_bytes(self._buffer.popleft())
-        super().append(frame)
+def context_capacity(context_s: float, fps: float, frame: dict[str, Any], max_memory_mb: int = 1024) -> int:
+    """How many frames like `frame` the context holds."""
+    check_context_s(context_s)
+    return min(int(context_s * fps), max_memory_mb * 2**20 // _estimate_frame_bytes(frame))
+

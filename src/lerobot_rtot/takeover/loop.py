@@ -177,7 +177,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         if o.on_tick is not None:
             o.on_tick({"tick": tick, "t": t, "controller": who, "observation": obs,
                      "action": np.array([sent[k] for k in action_names], np.float32),
-                     "buffer_fill": len(recorder.buffer) / max(1, recorder.buffer.capacity),
+                     "buffer_fill": recorder.context_fill,
                      "ood_distance": ood, "ood_alert": ood_alert is not None and ood_alert.active,
                      "ood_threshold": ood_alert.threshold if ood_alert is not None else math.nan})
         stats.tick_s.append(time.perf_counter() - start)

@@ -1,4 +1,5 @@
-"""Episode assembly: pre-takeover context from the ring buffer, then the operator's frames, as one episode.
+"""Episode assembly: pre-takeover context from the writer's ring of policy frames, then the operator's frames,
+as one episode.
 
 Frames go, through the `DatasetWriter` process, into LeRobot's episode buffer as they arrive, and an episode is
 written by `save_episode` when it ends; it is reported saved only once the writer has it on disk. An episode
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..schema import rtot_frame
-from .context_buffer import ContextBuffer
+from .context_buffer import check_context_s, context_capacity
 from .writer import DatasetWriter
 
 logger = logging.getLogger(__name__)
@@ -46,16 +47,20 @@ MIN_EPISODE_FRAMES = 2
 class TakeoverRecorder:
     """Feeds a LeRobotDataset from a stream of ticks.
 
-    `policy_frame` buffers what the policy did (at most `context_s` seconds); the first `operator_frame` of a
-    segment writes that context, flagged `takeover.context`, then the operator's frames follow; `end` saves the
-    episode, or discards it if the operator drove fewer than `min_operator_s` seconds.
+    `policy_frame` hands what the policy did to the writer, which holds the last `context_s` seconds of it; the
+    first `operator_frame` of a segment opens the episode with that context, flagged `takeover.context`, then
+    the operator's frames follow; `end` saves the episode, or discards it if the operator drove fewer than
+    `min_operator_s` seconds.
     """
 
     def __init__(self, writer: DatasetWriter, task: str, n_actions: int, context_s: float = 0.0,
                  min_operator_s: float = 0.0, meta: dict[str, Any] | None = None) -> None:
+        check_context_s(context_s)
         self.writer, self.task, self.n_actions = writer, task, n_actions
         self.next_index = writer.num_episodes
-        self.buffer = ContextBuffer(context_s, writer.fps)
+        self.context_s = context_s
+        self.capacity: int | None = None  # context frames the writer holds, set by the first policy frame
+        self.buffered = 0  # context frames the writer holds now
         self.min_frames = max(1, round(min_operator_s * writer.fps))
         self.meta = dict(meta or {})
         self.stats = RecorderStats()
@@ -68,15 +73,30 @@ class TakeoverRecorder:
 
     def policy_frame(self, frame: dict[str, np.ndarray], policy_action: np.ndarray,
                      ood_distance: float = float("nan")) -> None:
+        if self.capacity == 0:
+            return
         extra = rtot_frame(self.n_actions, intervention=False, context=True, policy_action=policy_action,
                            ood_distance=ood_distance)
-        self.buffer.append({**frame, **extra, "task": self.task})
+        frame = {**frame, **extra, "task": self.task}
+        if self.capacity is None:
+            self.capacity = context_capacity(self.context_s, self.writer.fps, frame)
+            self.writer.keep_context(self.capacity)
+            if self.capacity == 0:
+                return
+        self.writer.add_context(frame)
+        self.buffered = min(self.buffered + 1, self.capacity)
+
+    @property
+    def context_fill(self) -> float:
+        """How full the context is, 0..1."""
+        return self.buffered / self.capacity if self.capacity else 0.0
 
     def operator_frame(self, frame: dict[str, np.ndarray], t: float, ood_distance: float = float("nan")) -> None:
         if not self.active:
-            context = self.buffer.drain()
-            self.writer.add_frames(context)
-            self.active, self.context_frames, self.start_s = True, len(context), t
+            if self.buffered:
+                self.writer.begin_episode()
+            self.active, self.context_frames, self.start_s = True, self.buffered, t
+            self.buffered = 0
         self.writer.add_frame({**frame, **rtot_frame(self.n_actions, intervention=True, ood_distance=ood_distance),
                                "task": self.task})
         self.operator_frames += 1
@@ -132,8 +152,10 @@ class TakeoverRecorder:
             self.writer.clear_episode()
             self.stats.dropped += 1
             self._reset()
-        self.buffer.clear()
+        self.forget_context()
 
-    def new_rollout(self) -> None:
-        """A new trial starts: context from the previous one must not leak into the next takeover."""
-        self.buffer.clear()
+    def forget_context(self) -> None:
+        """A new trial starts (or the segment was dropped): its context must not open the next takeover."""
+        if self.buffered:
+            self.writer.forget_context()
+            self.buffered = 0

@@ -1,13 +1,14 @@
 """A process that owns the dataset while recording, so writes never stall the control loop.
 
 The loop sends frames and episode boundaries through a queue; the writer process creates the LeRobotDataset,
-applies them in order, acknowledges each saved episode, and finalizes the dataset at `close`. In a thread the
-same work (episode statistics, parquet, video) contends for the GIL and, on a 2-core machine, stretched the tick
-that saved an episode to ~150 ms; in its own process the press that flushes the context buffer and the release
-that saves the episode cost the control tick a queue put. The writer ignores Ctrl-C (the terminal sends it to
-the whole process group): the recording session decides what an interrupt means and then closes the writer,
-which finalizes. If the recording process dies outright, the writer still writes every episode it was sent,
-then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes."""
+applies them in order, acknowledges each saved episode, and finalizes the dataset at `close`. In a thread the same
+work (episode statistics, parquet, video) contends for the GIL and, on a 2-core machine, stretched the tick that
+saved an episode to ~150 ms; in its own process the release that saves the episode costs the control tick a queue
+put. The writer also holds the pre-takeover context (context_buffer.py): policy frames arrive one per tick, and the
+press that turns them into an episode's first frames sends a marker, not the frames. The writer ignores Ctrl-C (the
+terminal sends it to the whole process group): the recording session decides what an interrupt means and then
+closes the writer, which finalizes. If the recording process dies outright, the writer still writes every episode
+it was sent, then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ import shutil
 import signal
 import threading
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -110,7 +112,7 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
         return
     threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
-    error = None
+    error, context = None, deque(maxlen=0)  # the last policy frames, the next takeover's context
     while True:
         owner.reading_since = time.monotonic()
         try:
@@ -130,8 +132,16 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
         with owner.lock:
             try:
                 if kind == "add":
-                    for frame in payload:
-                        owner.ds.add_frame(frame)
+                    owner.ds.add_frame(payload)
+                elif kind == "context":
+                    context.append(payload)
+                elif kind == "begin":  # the held context opens the episode
+                    while context:
+                        owner.ds.add_frame(context.popleft())
+                elif kind == "keep":
+                    context = deque(context, maxlen=payload)
+                elif kind == "forget":
+                    context.clear()
                 elif kind == "save":
                     owner.save(payload)
                     results.put(("saved", payload["episode_index"]))
@@ -195,13 +205,24 @@ class DatasetWriter:
         self.poll()
         self._jobs.put((kind, payload))
 
-    def add_frames(self, frames: list[dict]) -> None:
-        """Queue frames for the current episode, in one message (a context flush costs the tick one put)."""
-        if frames:
-            self._put("add", frames)
-
     def add_frame(self, frame: dict) -> None:
-        self.add_frames([frame])
+        """Queue a frame for the current episode."""
+        self._put("add", frame)
+
+    def keep_context(self, frames: int) -> None:
+        """Hold the last `frames` context frames (0: none)."""
+        self._put("keep", frames)
+
+    def add_context(self, frame: dict) -> None:
+        """Queue a frame the policy drove: held as context, the oldest beyond the capacity dropped."""
+        self._put("context", frame)
+
+    def begin_episode(self) -> None:
+        """The held context frames become the current episode's first frames."""
+        self._put("begin")
+
+    def forget_context(self) -> None:
+        self._put("forget")
 
     def save_episode(self, **meta: Any) -> None:
         """Queue the save of the buffered episode, with `meta` (and its `episode_index`) appended beside it;
