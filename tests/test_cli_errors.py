@@ -1,18 +1,13 @@
 """A path a user got wrong is named in one line: a missing dataset folder, a missing policy, a damaged file."""
 
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from commands import run_commands
 from lerobot_rtot.datasets import DatasetRef
 from synthetic import make
-
-BIN = Path(sys.executable).parent
-ENV = {**os.environ, "HF_HUB_OFFLINE": "1"}
 
 
 @pytest.fixture(scope="module")
@@ -39,23 +34,34 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
         copy.load()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("case", ["missing dataset", "damaged dataset", "missing policy", "dataset for training"])
-def test_each_command_says_what_is_wrong_in_one_line(case, damaged, tmp_path):
+CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training"]
+
+
+@pytest.fixture(scope="module")
+def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
+    """Each case's command, all run in one process: (its answer, the path it must name, where nothing may be)."""
     ref, data = damaged
-    missing = tmp_path / "nowhere"
-    args, named = {
+    tmp = tmp_path_factory.mktemp("cli")
+    missing = tmp / "nowhere"
+    cases = {
         "missing dataset": (["rtot-dataset", "--repo_id=local/x", f"--root={missing}", "--operation.type=info"],
                             str(missing)),
         "damaged dataset": (["rtot-dataset", f"--repo_id={ref.repo_id}", f"--root={ref.path}",
                              "--operation.type=info"], str(data)),
-        "missing policy": (["rtot-sim-eval", f"--policy.path={missing}", f"--output_dir={tmp_path / 'eval'}"],
+        "missing policy": (["rtot-sim-eval", f"--policy.path={missing}", f"--output_dir={tmp / 'eval'}"],
                            str(missing)),
         "dataset for training": (["rtot-train", "--policy.type=diffusion", "--dataset.repo_id=local/x",
-                                  f"--dataset.root={missing}", f"--output_dir={tmp_path / 'train'}"], str(missing)),
-    }[case]
-    p = subprocess.run([str(BIN / args[0]), *args[1:]], env=ENV, capture_output=True, text=True, timeout=300)
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-3000:]
+                                  f"--dataset.root={missing}", f"--output_dir={tmp / 'train'}"], str(missing)),
+    }
+    got = run_commands(*(args for args, _ in cases.values()))
+    return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_each_command_says_what_is_wrong_in_one_line(case, answers):
+    answer, named, tmp = answers[case]
+    lines = answer.stderr.strip().splitlines()
+    assert answer.code == 1 and "Traceback" not in answer.stderr, answer.stderr[-3000:]
     assert named in lines[-1], lines[-1]
-    assert not (tmp_path / "eval").exists() and not (tmp_path / "train").exists()
+    assert not (tmp / "eval").exists() and not (tmp / "train").exists()
