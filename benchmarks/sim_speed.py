@@ -1,7 +1,8 @@
 """Simulator ticks per second (physics step + both cameras at 96 px) per task and embodiment, on one core.
 
 Prints each figure beside its budget (docs/design.md) and, measured in the same run, the physics-only and
-render-only rates it is made of (this machine is noisy: read the ratios).
+render-only rates it is made of (this machine is noisy: read the ratios). The state lane renders nothing: its
+rollouts run at the physics rate, which has a budget of its own where a protocol needs one (rice: 45 s trials).
 
     MUJOCO_GL=egl python benchmarks/sim_speed.py [--ticks 150] [--image-size 96]
 """
@@ -18,6 +19,7 @@ from lerobot_rtot.sim import SimWorld, trial_configs
 
 BUDGET = {("pen_in_box", "floating"): 150, ("trousers_fold", "floating"): 25, ("rice_scoop", "floating"): 20,
           ("pen_in_box", "panda"): 30}
+PHYSICS_BUDGET = {("rice_scoop", "floating"): 40}  # the state lane's rate: no camera
 logger = logging.getLogger("sim_speed")
 
 
@@ -50,14 +52,22 @@ def main() -> None:
     ap.add_argument("--image-size", type=int, default=96)
     args = ap.parse_args()
     rows = [f"{'task':<14} {'embodiment':<9} {'ticks/s':>8} {'budget':>7} {'ratio':>6}  {'physics/s':>9} "
-            f"{'render/s':>8}  verdict"]
+            f"{'budget':>7} {'ratio':>6}  {'render/s':>8}  verdict"]
+
+    def against(rate: float, budget: int | None) -> tuple[str, bool]:
+        """The budget and the ratio to it, as columns, and whether it is met."""
+        if budget is None:
+            return f"{'-':>7} {'-':>6}", True
+        return f"{budget:>7} {rate / budget:6.2f}", rate >= budget
+
     for task in ("pen_in_box", "trousers_fold", "rice_scoop"):
         for emb in ("floating", "panda"):
             r = measure(task, emb, args.ticks, args.image_size)
-            budget = BUDGET.get((task, emb))
-            ratio = f"{r['tick'] / budget:6.2f}" if budget else f"{'-':>6}"
-            verdict = "no budget" if budget is None else ("ok" if r["tick"] >= budget else "BELOW BUDGET")
-            rows.append(f"{task:<14} {emb:<9} {r['tick']:8.1f} {budget or '-':>7} {ratio}  {r['physics']:9.1f} "
+            (tick, tick_ok), (phys, phys_ok) = (against(r["tick"], BUDGET.get((task, emb))),
+                                                against(r["physics"], PHYSICS_BUDGET.get((task, emb))))
+            has = (task, emb) in BUDGET or (task, emb) in PHYSICS_BUDGET
+            verdict = "no budget" if not has else ("ok" if tick_ok and phys_ok else "BELOW BUDGET")
+            rows.append(f"{task:<14} {emb:<9} {r['tick']:8.1f} {tick}  {r['physics']:9.1f} {phys}  "
                         f"{r['render']:8.1f}  {verdict}")
             logger.info(rows[-1])
     logger.info("\nticks/s = one control tick (physics) + 2 cameras at %d px, LP_NUM_THREADS=%s\n%s",
