@@ -7,9 +7,13 @@ its two key events (pause, then correct; correct, then resume), injected on the 
 Reported: policy commands sent on a held tick (must be 0), ticks from release until the policy commands
 again (must be 1), tick time median and p99 of each loop on its policy ticks and over all ticks (budget:
 within 10 % of DAgger), and the worst tick that flushed the context buffer into the dataset beside the
-median (budget 1.5x). A tick is timed from reading the robot to the next read, less any pacing sleep.
+median (budget 1.5x) and beside the worst of as many operator ticks that flush nothing (what the flush itself
+adds). `--full-context` lets the policy drive long enough between takeovers to fill the buffer, so each press
+flushes all of it. A tick is timed from reading the robot to the next read, less any pacing sleep. Every save
+finalizes and resumes the dataset, whose cost grows with its episodes: the writer needs minutes at the end of a
+run with hundreds of takeovers.
 
-    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 1000] [--fps 0]
+    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 200] [--full-context] [--fps 0]
 """
 
 import argparse
@@ -106,11 +110,12 @@ class CallLog:
         self.runner.reset()
 
 
-def switching_pattern(switches: int, rng: np.random.Generator) -> list[bool]:
-    """Presses of 3-7 ticks (DAgger records one tick less; a one-frame episode breaks its metadata)."""
-    out: list[bool] = [False] * 8
+def switching_pattern(switches: int, rng: np.random.Generator, policy_ticks: int = 3) -> list[bool]:
+    """Presses of 3-7 ticks (DAgger records one tick less; a one-frame episode breaks its metadata), the policy
+    driving `policy_ticks` to `policy_ticks` + 5 ticks between them."""
+    out: list[bool] = [False] * max(8, policy_ticks)
     while sum(a != b for a, b in itertools.pairwise(out)) < switches:
-        out += [True] * int(rng.integers(3, 8)) + [False] * int(rng.integers(3, 9))
+        out += [True] * int(rng.integers(3, 8)) + [False] * int(rng.integers(policy_ticks, policy_ticks + 6))
     return out
 
 
@@ -193,16 +198,19 @@ def row(name: str, ours: np.ndarray, theirs: np.ndarray, stat, budget: str) -> t
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--switches", type=int, default=1000)
+    ap.add_argument("--switches", type=int, default=200)
     ap.add_argument("--context-s", type=float, default=2.0)
     ap.add_argument("--fps", type=int, default=0, help="pace both loops at this rate like a real robot (0: unpaced)")
+    ap.add_argument("--full-context", action="store_true",
+                    help="the policy drives long enough between takeovers to fill the context buffer")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rtot_latency_"))
     robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=64)
     record_expert_demos(robot_cfg, "local/bench_demos", work / "demos", episodes=2)
     ckpt = train_policy(DatasetRef("local/bench_demos", work / "demos"), work / "train", "tiny", "--steps=2",
                         "--save_freq=2", tool="lerobot-train")
-    pattern = switching_pattern(args.switches, np.random.default_rng(0))
+    fill = round(args.context_s * robot_cfg.fps) + 1 if args.full_context else 3
+    pattern = switching_pattern(args.switches, np.random.default_rng(0), fill)
     presses, releases = edges(pattern)
 
     def dataset(name: str) -> DatasetRecordConfig:
@@ -225,6 +233,10 @@ def main() -> None:
     ours_policy = ours_ms[np.array(ours.controller[:n]) == "policy"]
     theirs_policy = theirs_ms[np.array(theirs.controller[:n]) == DAggerPhase.AUTONOMOUS.value]
     flush = ours_ms[[p for p in presses if p < n]]
+    pressed = set(presses)
+    others = ours_ms[[t for t in range(n) if ours.controller[t] == "operator" and t not in pressed]]
+    draw = np.random.default_rng(0)  # the worst of as many operator ticks that flush nothing, typically
+    worst_of = np.median([draw.choice(others, len(flush), replace=False).max() for _ in range(200)])
     median = np.median(ours_ms)
     dagger_saves = theirs_ms[[r for r in releases if r < n]]  # DAgger saves the correction on this tick
     p99 = lambda x: np.percentile(x, 99)  # noqa: E731
@@ -242,6 +254,10 @@ def main() -> None:
          f"ratio {flush.max() / median:.2f} <= 1.5"),
         ("  flush ticks median | p90, ms", f"{np.median(flush):.2f} | {np.percentile(flush, 90):.2f}",
          f"{len(flush)} presses"),
+        ("  other operator ticks median | p90, ms", f"{np.median(others):.2f} | {np.percentile(others, 90):.2f}",
+         f"{len(others)} held ticks"),
+        ("  worst flush vs worst of as many other operator ticks", f"{flush.max():.2f} vs {worst_of:.2f}",
+         f"ratio {flush.max() / worst_of:.2f} (median of 200 draws)"),
         ("dagger: worst save tick vs its median, ms", f"{dagger_saves.max():.2f} vs {np.median(theirs_ms):.2f}",
          f"ratio {dagger_saves.max() / np.median(theirs_ms):.2f} (reference)"),
     ]
