@@ -13,7 +13,7 @@ flushes all of it. A tick is timed from reading the robot to the next read, less
 finalizes and resumes the dataset, whose cost grows with its episodes: the writer needs minutes at the end of a
 run with hundreds of takeovers.
 
-    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 200] [--full-context] [--fps 0]
+    MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 200] [--full-context] [--image-size 64] [--fps 0]
 """
 
 import argparse
@@ -201,11 +201,12 @@ def main() -> None:
     ap.add_argument("--switches", type=int, default=200)
     ap.add_argument("--context-s", type=float, default=2.0)
     ap.add_argument("--fps", type=int, default=0, help="pace both loops at this rate like a real robot (0: unpaced)")
+    ap.add_argument("--image-size", type=int, default=64, help="both cameras' images, pixels square")
     ap.add_argument("--full-context", action="store_true",
                     help="the policy drives long enough between takeovers to fill the context buffer")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rtot_latency_"))
-    robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=64)
+    robot_cfg = RtotSimConfig(id="bench", task="pen_in_box", image_size=args.image_size)
     record_expert_demos(robot_cfg, "local/bench_demos", work / "demos", episodes=2)
     ckpt = train_policy(DatasetRef("local/bench_demos", work / "demos"), work / "train", "tiny", "--steps=2",
                         "--save_freq=2", tool="lerobot-train")
