@@ -15,7 +15,7 @@ from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
 from lerobot_rtot.ood.analysis import RolloutSpec
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
-from lerobot_rtot.policy.embeddings import PolicyEmbedder
+from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
@@ -113,6 +113,23 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     obs = emb.pre({k: frame[k].unsqueeze(0) for k in cfg.input_features})
     emb.policy.select_action(obs)
     np.testing.assert_allclose(emb.embed_live(), seen[-1][0].numpy(), rtol=1e-5, atol=1e-5)
+
+
+def test_policies_that_read_alike_embed_a_dataset_in_one_pass(tiny_policy):
+    data, ckpt = tiny_policy
+    one, two = PolicyEmbedder.load(ckpt), PolicyEmbedder.load(ckpt)
+    with torch.no_grad():  # a different policy reading the same inputs: its own embeddings come out
+        for p in two.policy.parameters():
+            p.mul_(1.5)
+    (x1, x2), episodes = embed_dataset_under([one, two], data.repo_id, data.path, batch_size=8)
+    for emb, x in ((one, x1), (two, x2)):
+        alone, eps = emb.embed_dataset(data.repo_id, data.path, batch_size=8)
+        np.testing.assert_allclose(x, alone, rtol=1e-6, atol=1e-6)
+        np.testing.assert_array_equal(episodes, eps)
+    assert not np.allclose(x1, x2)
+    two.config.n_obs_steps = 1  # another history: not one pass
+    with pytest.raises(ValueError, match="embed each on its own"):
+        embed_dataset_under([one, two], data.repo_id, data.path)
 
 
 @pytest.mark.slow

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ..datasets import DatasetRef
-from ..policy.embeddings import PolicyEmbedder
+from ..policy.embeddings import PolicyEmbedder, embed_dataset_under
 from .detector import MahalanobisDetector
 from .failure_prediction import own_rollout_prediction
 
@@ -79,15 +79,18 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
         cols = cols.with_format("numpy")
         frames[r.repo_id, r.root] = {"frame_index": np.asarray(cols["frame_index"]), "t": np.asarray(cols["timestamp"])}
     rows = []
-    for spec, embedder, dets in zip(models, embedders, detectors, strict=True):
-        for r in rollouts:
-            if own_only and r.policy != spec.name:
-                continue
-            x, episodes = embedder.embed_dataset(r.repo_id, r.root, batch_size)
-            for estimator, det in dets.items():
-                rows.append(pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label,
-                                          "episode_index": episodes, **frames[r.repo_id, r.root],
-                                          "distance": det.distance(x), "threshold": det.threshold}))
+    for r in rollouts:
+        under = [m for m in zip(models, embedders, detectors, strict=True) if not own_only or r.policy == m[0].name]
+        groups: dict[tuple, list] = {}  # models that read alike embed the set in one pass over its frames
+        for m in under:
+            groups.setdefault(m[1].reads, []).append(m)
+        for group in groups.values():
+            xs, episodes = embed_dataset_under([e for _, e, _ in group], r.repo_id, r.root, batch_size)
+            for (spec, _, dets), x in zip(group, xs, strict=True):
+                rows += [pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label,
+                                       "episode_index": episodes, **frames[r.repo_id, r.root],
+                                       "distance": det.distance(x), "threshold": det.threshold})
+                         for estimator, det in dets.items()]
     return pd.concat(rows, ignore_index=True)
 
 

@@ -8,6 +8,7 @@ it keeps), so a detector sees exactly what the policy saw. (A private LeRobot me
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,11 @@ class PolicyEmbedder:
         x = self.policy.diffusion._prepare_global_conditioning(b).cpu().numpy()
         return x[0] if len(x) == 1 else x
 
+    @property
+    def reads(self) -> tuple:
+        """What it reads of a dataset: its inputs and their history. Embedders that read alike share one pass."""
+        return tuple(sorted(self.config.input_features)), tuple(self.config.observation_delta_indices)
+
     def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
         """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""
         ref = DatasetRef(repo_id, root)
@@ -60,11 +66,23 @@ class PolicyEmbedder:
                       episodes: list[int] | None = None, num_workers: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Embeddings of every frame (history padded at episode starts, as in training) and their
         `episode_index`."""
-        ds = self.dataset(repo_id, root, episodes)
-        loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers)
-        out, eps = [], []
-        for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):
-            eps.append(batch["episode_index"].numpy())
-            inputs = {k: batch[k] for k in self.config.input_features}
-            out.append(self.embed(self.pre(inputs)).cpu().numpy())
-        return np.concatenate(out), np.concatenate(eps)
+        (x,), episodes = embed_dataset_under([self], repo_id, root, batch_size, episodes, num_workers)
+        return x, episodes
+
+
+def embed_dataset_under(embedders: Sequence[PolicyEmbedder], repo_id: str, root: str | Path | None,
+                        batch_size: int = 64, episodes: list[int] | None = None,
+                        num_workers: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
+    """Every frame's embedding under each of `embedders` (which must read alike) and their `episode_index`,
+    the frames read and their videos decoded once for all of them."""
+    if len({e.reads for e in embedders}) != 1:
+        raise ValueError("these policies read different inputs or histories: embed each on its own")
+    ds = embedders[0].dataset(repo_id, root, episodes)
+    loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+    out, eps = [[] for _ in embedders], []
+    keys = embedders[0].config.input_features
+    for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):
+        eps.append(batch["episode_index"].numpy())
+        for xs, embedder in zip(out, embedders, strict=True):
+            xs.append(embedder.embed(embedder.pre({k: batch[k] for k in keys})).cpu().numpy())
+    return [np.concatenate(xs) for xs in out], np.concatenate(eps)
