@@ -121,11 +121,14 @@ def test_policies_that_read_alike_embed_a_dataset_in_one_pass(tiny_policy):
     with torch.no_grad():  # a different policy reading the same inputs: its own embeddings come out
         for p in two.policy.parameters():
             p.mul_(1.5)
-    (x1, x2), episodes = embed_dataset_under([one, two], data.repo_id, data.path, batch_size=8)
+    (x1, x2), where = embed_dataset_under([one, two], data.repo_id, data.path, batch_size=8)
     for emb, x in ((one, x1), (two, x2)):
         alone, eps = emb.embed_dataset(data.repo_id, data.path, batch_size=8)
         np.testing.assert_allclose(x, alone, rtol=1e-6, atol=1e-6)
-        np.testing.assert_array_equal(episodes, eps)
+        np.testing.assert_array_equal(where["episode_index"], eps)
+    cols = data.load().hf_dataset.with_format("numpy")  # each row says which frame it embeds
+    for k in ("episode_index", "frame_index", "timestamp"):
+        np.testing.assert_array_equal(where[k], np.asarray(cols[k]))
     assert not np.allclose(x1, x2)
     two.config.n_obs_steps = 1  # another history: not one pass
     with pytest.raises(ValueError, match="embed each on its own"):

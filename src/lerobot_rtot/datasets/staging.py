@@ -18,6 +18,8 @@ from typing import Any, TypeVar
 import pyarrow as pa
 import pyarrow.parquet as pq
 from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
+from lerobot.datasets.io_utils import load_info
+from lerobot.datasets.utils import DatasetInfo
 from lerobot.utils.constants import HF_LEROBOT_HOME
 
 from .. import scratch
@@ -42,6 +44,10 @@ class DatasetRef:
 
     def meta(self) -> LeRobotDatasetMetadata:
         return self._open(LeRobotDatasetMetadata)
+
+    def info(self) -> DatasetInfo:
+        """`meta/info.json` alone (fps, features): a metadata load reads every episode's row too."""
+        return self._open(lambda _, root: load_info(root))
 
     def _open(self, cls: Callable[..., T], **kwargs: Any) -> T:
         """`cls(repo_id, root=path)`, or an error that names the missing folder or the damaged file (LeRobot

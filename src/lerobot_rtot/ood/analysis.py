@@ -73,11 +73,6 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
                    batch_size: int = 64, own_only: bool = False) -> pd.DataFrame:
     """Distances of every rollout frame under every model and estimator (`own_only`: each rollout set only
     under the model that drove it)."""
-    frames = {}  # per rollout set, read once: which frame of which episode, at what time
-    for r in rollouts:
-        cols = DatasetRef(r.repo_id, r.root).load().hf_dataset.select_columns(["frame_index", "timestamp"])
-        cols = cols.with_format("numpy")
-        frames[r.repo_id, r.root] = {"frame_index": np.asarray(cols["frame_index"]), "t": np.asarray(cols["timestamp"])}
     rows = []
     for r in rollouts:
         under = [m for m in zip(models, embedders, detectors, strict=True) if not own_only or r.policy == m[0].name]
@@ -85,10 +80,11 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
         for m in under:
             groups.setdefault(m[1].reads, []).append(m)
         for group in groups.values():
-            xs, episodes = embed_dataset_under([e for _, e, _ in group], r.repo_id, r.root, batch_size)
+            xs, where = embed_dataset_under([e for _, e, _ in group], r.repo_id, r.root, batch_size)
+            where = {"episode_index": where["episode_index"], "frame_index": where["frame_index"],
+                     "t": where["timestamp"]}
             for (spec, _, dets), x in zip(group, xs, strict=True):
-                rows += [pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label,
-                                       "episode_index": episodes, **frames[r.repo_id, r.root],
+                rows += [pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label, **where,
                                        "distance": det.distance(x), "threshold": det.threshold})
                          for estimator, det in dets.items()]
     return pd.concat(rows, ignore_index=True)

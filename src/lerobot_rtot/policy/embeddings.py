@@ -20,6 +20,8 @@ from tqdm import tqdm
 from ..datasets import DatasetRef
 from .checkpoint import load_policy, policy_config
 
+WHERE = ("episode_index", "frame_index", "timestamp")  # which frame each embedding is
+
 
 class PolicyEmbedder:
     """Embeddings of a loaded diffusion policy (`policy` with its preprocessor `pre`); `load` reads a checkpoint."""
@@ -59,30 +61,31 @@ class PolicyEmbedder:
     def dataset(self, repo_id: str, root: str | Path | None, episodes: list[int] | None = None) -> LeRobotDataset:
         """The dataset with the policy's observation history per frame (its inputs only, no other camera)."""
         ref = DatasetRef(repo_id, root)
-        deltas = [i / ref.meta().fps for i in self.config.observation_delta_indices]
+        deltas = [i / ref.info().fps for i in self.config.observation_delta_indices]
         return ref.load(episodes=episodes, delta_timestamps={k: deltas for k in self.config.input_features})
 
     def embed_dataset(self, repo_id: str, root: str | Path | None, batch_size: int = 64,
                       episodes: list[int] | None = None, num_workers: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Embeddings of every frame (history padded at episode starts, as in training) and their
         `episode_index`."""
-        (x,), episodes = embed_dataset_under([self], repo_id, root, batch_size, episodes, num_workers)
-        return x, episodes
+        (x,), frames = embed_dataset_under([self], repo_id, root, batch_size, episodes, num_workers)
+        return x, frames["episode_index"]
 
 
 def embed_dataset_under(embedders: Sequence[PolicyEmbedder], repo_id: str, root: str | Path | None,
                         batch_size: int = 64, episodes: list[int] | None = None,
-                        num_workers: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
-    """Every frame's embedding under each of `embedders` (which must read alike) and their `episode_index`,
-    the frames read and their videos decoded once for all of them."""
+                        num_workers: int = 0) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
+    """Every frame's embedding under each of `embedders` (which must read alike), and which frame each is
+    (`episode_index`, `frame_index`, `timestamp`): the frames read and their videos decoded once for all."""
     if len({e.reads for e in embedders}) != 1:
         raise ValueError("these policies read different inputs or histories: embed each on its own")
     ds = embedders[0].dataset(repo_id, root, episodes)
     loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers)
-    out, eps = [[] for _ in embedders], []
+    out, where = [[] for _ in embedders], {k: [] for k in WHERE}
     keys = embedders[0].config.input_features
     for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):
-        eps.append(batch["episode_index"].numpy())
+        for k, v in where.items():
+            v.append(batch[k].numpy())
         for xs, embedder in zip(out, embedders, strict=True):
             xs.append(embedder.embed(embedder.pre({k: batch[k] for k in keys})).cpu().numpy())
-    return [np.concatenate(xs) for xs in out], np.concatenate(eps)
+    return [np.concatenate(xs) for xs in out], {k: np.concatenate(v) for k, v in where.items()}

@@ -11,7 +11,7 @@ takeovers: 1
 takeover_rollouts: 4
 train_config: tiny
 train_steps: 4
-eval_paper: 2
+eval_paper: 1
 eval_extended: 2
 estimators: [mcd, oas]
 bootstrap: 500
