@@ -115,7 +115,7 @@ def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: i
                         dataset.add_frame(frame)
                     score = robots[k].world.evaluate()
                     index = dataset.num_episodes
-                    dataset.save_episode()
+                    dataset.save_episode(parallel_encoding=False)  # as the writer does (writer.py)
                     append_episode_meta(root, index, source=driver.source, trial=group[k], score=score.score,
                                         success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
                     out.append(RecordedEpisode(index, len(frames[k]), score.score, group[k], score.success))

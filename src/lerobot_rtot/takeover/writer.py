@@ -20,9 +20,11 @@ import os
 import queue
 import shutil
 import signal
+import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +66,9 @@ class _Owner:
     def save(self, meta: dict[str, Any]) -> None:
         """Save the buffered episode so that a kill at any later moment keeps it: finalized, committed, and
         the dataset resumed into new files (datasets/commit.py)."""
-        self.ds.save_episode()
+        # not LeRobot's parallel encoding: a process per camera per save, each importing the recording program
+        # anew (spawn): seconds each, against a fraction of a second of encoding (and the writer has one core here)
+        self.ds.save_episode(parallel_encoding=False)
         append_episode_meta(self.ds.root, **meta)
         self.ds.finalize()
         commit(self.ds.root)
@@ -152,6 +156,21 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
                 results.put(("error", error))
 
 
+@contextlib.contextmanager
+def _main_not_imported() -> Iterator[None]:
+    """Start processes that do not import this program's `__main__`: a spawned child imports it first (for
+    targets defined there; the writer's is not), and a recording CLI's main pulls in torch's policies,
+    scikit-learn and rerun: seconds before the writer is ready, and again in every process LeRobot starts from it."""
+    main = sys.modules["__main__"]
+    saved = {k: main.__dict__.pop(k) for k in ("__file__", "__spec__") if k in main.__dict__}
+    main.__spec__ = None
+    try:
+        yield
+    finally:
+        del main.__spec__
+        main.__dict__.update(saved)
+
+
 class DatasetWriter:
     """Creates `LeRobotDataset.create(**create_kwargs)` in a writer process and feeds it."""
 
@@ -166,7 +185,8 @@ class DatasetWriter:
         self._proc = ctx.Process(target=_serve, args=(create_kwargs, self._jobs, self._results),
                                  name="rtot-dataset-writer")
         existed = self.root.exists()
-        self._proc.start()
+        with _main_not_imported():
+            self._proc.start()
         kind, value = self._results.get(timeout=start_timeout_s)
         if kind != "ready":
             self._proc.join()
