@@ -468,15 +468,18 @@ for e in range(int(sys.argv[3])):
         writer.add_frame(frame())
     writer.save_episode(episode_index=e)
 if not flood:
-    time.sleep(1.0)  # the queue's feeder thread writes them to the pipe
+    writer._jobs.close()
+    writer._jobs.join_thread()  # the queue's feeder thread has written them all to the pipe
     print("queued", flush=True)
-    time.sleep(600)
+    time.sleep(600)  # until killed
 while len(writer.on_disk) < int(sys.argv[3]):
     writer.poll()
     time.sleep(0.05)
 print("saved", flush=True)
-while True:  # faster than the writer can take them: the pipe fills, a message is always half written
+for n in range(10**9):  # faster than the writer can take them: the pipe fills, a message is always half written
     writer.add_frame(frame())
+    if n == 50:  # megabytes queued for a pipe of 64 kB
+        print("flooding", flush=True)
 """
 
 
@@ -506,7 +509,7 @@ def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path
 
     proc = _killed_recorder(tmp_path / "ds", "flood", 2)
     assert proc.stdout.readline().strip() == "saved"  # on disk: the writer said so
-    time.sleep(2.0)
+    assert proc.stdout.readline().strip() == "flooding"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     ds = _wait_for_episodes(tmp_path / "ds", 2)
