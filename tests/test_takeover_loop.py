@@ -444,7 +444,7 @@ def test_ood_alert_plays_a_chime_through_the_audio_player_without_blocking(tmp_p
 
 
 KILLED_RECORDER = """
-import sys, time
+import itertools, sys, time
 from pathlib import Path
 import numpy as np
 from lerobot_rtot.takeover.writer import DatasetWriter
@@ -476,7 +476,7 @@ while len(writer.on_disk) < int(sys.argv[3]):
     writer.poll()
     time.sleep(0.05)
 print("saved", flush=True)
-for n in range(10**9):  # faster than the writer can take them: the pipe fills, a message is always half written
+for n in itertools.count():  # faster than the writer can take them: the pipe fills, a message is always half written
     writer.add_frame(frame())
     if n == 50:  # megabytes queued for a pipe of 64 kB
         print("flooding", flush=True)

@@ -81,8 +81,7 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder],
             groups.setdefault(m[1].reads, []).append(m)
         for group in groups.values():
             xs, where = embed_dataset_under([e for _, e, _ in group], r.repo_id, r.root, batch_size)
-            where = {"episode_index": where["episode_index"], "frame_index": where["frame_index"],
-                     "t": where["timestamp"]}
+            where["t"] = where.pop("timestamp")
             for (spec, _, dets), x in zip(group, xs, strict=True):
                 rows += [pd.DataFrame({"estimator": estimator, "model": spec.name, "rollout": r.label, **where,
                                        "distance": det.distance(x), "threshold": det.threshold})
@@ -175,7 +174,7 @@ def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Pa
         df = pd.concat([df, score_rollouts(models, embedders, detectors, list(own_rollouts), batch_size, True)],
                        ignore_index=True)
     df.to_parquet(out / "distances.parquet")
-    fps = DatasetRef(rollouts[0].repo_id, rollouts[0].root).meta().fps
+    fps = DatasetRef(rollouts[0].repo_id, rollouts[0].root).info().fps
     pd.DataFrame(own_rollout_prediction(df, [*rollouts, *own_rollouts], list(estimators), window=fps)).to_csv(
         out / "failure_prediction.csv", index=False)  # where rollouts name their policy and outcomes
     shown = df[(df["estimator"] == estimators[0]) & df["rollout"].isin([r.label for r in rollouts])]

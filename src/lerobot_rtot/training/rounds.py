@@ -91,7 +91,7 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
         t0 = time.perf_counter()
         merge([base, takeovers], merged, overwrite=True)
         rnd.finish("merge", t0, repo_id=merged.repo_id, root=merged.path,
-                   episodes=merged.meta().total_episodes)
+                   episodes=merged.info().total_episodes)
     if not rnd.done("train"):
         t0 = time.perf_counter()
         logger.info("round %s: training π_IT^%s", cfg.round_name, cfg.round_name)
