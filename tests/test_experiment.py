@@ -15,10 +15,12 @@ import pytest
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.experiment import ExperimentConfig, SeedsReport, run_protocol
+from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages
+from lerobot_rtot.scripts.train import RtotTrainConfig
+from lerobot_rtot.training import CONTEXT_MODES
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ["pi_I_2", "pi_I_3", "pi_IT_a", "pi_I_4", "pi_IT_b"]  # the paper's table order at smoke size
@@ -44,6 +46,17 @@ def test_stages_skip_done_work_redo_changed_inputs_and_resume_interrupted_ones(t
     assert Stages(tmp_path).run("a", {"x": 2}, work("changed"))["value"] == "changed"
     assert calls == [("first", False), ("crash", False), ("resumed", True), ("changed", False)]
     assert set(Stages(tmp_path).seconds()) == {"a", "b"}
+    # another run reusing this one takes its finished stages with the same inputs, redoes the rest, writes only
+    # its own ledger, and finds them as its own next time
+    before = (tmp_path / "stages.json").read_bytes()
+    other = tmp_path / "ablation"
+    s = Stages(other, reuse=tmp_path)
+    assert s.run("a", {"x": 2}, work("never"))["value"] == "changed" and s.log["a"]["reused"]
+    assert s.run("b", {"a": "another key"}, work("own"))["value"] == "own" and s.ran == ["b"]
+    assert (tmp_path / "stages.json").read_bytes() == before
+    assert Stages(other).run("a", {"x": 2}, work("never"))["value"] == "changed"
+    assert Stages(other, reuse=tmp_path / "missing").run("c", {}, work("alone"))["value"] == "alone"
+    assert ("never", False) not in calls and calls[-2:] == [("own", False), ("alone", False)]
 
 
 def test_config_names_the_fix_for_bad_input():
@@ -56,14 +69,32 @@ def test_config_names_the_fix_for_bad_input():
 
 
 def test_switches_reach_the_training_flags_and_name_the_outputs():
-    ablation = Protocol(ExperimentConfig(name="cpu", context="include"))
-    assert "--context=include" in ablation.train_args("pi_I_20") and "--camera=ee_cam" in ablation.train_args("x")
+    ablation = Protocol(ExperimentConfig(name="cpu", context="imitate"))
+    assert "--context=imitate" in ablation.train_args("pi_IT_a") and "--camera=ee_cam" in ablation.train_args("x")
+    # π_I has no context frames: the same flags as the masked run's, so the ablation can take its π_I from there
+    main = Protocol(ExperimentConfig(name="cpu"))
+    assert ablation.train_inputs("pi_I_20", "k", False) == main.train_inputs("pi_I_20", "k", False)
+    assert ablation.train_inputs("pi_IT_a", "k") != main.train_inputs("pi_IT_a", "k")
+    # ... in its own folder and datasets, never the masked run's, reusing that run's stages (per seed too)
+    a = ablation.cfg
+    assert a.output_dir == Path("outputs/experiment/cpu/pen_in_box_ee_cam_context_imitate") != main.cfg.output_dir
+    assert a.reuse == main.cfg.output_dir and main.cfg.reuse is None
+    assert a.repo_prefix == "local/rtot_cpu_pen_in_box_ee_cam_context_imitate"
+    seeded = ExperimentConfig(name="cpu", context="imitate", seeds=[1, 2]).for_seed(2)
+    assert seeded.reuse == main.cfg.output_dir / "seed_2" and seeded.output_dir == a.output_dir / "seed_2"
     state = ExperimentConfig(name="cpu", state_only=True, task="rice_scoop")
     assert state.cameras == [] and state.output_dir == Path("outputs/experiment/cpu/rice_scoop_state")
     assert not any(a.startswith("--camera") for a in Protocol(state).train_args("pi_I_20"))
     assert Protocol(state).hub_ref("D_I_60").path == Path("outputs/hub/local/rtot_cpu_rice_scoop_state_D_I_60")
     lane = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True)).robot("x")
     assert (lane.camera_names, lane.state, lane.env_state) == ([], "tcp", True)
+
+
+@pytest.mark.parametrize("mode", CONTEXT_MODES)
+def test_every_context_mode_passes_through_the_clis(mode):
+    """draccus takes a flag value starting with "include" for a file to include: no mode may be spelled so."""
+    assert draccus.parse(ExperimentConfig, args=[f"--context={mode}"]).context == mode
+    assert draccus.parse(RtotTrainConfig, args=[f"--context={mode}", "--dataset.repo_id=x"]).context == mode
 
 
 def test_bootstrap_interval_covers_the_mean_and_narrows_with_more_trials():
@@ -102,7 +133,7 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
                                                                                k).tolist()}
                  for n, _, _ in names for split, k in (("paper", 10), ("extended", 40))}
         policies = [SimpleNamespace(name=n, label=lab, demos=d) for n, lab, d in names]
-        runs.append(SimpleNamespace(cfg=SimpleNamespace(seed=seed), evals=evals, policies=policies,
+        runs.append(SimpleNamespace(cfg=SimpleNamespace(seed=seed), evals=evals, policies=policies, reused={},
                                     fmt=lambda m, std=None: f"{100 * m:.0f} %"))
     text = SeedsReport(cfg, runs).write().read_text()
     results = json.loads((tmp_path / "report" / "results.json").read_text())
@@ -118,6 +149,24 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     comp = results["comparisons"][0]
     assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^40")
     assert comp["per_seed"] == pytest.approx(diff.mean(axis=1).tolist()) and comp["ci"][0] < diff.mean()
+    assert len(results["comparisons"]) == 1
+    # an ablation's runs: π_IT^a trained anew, against the reused run's π_IT^a on the same trials (π_I^40 taken
+    # from that run as it is: no comparison with itself)
+    for r in runs:
+        r.evals["pi_IT_a", "extended"]["key"], r.evals["pi_I_40", "extended"]["key"] = "ablation", "shared"
+        r.reused = {"eval_pi_IT_a_extended": {"key": "main", "seconds": 1.0, "seeds": list(range(40)),
+                                              "scores": rng.binomial(1, 0.5, 40).tolist()},
+                    "eval_pi_I_40_extended": {**r.evals["pi_I_40", "extended"], "seconds": 1.0}}
+    SeedsReport(cfg, runs).write()
+    comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
+    assert [(c["policy"], c["against"]) for c in comps] == [("π_IT^a", "π_I^40"),
+                                                            ("π_IT^a", "π_IT^a of the reused run")]
+    ablated = np.array([np.subtract(r.evals["pi_IT_a", "extended"]["scores"],
+                                    r.reused["eval_pi_IT_a_extended"]["scores"]) for r in runs], float)
+    assert comps[1]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
+    runs[0].reused = {}
+    with pytest.raises(ValueError, match="different pairs"):
+        SeedsReport(cfg, runs).write()
     runs[1].evals["pi_I_40", "paper"]["seeds"] = list(range(1, 11))
     with pytest.raises(ValueError, match="different trials"):
         SeedsReport(cfg, runs).write()
@@ -191,3 +240,49 @@ def test_a_second_run_resumes_with_nothing_left_to_do(smoke):
                            args=args[1:])  # the CLI's flags
     proto, policies, _, _ = run_protocol(config)
     assert proto.stages.ran == [] and [p.name for p in policies] == POLICIES
+
+
+@pytest.mark.slow
+def test_the_scale_check_is_the_protocols_own_pi_I_and_its_trials(smoke):
+    out, args, _ = smoke
+    config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),
+                           args=[*args[1:], "--scale_check=true"])
+    before = (out / "run" / "stages.json").read_bytes()
+    result = run_scale_check(config)
+    assert (out / "run" / "stages.json").read_bytes() == before  # every stage it needs was the protocol's, done
+    stages = json.loads(before)
+    assert result["policy"] == "π_I^4" and result["expert_score"] == stages["collect"]["expert_score"]
+    for split in ("paper", "extended"):
+        scores = stages[f"eval_pi_I_4_{split}"]["scores"]
+        assert result[split]["mean"] == pytest.approx(np.mean(scores)) and result[split]["n"] == len(scores)
+    assert json.loads((out / "run" / "scale_check.json").read_text())["extended"] == result["extended"]
+
+
+@pytest.mark.slow
+def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round_with_that_runs(smoke):
+    out, args, _ = smoke
+    main = out / "run"
+    before = (main / "stages.json").read_bytes()
+    config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),
+                           args=[*args[1:], "--context=imitate", "--rounds=[a]", f"--output_dir={out / 'ablation'}",
+                                 f"--reuse={main}"])
+    parts = run_protocol(config)
+    proto = parts[0]
+    anew = ["round_a", "eval_pi_IT_a_paper", "eval_pi_IT_a_extended", "ood"]
+    assert sorted(proto.stages.ran) == sorted(anew)  # no π_I trained or evaluated again
+    ours, theirs = proto.stages.log, json.loads(before)
+    for name in set(ours) - set(anew):
+        assert ours[name]["reused"] and {**ours[name], "reused": None} == {**theirs[name], "reused": None}
+    assert (main / "stages.json").read_bytes() == before  # the masked run is left as it was
+    lineage = json.loads(Path(ours["round_a"]["lineage"]).read_text())["inputs"]
+    assert "--context=imitate" in lineage["train_args"] and lineage["policy"] == theirs["train_pi_I_2"]["policy"]
+    assert ours["round_a"]["repo_id"].endswith("_context_imitate_D_IT_a") and Path(ours["round_a"]["root"]).exists()
+    Report(*parts).write()
+    results = json.loads((out / "ablation" / "report" / "results.json").read_text())
+    comps = {(c["policy"], c["against"]): c["diff"] for c in results["comparisons"]}
+    d = np.subtract(ours["eval_pi_IT_a_extended"]["scores"], theirs["eval_pi_IT_a_extended"]["scores"])
+    assert set(comps) == {("π_IT^a", "π_I^3"), ("π_IT^a", "π_IT^a of the reused run")}
+    assert comps["π_IT^a", "π_IT^a of the reused run"] == pytest.approx(d.mean())
+    main_results = json.loads((main / "report" / "results.json").read_text())
+    assert results["demo_seconds"]["D_I^4"] == main_results["demo_seconds"]["D_I^4"]  # the masked run's D_I
+    assert "| train_pi_I_4 (reused) |" in (out / "ablation" / "report" / "report.md").read_text()

@@ -1,8 +1,8 @@
 """The paper's experiment in simulation: five policies per task on the same trials, cached stages, a report."""
 
 from .config import ExperimentConfig
-from .protocol import run_protocol
+from .protocol import run_protocol, run_scale_check
 from .report import Report
 from .seeds_report import SeedsReport
 
-__all__ = ["ExperimentConfig", "Report", "SeedsReport", "run_protocol"]
+__all__ = ["ExperimentConfig", "Report", "SeedsReport", "run_protocol", "run_scale_check"]

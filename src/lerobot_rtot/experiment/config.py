@@ -8,6 +8,7 @@ from pathlib import Path
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
+from ..training import CONTEXT_MODES
 
 
 @dataclass
@@ -26,7 +27,7 @@ class ExperimentConfig:
     takeovers: int = 20  # takeover demonstrations per round
     takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
     context_s: float = 3.0  # seconds before each takeover kept with it
-    context: str = "mask"  # mask: train on the operator's actions only; include: the ablation, context actions too
+    context: str = "mask"  # mask: train on the operator's actions only; imitate: the ablation, context actions too
     train_config: str = "cpu"  # a preset under configs/train/ (tiny, cpu, gpu) or an rtot-train config file
     train_steps: int = 0  # 0: the preset's steps
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--batch_size=16']
@@ -40,7 +41,10 @@ class ExperimentConfig:
     bootstrap: int = 2000  # resamples for the bootstrap intervals (0.95 coverage)
     seed: int = 1000  # training seed (initialization, data order) of a one-seed run; the bootstrap's seed
     seeds: list[int] = field(default_factory=list)  # every policy once per seed, each under seed_<s>/ (default [seed])
-    output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>
+    output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>[_context_imitate]
+    scale_check: bool = False  # only π_I^<demos> and its trials, beside the expert: the check that picks a preset
+    reuse: Path | None = None  # a run's output_dir whose finished stages with the same inputs are taken, not redone
+    # (default for --context=imitate: the masked run's folder, so the ablation shares its π_I and their trials)
     hub: Path = Path("outputs/hub")  # the local hub folder every dataset lands in
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
 
@@ -51,8 +55,9 @@ class ExperimentConfig:
             raise ValueError(f"--camera={self.camera!r}: choose one of {list(CAMERAS)} (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:
             raise ValueError(f"--subsets={self.subsets} must be increasing and below --demos={self.demos}")
-        if self.context not in ("mask", "include"):
-            raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or include")
+        if self.context not in CONTEXT_MODES:
+            raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or imitate (the "
+                             "context frames' too)")
         if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
         if min(self.eval_paper, self.eval_extended) < 1 or self.takeovers < 1:
@@ -60,15 +65,18 @@ class ExperimentConfig:
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]
-        self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{self.task}_{self.view}"
-        self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}"
+        main = Path("outputs/experiment") / self.name / f"{self.task}_{self.view}"
+        ablation = "" if self.context == "mask" else f"_context_{self.context}"  # never the masked run's folder
+        self.output_dir = self.output_dir or main.with_name(main.name + ablation)
+        self.reuse = self.reuse or (main if ablation else None)
+        self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}{ablation}"
 
     def for_seed(self, seed: int) -> ExperimentConfig:
         """One seed's protocol: this run itself if it has one seed, else a run in its own folder and datasets."""
         if self.seeds == [seed]:
             return self
         return replace(self, seed=seed, seeds=[seed], output_dir=self.output_dir / f"seed_{seed}",
-                       repo_prefix=f"{self.repo_prefix}_s{seed}")
+                       reuse=self.reuse and self.reuse / f"seed_{seed}", repo_prefix=f"{self.repo_prefix}_s{seed}")
 
     @property
     def view(self) -> str:

@@ -16,6 +16,7 @@ from typing import Any
 
 from lerobot.configs.dataset import DatasetRecordConfig
 
+from ..atomic import write_json
 from ..datasets import DatasetRef, push_local, subset
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..policy.checkpoint import policy_config
@@ -45,7 +46,7 @@ class Policy:
     key: str  # the training stage's fingerprint
 
 
-def _ref(d: dict[str, Any]) -> DatasetRef:
+def dataset_ref(d: dict[str, Any]) -> DatasetRef:
     return DatasetRef(d["repo_id"], Path(d["root"]))
 
 
@@ -56,7 +57,7 @@ def _as_dict(ref: DatasetRef) -> dict[str, str]:
 class Protocol:
     def __init__(self, cfg: ExperimentConfig) -> None:
         self.cfg = cfg
-        self.stages = Stages(cfg.output_dir)
+        self.stages = Stages(cfg.output_dir, cfg.reuse)
         self.train_file = config_file(cfg.train_config, "train")
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
@@ -68,14 +69,17 @@ class Protocol:
         repo_id = f"{self.cfg.repo_prefix}_{name}"
         return DatasetRef(repo_id, self.cfg.hub / repo_id)
 
-    def train_args(self, name: str) -> list[str]:
+    def train_args(self, name: str, takeovers: bool = True) -> list[str]:
+        """`takeovers`: the data holds takeover context frames. π_I's holds none, so it trains under the default
+        --context=mask whatever the run's: the same flags, the same stage, one an ablation of the context reuses."""
         c = self.cfg
         steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
         camera = [] if c.state_only else [f"--camera={c.camera}"]
-        return [f"--job_name={name}", f"--seed={c.seed}", f"--context={c.context}", *steps, *camera, *c.train_args]
+        context = c.context if takeovers else "mask"
+        return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args]
 
-    def train_inputs(self, name: str, data_key: str) -> dict[str, Any]:
-        return {"data": data_key, "config": self.train_file.read_text(), "args": self.train_args(name)}
+    def train_inputs(self, name: str, data_key: str, takeovers: bool = True) -> dict[str, Any]:
+        return {"data": data_key, "config": self.train_file.read_text(), "args": self.train_args(name, takeovers)}
 
     # stages ---------------------------------------------------------------------------------------------------
 
@@ -98,14 +102,14 @@ class Protocol:
         for n in self.cfg.subsets:
             ref = self.hub_ref(f"D_I_{n}")
             out[n] = self.stages.run(f"subset_{n}", {"data": full["key"], "first": n}, lambda resume, n=n, ref=ref: {
-                **_as_dict(subset(_ref(full), ref, first=n, overwrite=True)), "episodes": n})
+                **_as_dict(subset(dataset_ref(full), ref, first=n, overwrite=True)), "episodes": n})
         return out
 
     def train(self, name: str, label: str, demos: int, data: dict[str, Any]) -> Policy:
         out = self.cfg.output_dir / "train" / name
-        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"]), lambda resume: {
-            "policy": str(train_policy(_ref(data), out, self.train_file, *self.train_args(name)))})
-        return Policy(name, label, demos, _ref(data), Path(result["policy"]), result["key"])
+        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"], False), lambda resume: {
+            "policy": str(train_policy(dataset_ref(data), out, self.train_file, *self.train_args(name, False)))})
+        return Policy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
 
     def takeover_round(self, index: int, r: str, driver: Policy, base: dict[str, Any]) -> tuple[Policy, dict]:
         """Deploy `driver` with the simulated operator, merge its takeovers into `base`, train π_IT^r."""
@@ -130,15 +134,15 @@ class Protocol:
             if done["collect"]["episodes"] < c.takeovers:
                 raise RuntimeError(f"round {r}: {done['collect']['episodes']} takeovers in {c.takeover_rollouts} "
                                    f"rollouts, {c.takeovers} asked for; raise --takeover_rollouts")
-            takeovers = push_local(_ref(done["collect"]), c.hub, overwrite=True)
-            merged = push_local(_ref(done["merge"]), c.hub, overwrite=True)
+            takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
+            merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
             return {"policy": done["train"]["policy"], "takeovers": _as_dict(takeovers), **_as_dict(merged),
                     "lineage": str(out / "lineage.json")}
 
         inputs = {**self.train_inputs(name, base["key"]), "driver": driver.key, "takeovers": c.takeovers,
                   "rollouts": c.takeover_rollouts, "context_s": c.context_s, "first_trial": robot.first_trial}
         result = self.stages.run(f"round_{r}", inputs, run)
-        policy = Policy(name, f"π_IT^{r}", driver.demos + c.takeovers, _ref(result), Path(result["policy"]),
+        policy = Policy(name, f"π_IT^{r}", driver.demos + c.takeovers, dataset_ref(result), Path(result["policy"]),
                         result["key"])
         return policy, result
 
@@ -178,6 +182,21 @@ def eval_rollouts(policies: list[Policy], evals: Evals, split: str) -> list[Roll
     """Each policy's evaluation rollouts on `split`, named for Algorithm 1 and tied to the policy that drove them."""
     return [RolloutSpec(evals[p.name, split]["repo_id"], evals[p.name, split]["root"], f"{p.name}_{split}", p.name)
             for p in policies]
+
+
+def run_scale_check(cfg: ExperimentConfig) -> dict[str, Any]:
+    """The preset's check: π_I^<demos> alone on the paper's and the extended trials, its mean score beside the
+    expert's (the state lane's rule: 50–90 % of trials, rice ≥ 50 % of the expert's grams). Its stages are the
+    protocol's own, so the whole protocol run later takes them as done. Writes `scale_check.json`."""
+    proto = Protocol(cfg)
+    full = proto.collect()
+    policy = proto.train(f"pi_I_{cfg.demos}", f"π_I^{cfg.demos}", cfg.demos, full)
+    result: dict[str, Any] = {"policy": policy.label, "expert_score": full["expert_score"]}
+    for split, n in zip(SPLITS, (cfg.eval_paper, cfg.eval_extended), strict=True):
+        scores = proto.evaluate(policy, split, n)["scores"]
+        result[split] = {"mean": sum(scores) / n, "of_expert": sum(scores) / n / full["expert_score"], "n": n}
+    write_json(cfg.output_dir / "scale_check.json", {**result, "stage_seconds": proto.stages.seconds()}, indent=2)
+    return result
 
 
 def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tuple[str, str], dict[str, Any]],

@@ -22,7 +22,7 @@ from ..ood.failure_prediction import own_rollout_prediction
 from ..schema import INTERVENTION
 from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .protocol import SPLITS, Policy, Protocol, eval_rollouts
+from .protocol import SPLITS, Policy, Protocol, dataset_ref, eval_rollouts
 
 logger = logging.getLogger(__name__)
 
@@ -30,10 +30,22 @@ PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
 PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
 
 
-def paired(policies: list) -> list[tuple[Any, Any]]:
-    """Each π_IT with the π_I trained on as many demonstrations: the pairs the paired differences compare."""
+def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]],
+           reused: dict[str, dict[str, Any]]) -> list[tuple[str, str, np.ndarray]]:
+    """(policy, against, per-trial difference on the extended trials): each π_IT against the π_I trained on as
+    many demonstrations and, in a run that reuses another's stages (`reused`, the ablation), each policy it trained
+    anew against the same policy of that run, evaluated on the same trials."""
+    def diff(a: dict[str, Any], b: dict[str, Any]) -> np.ndarray:
+        return np.array(a["scores"], float) - np.array(b["scores"], float)
+
     by_demos = {p.demos: p for p in policies if p.name.startswith("pi_I_")}
-    return [(p, by_demos[p.demos]) for p in policies if p.name.startswith("pi_IT") and p.demos in by_demos]
+    out = [(p.label, ref.label, diff(evals[p.name, "extended"], evals[ref.name, "extended"]))
+           for p in policies if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos))]
+    for p in policies:
+        mine, other = evals[p.name, "extended"], reused.get(f"eval_{p.name}_extended", {})
+        if "seconds" in other and other["key"] != mine["key"] and other["seeds"] == mine["seeds"]:
+            out.append((p.label, f"{p.label} of the reused run", diff(mine, other)))
+    return out
 
 
 def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
@@ -52,6 +64,7 @@ class Report:
                  ood: dict[str, Any]) -> None:
         self.cfg: ExperimentConfig = proto.cfg
         self.proto, self.policies, self.evals, self.ood_dir = proto, policies, evals, Path(ood["dir"])
+        self.reused = proto.stages.reused  # the stages of the run this one reuses (the ablation's main run)
         self.out = self.cfg.output_dir / "report"
         self.rng = np.random.default_rng(self.cfg.seed)
         self.facts = task_facts(self.cfg.task)
@@ -91,15 +104,9 @@ class Report:
                          for split in SPLITS} for p in self.policies}
 
     def comparisons(self) -> list[dict[str, Any]]:
-        """Each π_IT against the π_I trained on as many demonstrations: the paired difference over the same
-        extended trials."""
-        rows = []
-        for p, ref in paired(self.policies):
-            d = (np.array(self.evals[p.name, "extended"]["scores"], float)
-                 - np.array(self.evals[ref.name, "extended"]["scores"], float))
-            rows.append({"policy": p.label, "against": ref.label, "diff": d.mean(),
-                         "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)})
-        return rows
+        """The paired differences over the same extended trials, with their intervals."""
+        return [{"policy": p, "against": ref, "diff": d.mean(), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
+                for p, ref, d in paired(self.policies, self.evals, self.reused)]
 
     @staticmethod
     def seconds(ref: DatasetRef) -> np.ndarray:
@@ -113,13 +120,14 @@ class Report:
         return float(np.asarray(ds.hf_dataset.with_format("numpy")[INTERVENTION]).sum() / ds.fps)
 
     def demo_refs(self) -> dict[str, DatasetRef]:
-        """Each initial set, each round's takeovers, each training union."""
-        c, refs = self.cfg, {}
-        for n in [*c.subsets, c.demos]:
-            refs[f"D_I^{n}"] = self.proto.hub_ref(f"D_I_{n}")
+        """Each initial set, each round's takeovers, each training union: where the stages put them (a reused
+        stage's datasets are the other run's)."""
+        c, log = self.cfg, self.proto.stages.log
+        refs = {f"D_I^{n}": dataset_ref(log[f"subset_{n}"]) for n in c.subsets}
+        refs[f"D_I^{c.demos}"] = dataset_ref(log["collect"])
         for r in c.rounds:
-            refs[f"D_T^{r}"] = self.proto.hub_ref(f"D_T_{r}")
-            refs[f"D_IT^{r}"] = self.proto.hub_ref(f"D_IT_{r}")
+            refs[f"D_T^{r}"] = dataset_ref(log[f"round_{r}"]["takeovers"])
+            refs[f"D_IT^{r}"] = dataset_ref(log[f"round_{r}"])
         return refs
 
     def failure_table(self) -> list[dict[str, Any]]:
@@ -179,7 +187,8 @@ class Report:
         return {"scores": scores, "comparisons": self.comparisons(), "trials": self.trials(),
                 "demo_seconds": {n: v.tolist() for n, v in sets.items()},
                 "operator_seconds": {n: self.operator_seconds(ref) for n, ref in refs.items()},
-                "failure_prediction": self.failure_table(), "stage_seconds": self.proto.stages.seconds()}
+                "failure_prediction": self.failure_table(), "stage_seconds": self.proto.stages.seconds(),
+                "reused_stages": [n for n, s in self.proto.stages.log.items() if s.get("reused")]}
 
     def write(self) -> Path:
         shutil.rmtree(self.out, ignore_errors=True)
@@ -198,7 +207,7 @@ class Report:
         c = self.cfg
         sets = {n: np.asarray(v) for n, v in r["demo_seconds"].items()}
         n_ext = c.eval_extended
-        context = "masked" if c.context == "mask" else "included (the ablation)"
+        context = "masked" if c.context == "mask" else "imitated (the ablation)"
         lines = [f"# RTOT in simulation: {c.task}, {c.view}", "",
                  f"{c.embodiment} gripper, {f'{c.image_size} px' if c.cameras else 'no camera'}, training preset "
                  f"`{self.proto.train_file.name}`"
@@ -242,6 +251,11 @@ class Report:
                 lines.append(f"| {f['estimator']} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
                              f"{f['lead_time_s']:.1f} | {100 * f['caught']:.0f} % | {f['n_success']} | "
                              f"{f['n_failure']} |")
-        lines += ["", "## Time per stage", "", "| stage | seconds |", "|---|---|"]
-        lines += [f"| {n} | {s:.0f} |" for n, s in r["stage_seconds"].items()]
+        lines += ["", "## Time per stage", ""]
+        if r["reused_stages"]:
+            lines += [f"Stages marked reused are `{c.reuse}`'s, taken with the same inputs (their seconds are "
+                      "that run's).", ""]
+        lines += ["| stage | seconds |", "|---|---|"]
+        lines += [f"| {n}{' (reused)' if n in r['reused_stages'] else ''} | {s:.0f} |"
+                  for n, s in r["stage_seconds"].items()]
         return "\n".join(lines) + "\n"

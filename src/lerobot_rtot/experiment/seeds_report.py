@@ -58,12 +58,16 @@ class SeedsReport:
                            for split, grid in (("paper", paper), ("extended", ext))}}
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
-        for p, ref in paired(policies):
-            d = self.grid(p.name, "extended") - self.grid(ref.name, "extended")
+        by_seed = [{(p, ref): d for p, ref, d in paired(r.policies, r.evals, r.reused)} for r in self.runs]
+        if any(list(pairs) != list(by_seed[0]) for pairs in by_seed):
+            raise ValueError(f"the seeds' runs compare different pairs ({[list(p) for p in by_seed]}): a seed "
+                             "without the run it reuses? Run that seed of it first")
+        for label, against in by_seed[0]:
+            d = np.array([pairs[label, against] for pairs in by_seed])  # (seeds, trials): the grids checked above
             lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
-            lines.append(f"| {p.label} | {ref.label} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
+            lines.append(f"| {label} | {against} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
                          f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
-            results["comparisons"].append({"policy": p.label, "against": ref.label, "diff": d.mean(),
+            results["comparisons"].append({"policy": label, "against": against, "diff": d.mean(),
                                            "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
         path = self.out / "report.md"
         path.write_text("\n".join(lines) + "\n")

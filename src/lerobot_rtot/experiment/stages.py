@@ -4,6 +4,8 @@ Each stage's result is written to `stages.json` only when the stage completes, k
 inputs. A run again skips stages whose fingerprint matches and redoes the rest; a stage's inputs name the
 fingerprints of the stages it reads from, so a changed collection redoes every training after it. A stage
 interrupted with the same inputs is told so (`resume=True`): a takeover round goes on from its finished steps.
+A run may take another run's finished stages whose inputs are the same (`reuse`): an ablation that changes only
+the takeover rounds trains and evaluates none of the policies it shares with the run it ablates.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ def fingerprint(inputs: dict[str, Any]) -> str:
 
 
 class Stages:
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, reuse: Path | None = None) -> None:
         self.ledger = Ledger(Path(out) / "stages.json")
         self.log = self.ledger.steps
+        self.reused = Ledger(Path(reuse) / "stages.json").steps if reuse else {}  # the other run's, read only
         self.ran: list[str] = []  # stages run (not skipped) by this process
 
     def run(self, name: str, inputs: dict[str, Any], fn: Callable[[bool], dict[str, Any]]) -> dict[str, Any]:
@@ -39,6 +42,10 @@ class Stages:
         if last.get("key") == key and "seconds" in last:
             logger.info("stage %s: done (%.0f s), skipped", name, last["seconds"])
             return last
+        if (other := self.reused.get(name, {})).get("key") == key and "seconds" in other:
+            logger.info("stage %s: done by the reused run (%.0f s), taken as it is", name, other["seconds"])
+            self.ledger.mark(name, {**other, "reused": True})
+            return self.log[name]
         resume = last.get("key") == key
         logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
         self.ledger.mark(name, {"key": key, "started": True})

@@ -4,9 +4,10 @@ and a Markdown report with the paper's tables and figures.
 
     rtot-experiment --config_path=configs/experiment/smoke.yaml          # minutes: the plumbing end to end
     rtot-experiment --config_path=configs/experiment/cpu.yaml --task=pen_in_box --camera=ee_cam
-    rtot-experiment --config_path=configs/experiment/cpu.yaml --context=include   # ablation: context actions
+    rtot-experiment --config_path=configs/experiment/cpu.yaml --context=imitate   # ablation: context actions
     rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop  # the state lane: no cameras
     rtot-experiment --config_path=configs/experiment/state.yaml --seeds='[1, 2, 3]'  # each policy once per seed
+    rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop --scale_check=true  # π_I^60 alone
 
 Every stage is cached in <output_dir>/stages.json: run it again and it goes on where it stopped; a stage whose
 inputs changed (a flag, the preset, an earlier stage) is redone with everything after it.
@@ -17,7 +18,7 @@ import time
 
 from lerobot.configs import parser
 
-from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol
+from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -26,6 +27,15 @@ logger = logging.getLogger(__name__)
 @parser.wrap()
 def experiment_cli(cfg: ExperimentConfig) -> None:
     t0 = time.perf_counter()
+    if cfg.scale_check:
+        for seed in cfg.seeds:
+            r = run_scale_check(cfg.for_seed(seed))
+            logger.info("seed %d: %s scores %.3g on the paper's %d trials and %.3g on the extended %d (means; "
+                        "the expert's demos %.3g: %.0f %% and %.0f %% of it)", seed, r["policy"], r["paper"]["mean"],
+                        r["paper"]["n"], r["extended"]["mean"], r["extended"]["n"], r["expert_score"],
+                        100 * r["paper"]["of_expert"], 100 * r["extended"]["of_expert"])
+        logger.info("this run: %.0f s", time.perf_counter() - t0)
+        return
     reports = []
     for seed in cfg.seeds:
         parts = run_protocol(cfg.for_seed(seed))

@@ -3,7 +3,7 @@
 Every `lerobot-train` flag works as it does there (it is LeRobot's training loop, given this project's view of
 the dataset); added flags:
 
-    --context=mask|include   context frames' actions as targets? (default mask; include = the paper's reading)
+    --context=mask|imitate   context frames' actions as targets? (default mask; imitate = the paper's reading)
     --takeover_share=0.5     draw this share of samples from takeover episodes (IWR's balance; default: natural)
     --camera=ee_cam          train on this camera only (the paper uses one), default: every camera
 
@@ -26,16 +26,15 @@ from lerobot.configs.types import FeatureType
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
 from ..datasets import DatasetRef
-from ..training import TakeoverTrainingData
+from ..training import CONTEXT_MODES, TakeoverTrainingData
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
-CONTEXT_MODES = ("mask", "include")
 
 
 @dataclass
 class RtotTrainConfig(TrainPipelineConfig):
-    context: str = "mask"  # mask: no loss on takeover context actions (the policy's own); include: train on them
+    context: str = "mask"  # mask: no loss on takeover context actions (the policy's own); imitate: train on them
     takeover_share: float | None = None  # oversample takeover episodes to this share of each batch (None: as recorded)
     camera: str | None = None  # the one camera the policy sees (None: every camera of the dataset)
 
@@ -82,7 +81,7 @@ def rtot_train(cfg: RtotTrainConfig) -> None:
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:
         select_camera(cfg)
-    logger.info("training with context frames' actions %s%s", "masked" if cfg.context == "mask" else "included",
+    logger.info("training with context frames' actions %s%s", "masked" if cfg.context == "mask" else "imitated",
                 f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "")
     with takeover_view(cfg):
         lerobot_train.train.__wrapped__(cfg)  # LeRobot's loop itself (its wrapper would re-parse the CLI)

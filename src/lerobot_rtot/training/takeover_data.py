@@ -22,6 +22,10 @@ from ..episode_meta import read_episode_meta
 from ..schema import context_flags
 from .frame_table import FrameTable
 
+# --context: mask the context frames' actions from the loss, or imitate them too. Not "include": draccus reads a
+# flag value starting with "include" as a file to include (draccus issue 17), so no CLI could pass it.
+CONTEXT_MODES = ("mask", "imitate")
+
 
 class TakeoverTrainingData(Dataset):
     """Wraps `base`; everything but the items (meta, episodes, num_frames, ...) is the base dataset's."""
