@@ -122,6 +122,8 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     assert one.repo_prefix == "local/rtot_state_pen_in_box_state_s2" and Protocol(one).train_args("x")[1] == "--seed=2"
     single = ExperimentConfig(seed=7)
     assert single.seeds == [7] and single.for_seed(7) is single  # a one-seed run keeps its layout
+    check = ExperimentConfig(seed=7, output_dir=tmp_path).for_seed(7, own_folder=True)  # the scale check's
+    assert check.output_dir == tmp_path / "seed_7" and check.repo_prefix.endswith("_s7")
     with pytest.raises(ValueError, match="repeats"):
         ExperimentConfig(seeds=[1, 1])
     # the pooled report over three planted runs: pen-like 0/1 scores on the same trials

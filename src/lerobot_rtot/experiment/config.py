@@ -71,9 +71,10 @@ class ExperimentConfig:
         self.reuse = self.reuse or (main if ablation else None)
         self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}{ablation}"
 
-    def for_seed(self, seed: int) -> ExperimentConfig:
-        """One seed's protocol: this run itself if it has one seed, else a run in its own folder and datasets."""
-        if self.seeds == [seed]:
+    def for_seed(self, seed: int, own_folder: bool = False) -> ExperimentConfig:
+        """One seed's protocol: this run itself if it has one seed (unless `own_folder`: the scale check, whose
+        stages a run over several seeds finds there), else a run in its own folder and datasets."""
+        if self.seeds == [seed] and not own_folder:
             return self
         return replace(self, seed=seed, seeds=[seed], output_dir=self.output_dir / f"seed_{seed}",
                        reuse=self.reuse and self.reuse / f"seed_{seed}", repo_prefix=f"{self.repo_prefix}_s{seed}")

@@ -7,7 +7,8 @@ and a Markdown report with the paper's tables and figures.
     rtot-experiment --config_path=configs/experiment/cpu.yaml --context=imitate   # ablation: context actions
     rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop  # the state lane: no cameras
     rtot-experiment --config_path=configs/experiment/state.yaml --seeds='[1, 2, 3]'  # each policy once per seed
-    rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop --scale_check=true  # π_I^60 alone
+    rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop --scale_check=true  # π_I^60 alone,
+        # in seed_1000/ where the run with --seeds='[1000, 1001]' takes it as done
 
 Every stage is cached in <output_dir>/stages.json: run it again and it goes on where it stopped; a stage whose
 inputs changed (a flag, the preset, an earlier stage) is redone with everything after it.
@@ -29,7 +30,7 @@ def experiment_cli(cfg: ExperimentConfig) -> None:
     t0 = time.perf_counter()
     if cfg.scale_check:
         for seed in cfg.seeds:
-            r = run_scale_check(cfg.for_seed(seed))
+            r = run_scale_check(cfg.for_seed(seed, own_folder=True))
             logger.info("seed %d: %s scores %.3g on the paper's %d trials and %.3g on the extended %d (means; "
                         "the expert's demos %.3g: %.0f %% and %.0f %% of it)", seed, r["policy"], r["paper"]["mean"],
                         r["paper"]["n"], r["extended"]["mean"], r["extended"]["n"], r["expert_score"],
