@@ -65,11 +65,11 @@ class ExperimentConfig:
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]
-        main = Path("outputs/experiment") / self.name / f"{self.task}_{self.view}"
+        run = f"{self.task}_{self.view}"
         ablation = "" if self.context == "mask" else f"_context_{self.context}"  # never the masked run's folder
-        self.output_dir = self.output_dir or main.with_name(main.name + ablation)
-        self.reuse = self.reuse or (main if ablation else None)
-        self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{self.task}_{self.view}{ablation}"
+        self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{run}{ablation}"
+        self.reuse = self.reuse or (Path("outputs/experiment") / self.name / run if ablation else None)
+        self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{run}{ablation}"
 
     def for_seed(self, seed: int, own_folder: bool = False) -> ExperimentConfig:
         """One seed's protocol: this run itself if it has one seed (unless `own_folder`: the scale check, whose

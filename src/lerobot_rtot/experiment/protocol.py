@@ -193,8 +193,8 @@ def run_scale_check(cfg: ExperimentConfig) -> dict[str, Any]:
     policy = proto.train(f"pi_I_{cfg.demos}", f"π_I^{cfg.demos}", cfg.demos, full)
     result: dict[str, Any] = {"policy": policy.label, "expert_score": full["expert_score"]}
     for split, n in zip(SPLITS, (cfg.eval_paper, cfg.eval_extended), strict=True):
-        scores = proto.evaluate(policy, split, n)["scores"]
-        result[split] = {"mean": sum(scores) / n, "of_expert": sum(scores) / n / full["expert_score"], "n": n}
+        mean = sum(proto.evaluate(policy, split, n)["scores"]) / n
+        result[split] = {"mean": mean, "of_expert": mean / full["expert_score"], "n": n}
     write_json(cfg.output_dir / "scale_check.json", {**result, "stage_seconds": proto.stages.seconds()}, indent=2)
     return result
 
