@@ -26,7 +26,7 @@ class RtotSimEnvConfig(EnvConfig):
     image_size: int = 96  # square camera images, pixels
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
     trial_split: str | None = "paper"  # the fixed trial list: paper (10), extended (50) or train
-    state: str = "pose"  # observation.state layout, as --robot.state: pose | tcp
+    state: str = "pose"  # observation.state layout, as --robot.state: pose | tcp | tilt
     env_state: bool = False  # also observe observation.environment_state, as --robot.env_state
     features: dict[str, PolicyFeature] = field(default_factory=dict)  # derived from the fields above
     features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys

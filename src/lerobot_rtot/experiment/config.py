@@ -17,7 +17,7 @@ class ExperimentConfig:
     task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
     camera: str = "ee_cam"  # the one camera the policies see (the paper: EE or scene, one per policy)
     state_only: bool = False  # no camera at all: the state lane (with env_state, the policies see the objects)
-    state: str = "pose"  # observation.state layout (--robot.state): pose (the paper's) or tcp
+    state: str = "pose"  # observation.state layout (--robot.state): pose (the paper's), tcp or tilt
     env_state: bool = False  # observe the task's object state (--robot.env_state): what the state lane learns from
     embodiment: str = "floating"  # floating (a gripper alone) or panda
     image_size: int = 64  # square camera images, pixels

@@ -7,12 +7,17 @@ entries are `.pos` and the twist components `.vel`; the gripper is a position in
 gripper), and `tcp`, for small state-based policies: position, heading (the tool's x axis in the table plane,
 unit length) and gripper. On a top-down tool six of the pose's entries are constant up to contact jitter, and
 min-max normalization stretches that jitter to [-1, 1]: noise inputs a small policy must learn to ignore.
+`tilt` is the same for a tool that tips about its own y axis and never turns (the spoon): position, tilt (the
+angle its open side is tipped down) and gripper. `tcp` cannot see that tilt (the heading is the same at any
+tilt below vertical), and the spoon's heading is jitter.
 """
 
 POSE_NAMES: tuple[str, ...] = (*(f"ee.m{r}{c}.pos" for r in range(4) for c in range(4)), "gripper.pos")
 TCP_NAMES: tuple[str, ...] = ("ee.x.pos", "ee.y.pos", "ee.z.pos", "ee.heading_x.pos", "ee.heading_y.pos",
                               "gripper.pos")
-STATE_LAYOUTS: dict[str, tuple[str, ...]] = {"pose": POSE_NAMES, "tcp": TCP_NAMES}
+TILT_NAMES: tuple[str, ...] = ("ee.x.pos", "ee.y.pos", "ee.z.pos", "ee.tilt.pos", "gripper.pos")
+# a policy's layout is told from its state's length (`RtotSimConfig.for_policy`): each length is one layout's
+STATE_LAYOUTS: dict[str, tuple[str, ...]] = {"pose": POSE_NAMES, "tcp": TCP_NAMES, "tilt": TILT_NAMES}
 STATE_NAMES = POSE_NAMES  # the default layout
 CAMERAS: tuple[str, ...] = ("ee_cam", "scene_cam")  # the scene's cameras, rendered offscreen
 ACTION_NAMES: tuple[str, ...] = ("ee.vx.vel", "ee.vy.vel", "ee.vz.vel", "ee.wx.vel", "ee.wy.vel", "ee.wz.vel",

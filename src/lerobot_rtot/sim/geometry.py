@@ -54,6 +54,14 @@ def yaw_down(yaw: float) -> np.ndarray:
     return quat_mul(quat_from_rotvec([0.0, 0.0, yaw]), DOWN)
 
 
+def tilt(mat: np.ndarray) -> float:
+    """How far the tool's +x side is tipped below the table plane, about the tool's own y axis (radians, signed,
+    continuous through vertical): the one rotation a spoon makes. 0 for a tool pointing straight down."""
+    x, y = mat[:, 0], mat[:, 1]
+    across = np.array([-y[1], y[0], 0.0])  # world z x the tool's y axis: horizontal, in the plane it tilts in
+    return float(np.arctan2(-x[2], x @ across / max(float(np.linalg.norm(across)), 1e-9)))
+
+
 def pose_matrix(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """Homogeneous 4x4 pose: the paper's 16-D end-effector state, flattened row-major."""
     t = np.eye(4)

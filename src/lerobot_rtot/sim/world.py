@@ -138,10 +138,12 @@ class SimWorld:
         grip = self.robot.gripper_closure()
         if layout == "pose":
             return np.r_[self.pose(), grip].astype(np.float32)
+        mat = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)
         if layout == "tcp":
-            x_axis = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)[:2, 0]
-            heading = x_axis / max(float(np.linalg.norm(x_axis)), 1e-9)
+            heading = mat[:2, 0] / max(float(np.linalg.norm(mat[:2, 0])), 1e-9)
             return np.r_[self.robot.tcp_pos(), heading, grip].astype(np.float32)
+        if layout == "tilt":
+            return np.r_[self.robot.tcp_pos(), geo.tilt(mat), grip].astype(np.float32)
         raise ValueError(f"state layout {layout!r} is not known; choose one of {sorted(STATE_LAYOUTS)}")
 
     def env_state(self) -> np.ndarray:

@@ -21,7 +21,8 @@ class RtotSimConfig(RobotConfig):
     fps: int = 10  # control ticks per second; one send_action is one tick
     trial_split: str = "train"  # where each new episode's initial conditions come from
     first_trial: int = 0  # the first episode's trial, counted in trial_split
-    # observation.state layout: pose (the paper's 4x4 tcp pose + gripper) or tcp (position, heading, gripper)
+    # observation.state layout: pose (the paper's 4x4 tcp pose + gripper), tcp (position, heading, gripper) or
+    # tilt (position, tilt, gripper: the spoon)
     state: str = "pose"
     # also observe observation.environment_state, the task's privileged object state (the state lane)
     env_state: bool = False

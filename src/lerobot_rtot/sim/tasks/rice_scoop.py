@@ -158,8 +158,7 @@ class ScoopExpert(Expert):
     def _segment_start(self) -> None:
         robot = self.world.robot
         self.p0 = robot.tcp_pos()
-        down = geo.quat_to_mat(robot.tcp_quat())[:, 2]  # the handle's direction
-        self.phi0 = float(np.arctan2(-down[0], -down[2])) if abs(down[1]) < 0.9 else 0.0
+        self.phi0 = geo.tilt(geo.quat_to_mat(robot.tcp_quat()))
 
     @property
     def finished(self) -> bool:
