@@ -11,7 +11,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.datasets import LeRobotDataset
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.envs import gym_id, register_envs
@@ -21,8 +23,9 @@ from lerobot_rtot.policy.embeddings import PolicyEmbedder
 from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
-from lerobot_rtot.sim.features import TCP_NAMES
+from lerobot_rtot.sim.features import TCP_NAMES, TILT_NAMES
 from lerobot_rtot.sim.tasks import TASKS
+from lerobot_rtot.sim.tasks.rice_scoop import tilt_quat
 from lerobot_rtot.training.presets import train_policy
 
 BIN = Path(sys.executable).parent
@@ -51,6 +54,21 @@ def test_rice_state_counts_the_grams_and_follows_the_bowl(worlds, paper_trial):
     assert (s["bowl_b.x.pos"], s["bowl_b.y.pos"]) == pytest.approx((config["bowl_b_x"], config["bowl_b_y"]))
     assert s["bowl_a.grams.pos"] == pytest.approx(w.evaluate().details["grams_in_source"])
     assert s["bowl_b.grams.pos"] == 0 and s["scoop.grams.pos"] == 0
+
+
+def test_tilt_layout_sees_the_spoons_tilt_where_tcp_cannot(worlds, paper_trial):
+    w = worlds("rice_scoop")
+    w.reset(paper_trial("rice_scoop", 0))
+    seen = {}
+    for phi in (-0.35, 0.15, 1.2, 2.0):  # the expert's tilts: tipped back, scooping, plunging, pouring
+        w.robot.place(w.robot.tcp_pos(), tilt_quat(phi))
+        s = dict(zip(TILT_NAMES, w.state("tilt"), strict=True))
+        assert s["ee.tilt.pos"] == pytest.approx(phi, abs=1e-4)
+        assert [s[k] for k in TILT_NAMES[:3]] == pytest.approx(w.robot.tcp_pos().tolist(), abs=1e-6)
+        seen[phi] = w.state("tcp")
+    assert seen[-0.35] == pytest.approx(seen[1.2], abs=1e-6)  # tcp's heading is blind to the tilt
+    policy = DiffusionConfig(input_features={"observation.state": PolicyFeature(FeatureType.STATE, (5,))})
+    assert RtotSimConfig.for_policy(policy, task="rice_scoop").state == "tilt"  # told from the state's length
 
 
 def test_trousers_landmarks_move_with_the_garment(worlds):
