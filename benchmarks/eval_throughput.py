@@ -1,7 +1,8 @@
-"""Evaluation rollouts/s: robots in lockstep on one batched policy call per tick against one at a time.
+"""Evaluation rollouts/s: robots in lockstep on one batched policy call per tick against one at a time, and two
+batched evaluations side by side (the experiment's `eval_workers: 2`, a process each) against one.
 
-The same policy, the same trials (the paper's pen-in-box list, then the extended one), recorded as
-`rtot-sim-eval` records them; the policy runs on the loop's single torch thread (as in evaluation). Without
+The same policy, the same trials (the extended list), recorded as `rtot-sim-eval` records them; the policy runs
+on the loop's single torch thread (as in evaluation), so one evaluation leaves the second core idle. Without
 `--policy`, a state-lane policy is trained for `--steps` on fresh expert demos first (its skill does not
 matter here, only the cost of its calls, which a failing policy pays for the whole episode).
 
@@ -13,6 +14,7 @@ import logging
 import os
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -20,6 +22,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from lerobot.configs import PreTrainedConfig
 
 from lerobot_rtot.datasets import DatasetRef
+from lerobot_rtot.experiment.protocol import record_evaluation
+from lerobot_rtot.experiment.stages import Stages
 from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.training.presets import train_policy
@@ -51,10 +55,17 @@ def main() -> None:
                                      batch_size=batch)
         seconds = time.perf_counter() - t0
         rates[batch] = (args.episodes / seconds, sum(e.frames for e in eps) / seconds)
+    t0 = time.perf_counter()
+    Stages(work / "side").run_all([(f"eval_{k}", {"k": k}, partial(
+        record_evaluation, args.policy, robot, DatasetRef(f"local/side{k}", work / f"side{k}"), args.episodes,
+        args.batch, "cpu")) for k in range(2)], workers=2)
+    side = 2 * args.episodes / (time.perf_counter() - t0)
     (one, one_ticks), (many, many_ticks) = rates[1], rates[args.batch]
-    logger.info("\n%s, %d episodes per run, policy %s\n%-44s %8.2f | %.2f   ratio %.2f\n%-44s %8.0f | %.0f",
-                args.task, args.episodes, args.policy, f"rollouts/s: batch {args.batch} | one at a time", many, one,
-                many / one, "ticks/s recorded: batched | one at a time", many_ticks, one_ticks)
+    logger.info("\n%s, %d episodes per run, policy %s\n%-44s %8.2f | %.2f   ratio %.2f\n%-44s %8.0f | %.0f\n"
+                "%-44s %8.2f | %.2f   ratio %.2f", args.task, args.episodes, args.policy,
+                f"rollouts/s: batch {args.batch} | one at a time", many, one, many / one,
+                "ticks/s recorded: batched | one at a time", many_ticks, one_ticks,
+                "rollouts/s: two evaluations side by side | one", side, many, side / many)
 
 
 if __name__ == "__main__":

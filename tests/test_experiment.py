@@ -5,6 +5,8 @@ import os
 import re
 import subprocess
 import sys
+import time
+from functools import partial
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -57,6 +59,36 @@ def test_stages_skip_done_work_redo_changed_inputs_and_resume_interrupted_ones(t
     assert Stages(other).run("a", {"x": 2}, work("never"))["value"] == "changed"
     assert Stages(other, reuse=tmp_path / "missing").run("c", {}, work("alone"))["value"] == "alone"
     assert ("never", False) not in calls and calls[-2:] == [("own", False), ("alone", False)]
+
+
+def _side_job(k: int, folder: Path, peers: tuple[int, ...] = (), fail: bool = False) -> dict:
+    """A stage's work in a worker: it waits (60 s at most) until its `peers` have started, so it only finishes
+    if they run at the same time as it does."""
+    (folder / str(k)).touch()
+    for _ in range(600):
+        if all((folder / str(p)).exists() for p in peers):
+            break
+        time.sleep(0.1)
+    else:
+        raise TimeoutError(f"stage {k}: peers {peers} never ran beside it")
+    if fail:
+        raise ZeroDivisionError(f"stage {k} fails")
+    return {"k": k, "pid": os.getpid()}
+
+
+def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
+    jobs = [(f"e{k}", {"k": k}, partial(_side_job, k, tmp_path, peers)) for k, peers in ((0, (1,)), (1, (0,)), (2, ()))]
+    out = Stages(tmp_path).run_all(jobs, workers=2)
+    assert [r["k"] for r in out] == [0, 1, 2]  # in the jobs' order, stages 0 and 1 at the same time
+    assert len({r["pid"] for r in out[:2]}) == 2 and os.getpid() not in {r["pid"] for r in out}
+    more = [*jobs, ("e3", {"k": 3}, partial(_side_job, 3, tmp_path))]
+    again = Stages(tmp_path).run_all(more, workers=2)
+    assert again[:3] == out and again[3]["k"] == 3  # the done ones are read back, not run again
+    bad = [("bad", {}, partial(_side_job, 4, tmp_path, fail=True)), ("e5", {}, partial(_side_job, 5, tmp_path))]
+    with pytest.raises(ZeroDivisionError, match="stage 4 fails"):
+        Stages(tmp_path).run_all(bad, workers=2)
+    log = Stages(tmp_path).log
+    assert "seconds" not in log["bad"] and all("seconds" in log[f"e{k}"] for k in (0, 1, 2, 3, 5))
 
 
 def test_config_names_the_fix_for_bad_input():

@@ -34,6 +34,7 @@ class ExperimentConfig:
     eval_paper: int = 10  # the paper's trials
     eval_extended: int = 50  # the extended list, for intervals
     eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
+    eval_workers: int = 1  # evaluation stages side by side, a process each (each runs on one core)
     eval_device: str = "cpu"  # where evaluation runs the policy (cuda with the gpu preset); the sim is on the CPU
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
     ood_alpha: float = 0.05  # the detectors' calibrated false-alarm rate on held-out training frames
@@ -60,8 +61,8 @@ class ExperimentConfig:
                              "context frames' too)")
         if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
-        if min(self.eval_paper, self.eval_extended) < 1 or self.takeovers < 1:
-            raise ValueError("--eval_paper, --eval_extended and --takeovers must each be at least 1")
+        if min(self.eval_paper, self.eval_extended, self.eval_workers) < 1 or self.takeovers < 1:
+            raise ValueError("--eval_paper, --eval_extended, --eval_workers and --takeovers must each be at least 1")
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]
@@ -70,6 +71,11 @@ class ExperimentConfig:
         self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{run}{ablation}"
         self.reuse = self.reuse or (Path("outputs/experiment") / self.name / run if ablation else None)
         self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{run}{ablation}"
+
+    @property
+    def eval_sizes(self) -> tuple[int, int]:
+        """Trials per evaluation split (`protocol.SPLITS`: paper, extended)."""
+        return self.eval_paper, self.eval_extended
 
     def for_seed(self, seed: int, own_folder: bool = False) -> ExperimentConfig:
         """One seed's protocol: this run itself if it has one seed (unless `own_folder`: the scale check, whose

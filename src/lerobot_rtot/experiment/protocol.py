@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import shutil
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,9 @@ from .stages import Stages
 logger = logging.getLogger(__name__)
 SPLITS = ("paper", "extended")
 ROUND_TRIALS = 10_000  # round r draws its rollouts from train trials r·10 000 on: none of D_I's configurations
+
+
+Evals = dict[tuple[str, str], dict[str, Any]]  # evaluation stage results by (policy name, split)
 
 
 @dataclass
@@ -146,18 +150,15 @@ class Protocol:
                         result["key"])
         return policy, result
 
-    def evaluate(self, policy: Policy, split: str, n: int) -> dict[str, Any]:
-        ref = self.hub_ref(f"eval_{policy.name}_{split}")
-
-        def run(resume: bool) -> dict[str, Any]:
-            shutil.rmtree(ref.path, ignore_errors=True)
-            robot = self.robot(f"eval_{policy.name}", trial_split=split, first_trial=0)
-            eps = record_policy_rollouts(policy.path, robot, ref.repo_id, ref.path, n,
-                                         batch_size=self.cfg.eval_batch_size, device=self.cfg.eval_device)
-            return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
-                    "frames": [e.frames for e in eps]}
-
-        return self.stages.run(f"eval_{policy.name}_{split}", {"policy": policy.key, "split": split, "n": n}, run)
+    def evaluate(self, jobs: list[tuple[Policy, str, int]]) -> Evals:
+        """Each (policy, split, n): the policy on the split's first n trials, `eval_workers` stages at a time."""
+        c = self.cfg
+        stages = [(f"eval_{p.name}_{split}", {"policy": p.key, "split": split, "n": n},
+                   partial(record_evaluation, p.path, self.robot(f"eval_{p.name}", trial_split=split, first_trial=0),
+                           self.hub_ref(f"eval_{p.name}_{split}"), n, c.eval_batch_size, c.eval_device))
+                  for p, split, n in jobs]
+        results = self.stages.run_all(stages, c.eval_workers)
+        return {(p.name, split): r for (p, split, _), r in zip(jobs, results, strict=True)}
 
     def ood(self, policies: list[Policy], evals: dict[tuple[str, str], dict[str, Any]]) -> dict[str, Any]:
         c = self.cfg
@@ -175,7 +176,13 @@ class Protocol:
         return self.stages.run("ood", inputs, run)
 
 
-Evals = dict[tuple[str, str], dict[str, Any]]  # evaluation stage results by (policy name, split)
+def record_evaluation(policy: Path, robot: RtotSimConfig, ref: DatasetRef, n: int, batch_size: int,
+                      device: str) -> dict[str, Any]:
+    """One evaluation stage: every frame recorded, the score per trial (module level: it runs in a worker)."""
+    shutil.rmtree(ref.path, ignore_errors=True)
+    eps = record_policy_rollouts(policy, robot, ref.repo_id, ref.path, n, batch_size=batch_size, device=device)
+    return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
+            "frames": [e.frames for e in eps]}
 
 
 def eval_rollouts(policies: list[Policy], evals: Evals, split: str) -> list[RolloutSpec]:
@@ -192,8 +199,9 @@ def run_scale_check(cfg: ExperimentConfig) -> dict[str, Any]:
     full = proto.collect()
     policy = proto.train(f"pi_I_{cfg.demos}", f"π_I^{cfg.demos}", cfg.demos, full)
     result: dict[str, Any] = {"policy": policy.label, "expert_score": full["expert_score"]}
-    for split, n in zip(SPLITS, (cfg.eval_paper, cfg.eval_extended), strict=True):
-        mean = sum(proto.evaluate(policy, split, n)["scores"]) / n
+    evals = proto.evaluate([(policy, split, n) for split, n in zip(SPLITS, cfg.eval_sizes, strict=True)])
+    for split, n in zip(SPLITS, cfg.eval_sizes, strict=True):
+        mean = sum(evals[policy.name, split]["scores"]) / n
         result[split] = {"mean": mean, "of_expert": mean / full["expert_score"], "n": n}
     write_json(cfg.output_dir / "scale_check.json", {**result, "stage_seconds": proto.stages.seconds()}, indent=2)
     return result
@@ -212,7 +220,6 @@ def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tu
         driver, base = proto.takeover_round(i, r, driver, base)
         rounds.append(driver)
     policies = sorted(pis + rounds, key=lambda p: (p.demos, p.name.startswith("pi_IT")))
-    evals = {(p.name, split): proto.evaluate(p, split, n)
-             for p in policies for split, n in zip(SPLITS, (cfg.eval_paper, cfg.eval_extended), strict=True)}
+    evals = proto.evaluate([(p, split, n) for p in policies for split, n in zip(SPLITS, cfg.eval_sizes, strict=True)])
     ood = proto.ood(policies, evals)
     return proto, policies, evals, ood

@@ -6,6 +6,8 @@ fingerprints of the stages it reads from, so a changed collection redoes every t
 interrupted with the same inputs is told so (`resume=True`): a takeover round goes on from its finished steps.
 A run may take another run's finished stages whose inputs are the same (`reuse`): an ablation that changes only
 the takeover rounds trains and evaluates none of the policies it shares with the run it ablates.
+Independent stages may run side by side (`run_all`), each in a process of its own: evaluations are
+single-threaded, so two of them use a two-core machine's both cores.
 """
 
 from __future__ import annotations
@@ -15,8 +17,13 @@ import json
 import logging
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from functools import partial
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
+
+from lerobot.utils.utils import init_logging
 
 from ..ledger import Ledger
 
@@ -38,6 +45,45 @@ class Stages:
         """`fn(resume)`'s result for these inputs: stored if a previous run finished it, else computed and
         stored. The result carries the stage's `key`, to put into the inputs of the stages that depend on it."""
         key = fingerprint(inputs)
+        if (done := self._done(name, key)) is not None:
+            return done
+        resume = self._start(name, key)
+        t0 = time.perf_counter()
+        return self._finish(name, key, fn(resume), time.perf_counter() - t0)
+
+    def run_all(self, jobs: list[tuple[str, dict[str, Any], Callable[[], dict[str, Any]]]],
+                workers: int = 1) -> list[dict[str, Any]]:
+        """Independent stages (name, inputs, fn), in their order; those not done run up to `workers` at a time,
+        each in a fresh process (`fn` must pickle: a module-level function or a `partial` of one), or here one
+        after another with one worker. Each is stored as it finishes; a failure cancels the ones not started,
+        keeps those that finish, and is raised."""
+        if workers <= 1:
+            return [self.run(name, inputs, lambda resume, fn=fn: fn()) for name, inputs, fn in jobs]
+        keys = {name: fingerprint(inputs) for name, inputs, _ in jobs}
+        out = {name: done for name, key in keys.items() if (done := self._done(name, key)) is not None}
+        todo, failure = [(name, fn) for name, _, fn in jobs if name not in out], None
+        if todo:
+            with ProcessPoolExecutor(min(workers, len(todo)), mp_context=get_context("spawn"),
+                                     initializer=partial(init_logging, display_pid=True)) as pool:
+                for name, _ in todo:
+                    self._start(name, keys[name])
+                futures = {pool.submit(_timed, fn): name for name, fn in todo}
+                for future in as_completed(futures):
+                    if future.cancelled():
+                        continue
+                    if (error := future.exception()) is not None:
+                        failure = failure or error
+                        for other in futures:
+                            other.cancel()
+                        continue
+                    name, (result, seconds) = futures[future], future.result()
+                    out[name] = self._finish(name, keys[name], result, seconds)
+        if failure is not None:
+            raise failure
+        return [out[name] for name, _, _ in jobs]
+
+    def _done(self, name: str, key: str) -> dict[str, Any] | None:
+        """The stored result of `name` for `key`, this run's or (marked as such) the reused run's."""
         last = self.log.get(name, {})
         if last.get("key") == key and "seconds" in last:
             logger.info("stage %s: done (%.0f s), skipped", name, last["seconds"])
@@ -46,13 +92,25 @@ class Stages:
             logger.info("stage %s: done by the reused run (%.0f s), taken as it is", name, other["seconds"])
             self.ledger.mark(name, {**other, "reused": True})
             return self.log[name]
+        return None
+
+    def _start(self, name: str, key: str) -> bool:
+        """Mark `name` started; whether it had started with these inputs before (it may resume)."""
+        last = self.log.get(name, {})
         resume = last.get("key") == key
         logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
         self.ledger.mark(name, {"key": key, "started": True})
-        t0 = time.perf_counter()
-        result = self.ledger.finish(name, t0, **fn(resume), key=key)
+        return resume
+
+    def _finish(self, name: str, key: str, result: dict[str, Any], seconds: float) -> dict[str, Any]:
         self.ran.append(name)
-        return result
+        return self.ledger.finish(name, time.perf_counter() - seconds, **result, key=key)
 
     def seconds(self) -> dict[str, float]:
         return {name: s["seconds"] for name, s in self.log.items() if "seconds" in s}
+
+
+def _timed(fn: Callable[[], dict[str, Any]]) -> tuple[dict[str, Any], float]:
+    t0 = time.perf_counter()
+    return fn(), time.perf_counter() - t0
+

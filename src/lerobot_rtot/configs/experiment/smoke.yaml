@@ -13,5 +13,6 @@ train_config: tiny
 train_steps: 4
 eval_paper: 1
 eval_extended: 2
+eval_workers: 2  # as the state lane evaluates: two stages at once, a worker process each
 estimators: [mcd, oas]
 bootstrap: 500

@@ -16,4 +16,5 @@ train_config: state
 eval_paper: 10
 eval_extended: 40
 eval_batch_size: 10
+eval_workers: 2  # two evaluations at once: each is single-threaded, so both cores work
 estimators: [mcd, oas]
