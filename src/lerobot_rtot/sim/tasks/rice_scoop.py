@@ -20,6 +20,7 @@ BOWL_B_REGION = np.array([[0.10, -0.02], [0.18, 0.12]])  # where the receiving b
 BOWL_R, BOWL_H, SEGMENTS = 0.07, 0.045, 24
 GRAINS, GRAIN_R, GRAIN_G = 200, 0.006, 0.5
 START_TILT = 1.2
+TILT_BACK = (-0.45, -0.2)  # rad the expert tips the scoop back to carry: at 0 it spills, at -0.6 over the back
 
 
 def bowl_xml(name: str, rgba: str) -> str:
@@ -133,21 +134,32 @@ class RiceScoop(Task):
 
 
 class ScoopExpert(Expert):
-    """Waypoints of one scoop (lip position, tilt, ticks), repeated: plunge, sweep, tilt back, carry, pour, return."""
+    """Waypoints of one scoop (lip position, tilt, ticks), repeated: plunge, sweep, tilt back, carry, pour, return.
+
+    Like a person it never scoops the same way twice: each trial's seed draws where the lip enters and leaves the
+    pile, how deep it sweeps, how far it tips back to hold the rice and each phase's pace, within what still
+    lands a full scoop. The pile settles the same way in every trial, so without this every demonstration
+    repeats one scoop to the millimetre, and a policy never sees a state off that one path nor how to act there.
+    """
 
     def __init__(self, world, task: RiceScoop) -> None:
         super().__init__(world)
         self.task = task
-        a, b, zl = BOWL_A, task.bowl_b_xy, 0.009
-        self.cycle = [
-            ("plunge", [a[0] - 0.045, a[1], zl], 1.2, 10),
-            ("scoop", [a[0] + 0.04, a[1], zl + 0.002], 0.15, 14),
-            ("tiltback", [a[0] + 0.04, a[1], zl + 0.02], -0.35, 8),
-            ("lift", [a[0] + 0.02, a[1], 0.12], -0.35, 8),
-            ("carry", [b[0], b[1], 0.11], -0.35, 10),
+        rng = np.random.default_rng(int(world.config.get("seed", 0)))
+        enter, leave = rng.uniform(-0.01, 0.01, 2)  # m along the sweep
+        a, b, zl = BOWL_A, task.bowl_b_xy, 0.009 + rng.uniform(-0.002, 0.002)
+        back = rng.uniform(*TILT_BACK)
+        plan = [
+            ("plunge", [a[0] - 0.045 + enter, a[1], zl], 1.2, 10),
+            ("scoop", [a[0] + 0.04 + leave, a[1], zl + 0.002], 0.15, 14),
+            ("tiltback", [a[0] + 0.04 + leave, a[1], zl + 0.02], back, 8),
+            ("lift", [a[0] + 0.02 + leave, a[1], 0.12], back, 8),
+            ("carry", [b[0], b[1], 0.11], back, 10),
             ("pour", [b[0], b[1], 0.09], 2.0, 10),
             ("return", [a[0] - 0.045, a[1], 0.10], START_TILT, 12),
         ]
+        self.cycle = [(name, p, phi, ticks + int(d)) for (name, p, phi, ticks), d in
+                      zip(plan, rng.integers(-2, 3, len(plan)), strict=True)]
         # a mid-task start: with rice on board go on to carry it, otherwise begin a fresh scoop
         self.i = 3 if task.in_spoon(world) >= 5 else 6
         if self.i == 6 and np.linalg.norm(world.robot.tcp_pos() - task.start_pose()[0]) < 0.01:
