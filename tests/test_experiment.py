@@ -20,8 +20,9 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
-from lerobot_rtot.experiment.stages import Stages
+from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
+from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.training import CONTEXT_MODES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,6 +90,13 @@ def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
         Stages(tmp_path).run_all(bad, workers=2)
     log = Stages(tmp_path).log
     assert "seconds" not in log["bad"] and all("seconds" in log[f"e{k}"] for k in (0, 1, 2, 3, 5))
+
+
+def test_a_new_expert_revision_collects_the_demonstrations_again(monkeypatch):
+    proto = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True))
+    before = fingerprint(proto.collect_inputs())
+    monkeypatch.setattr(TASKS["pen_in_box"], "expert_revision", 1)
+    assert fingerprint(proto.collect_inputs()) != before
 
 
 def test_config_names_the_fix_for_bad_input():

@@ -97,9 +97,15 @@ class Protocol:
             return {**_as_dict(ref), "episodes": len(eps), "frames": sum(e.frames for e in eps),
                     "expert_score": sum(e.score for e in eps) / len(eps)}
 
-        inputs = {"task": c.task, "embodiment": c.embodiment, "cameras": c.cameras, "image_size": c.image_size,
-                  "demos": c.demos, "state": c.state, "env_state": c.env_state}
-        return self.stages.run("collect", inputs, run)
+        return self.stages.run("collect", self.collect_inputs(), run)
+
+    def collect_inputs(self) -> dict[str, Any]:
+        """What D_I depends on. The expert's revision only from 1 on: runs from before revisions keep their cache."""
+        c = self.cfg
+        revision = TASKS[c.task].expert_revision
+        return {"task": c.task, "embodiment": c.embodiment, "cameras": c.cameras, "image_size": c.image_size,
+                "demos": c.demos, "state": c.state, "env_state": c.env_state,
+                **({"expert_revision": revision} if revision else {})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}

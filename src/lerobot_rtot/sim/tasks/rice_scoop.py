@@ -45,6 +45,7 @@ class RiceScoop(Task):
     option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
+    expert_revision = 1  # 1: the scoop varies per trial
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of all grains
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
                        "bowl_b.grams.pos", "scoop.grams.pos", "rice.x.pos", "rice.y.pos", "rice.z.pos")
