@@ -92,10 +92,10 @@ def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
     assert "seconds" not in log["bad"] and all("seconds" in log[f"e{k}"] for k in (0, 1, 2, 3, 5))
 
 
-def test_a_new_expert_revision_collects_the_demonstrations_again(monkeypatch):
+def test_a_new_task_revision_collects_the_demonstrations_again(monkeypatch):
     proto = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True))
     before = fingerprint(proto.collect_inputs())
-    monkeypatch.setattr(TASKS["pen_in_box"], "expert_revision", 1)
+    monkeypatch.setattr(TASKS["pen_in_box"], "revision", 1)
     assert fingerprint(proto.collect_inputs()) != before
 
 

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from lerobot.configs.types import FeatureType, PolicyFeature
@@ -54,6 +55,15 @@ def test_rice_state_counts_the_grams_and_follows_the_bowl(worlds, paper_trial):
     assert (s["bowl_b.x.pos"], s["bowl_b.y.pos"]) == pytest.approx((config["bowl_b_x"], config["bowl_b_y"]))
     assert s["bowl_a.grams.pos"] == pytest.approx(w.evaluate().details["grams_in_source"])
     assert s["bowl_b.grams.pos"] == 0 and s["scoop.grams.pos"] == 0
+    assert np.hypot(s["pile.x.pos"] - s["bowl_a.x.pos"], s["pile.y.pos"] - s["bowl_a.y.pos"]) < 0.02
+    # a grain flung across the table leaves the source bowl's count and its centroid, nothing else
+    m, d = w.model, w.data
+    q = m.jnt_qposadr[m.body_jntadr[w.task.grain_body[0]]]
+    d.qpos[q:q + 3] = [0.4, -0.3, 0.01]
+    mujoco.mj_kinematics(m, d)
+    flung = dict(zip(TASKS["rice_scoop"].env_state_names, w.env_state(), strict=True))
+    assert flung["bowl_a.grams.pos"] == s["bowl_a.grams.pos"] - 0.5
+    assert [flung[f"pile.{k}.pos"] for k in "xyz"] == pytest.approx([s[f"pile.{k}.pos"] for k in "xyz"], abs=2e-3)
 
 
 def test_tilt_layout_sees_the_spoons_tilt_where_tcp_cannot(worlds, paper_trial):

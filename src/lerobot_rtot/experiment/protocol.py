@@ -100,12 +100,12 @@ class Protocol:
         return self.stages.run("collect", self.collect_inputs(), run)
 
     def collect_inputs(self) -> dict[str, Any]:
-        """What D_I depends on. The expert's revision only from 1 on: runs from before revisions keep their cache."""
+        """What D_I depends on. The task's revision only from 1 on: runs from before revisions keep their cache."""
         c = self.cfg
-        revision = TASKS[c.task].expert_revision
+        revision = TASKS[c.task].revision
         return {"task": c.task, "embodiment": c.embodiment, "cameras": c.cameras, "image_size": c.image_size,
                 "demos": c.demos, "state": c.state, "env_state": c.env_state,
-                **({"expert_revision": revision} if revision else {})}
+                **({"task_revision": revision} if revision else {})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}

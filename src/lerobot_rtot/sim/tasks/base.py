@@ -68,9 +68,10 @@ class Task(abc.ABC):
     size: ClassVar[str] = ""
     # names of `env_state`'s entries (`observation.environment_state`), `.pos`-suffixed as LeRobot expects
     env_state_names: ClassVar[tuple[str, ...]]
-    # raised whenever the scripted expert's demonstrations change, so an experiment collects them again (and
-    # redoes what it trained on them) instead of taking the old ones from its cache
-    expert_revision: ClassVar[int] = 0
+    # raised whenever what the task records changes (its expert's motions, its environment state), so an
+    # experiment collects its demonstrations again (and redoes what it trained on them) instead of taking the
+    # old ones from its cache
+    revision: ClassVar[int] = 0
 
     def limits(self) -> MotionLimits:
         """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""

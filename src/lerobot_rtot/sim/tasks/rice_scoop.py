@@ -45,10 +45,11 @@ class RiceScoop(Task):
     option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
-    expert_revision = 1  # 1: the scoop varies per trial
-    # both bowls' centres, grams in each bowl and in the scoop, the centroid of all grains
+    revision = 2  # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'
+    # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
+    # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
-                       "bowl_b.grams.pos", "scoop.grams.pos", "rice.x.pos", "rice.y.pos", "rice.z.pos")
+                       "bowl_b.grams.pos", "scoop.grams.pos", "pile.x.pos", "pile.y.pos", "pile.z.pos")
 
     def limits(self) -> MotionLimits:
         return MotionLimits(w_max=2.5)  # pouring tips the spoon quickly
@@ -107,9 +108,13 @@ class RiceScoop(Task):
     def grains(self, world) -> np.ndarray:
         return world.data.xpos[self.grain_body]
 
-    def count_in(self, world, centre: np.ndarray) -> int:
+    def inside(self, world, centre: np.ndarray) -> np.ndarray:
+        """Which grains lie in the bowl at `centre`."""
         g = self.grains(world)
-        return int(np.sum((np.linalg.norm(g[:, :2] - centre, axis=1) < BOWL_R) & (g[:, 2] < BOWL_H + 0.01)))
+        return (np.linalg.norm(g[:, :2] - centre, axis=1) < BOWL_R) & (g[:, 2] < BOWL_H + 0.01)
+
+    def count_in(self, world, centre: np.ndarray) -> int:
+        return int(np.sum(self.inside(world, centre)))
 
     def in_spoon(self, world) -> int:
         """Grains riding in the scoop: near the lip and off the bowls' floors."""
@@ -117,8 +122,10 @@ class RiceScoop(Task):
         return int(np.sum((np.linalg.norm(g - world.robot.tcp_pos(), axis=1) < 0.08) & (g[:, 2] > 0.03)))
 
     def env_state(self, world) -> np.ndarray:
-        grams = [self.count_in(world, BOWL_A), self.count_in(world, self.bowl_b_xy), self.in_spoon(world)]
-        return np.r_[BOWL_A, self.bowl_b_xy, np.multiply(grams, GRAIN_G), self.grains(world).mean(0)]
+        pile = self.inside(world, BOWL_A)
+        grams = [pile.sum(), self.count_in(world, self.bowl_b_xy), self.in_spoon(world)]
+        centroid = self.grains(world)[pile].mean(0) if pile.any() else np.r_[BOWL_A, 0.0]
+        return np.r_[BOWL_A, self.bowl_b_xy, np.multiply(grams, GRAIN_G), centroid]
 
     def evaluate(self, world) -> TaskScore:
         a, b = self.count_in(world, BOWL_A), self.count_in(world, self.bowl_b_xy)
