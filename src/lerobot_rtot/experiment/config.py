@@ -72,11 +72,6 @@ class ExperimentConfig:
         self.reuse = self.reuse or (Path("outputs/experiment") / self.name / run if ablation else None)
         self.repo_prefix = self.repo_prefix or f"local/rtot_{self.name}_{run}{ablation}"
 
-    @property
-    def eval_sizes(self) -> tuple[int, int]:
-        """Trials per evaluation split (`protocol.SPLITS`: paper, extended)."""
-        return self.eval_paper, self.eval_extended
-
     def for_seed(self, seed: int, own_folder: bool = False) -> ExperimentConfig:
         """One seed's protocol: this run itself if it has one seed (unless `own_folder`: the scale check, whose
         stages a run over several seeds finds there), else a run in its own folder and datasets."""

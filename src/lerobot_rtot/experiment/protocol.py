@@ -156,6 +156,11 @@ class Protocol:
                         result["key"])
         return policy, result
 
+    def eval_jobs(self, policies: list[Policy]) -> list[tuple[Policy, str, int]]:
+        """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""
+        sizes = (self.cfg.eval_paper, self.cfg.eval_extended)
+        return [(p, split, n) for p in policies for split, n in zip(SPLITS, sizes, strict=True)]
+
     def evaluate(self, jobs: list[tuple[Policy, str, int]]) -> Evals:
         """Each (policy, split, n): the policy on the split's first n trials, `eval_workers` stages at a time."""
         c = self.cfg
@@ -205,8 +210,9 @@ def run_scale_check(cfg: ExperimentConfig) -> dict[str, Any]:
     full = proto.collect()
     policy = proto.train(f"pi_I_{cfg.demos}", f"π_I^{cfg.demos}", cfg.demos, full)
     result: dict[str, Any] = {"policy": policy.label, "expert_score": full["expert_score"]}
-    evals = proto.evaluate([(policy, split, n) for split, n in zip(SPLITS, cfg.eval_sizes, strict=True)])
-    for split, n in zip(SPLITS, cfg.eval_sizes, strict=True):
+    jobs = proto.eval_jobs([policy])
+    evals = proto.evaluate(jobs)
+    for _, split, n in jobs:
         mean = sum(evals[policy.name, split]["scores"]) / n
         result[split] = {"mean": mean, "of_expert": mean / full["expert_score"], "n": n}
     write_json(cfg.output_dir / "scale_check.json", {**result, "stage_seconds": proto.stages.seconds()}, indent=2)
@@ -226,6 +232,6 @@ def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tu
         driver, base = proto.takeover_round(i, r, driver, base)
         rounds.append(driver)
     policies = sorted(pis + rounds, key=lambda p: (p.demos, p.name.startswith("pi_IT")))
-    evals = proto.evaluate([(p, split, n) for p in policies for split, n in zip(SPLITS, cfg.eval_sizes, strict=True)])
+    evals = proto.evaluate(proto.eval_jobs(policies))
     ood = proto.ood(policies, evals)
     return proto, policies, evals, ood
