@@ -21,6 +21,7 @@ BOWL_R, BOWL_H, SEGMENTS = 0.07, 0.045, 24
 GRAINS, GRAIN_R, GRAIN_G = 200, 0.006, 0.5
 START_TILT = 1.2
 TILT_BACK = (-0.45, -0.2)  # rad the expert tips the scoop back to carry: at 0 it spills, at -0.6 over the back
+MISJUDGED = (-0.15, 0.1)  # rad the tip-back misses that by before the lift corrects it
 
 
 def bowl_xml(name: str, rgba: str) -> str:
@@ -45,7 +46,7 @@ class RiceScoop(Task):
     option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
-    revision = 2  # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'
+    revision = 3  # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'; 3: the tip-back is corrected
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
     # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
@@ -145,9 +146,10 @@ class ScoopExpert(Expert):
     """Waypoints of one scoop (lip position, tilt, ticks), repeated: plunge, sweep, tilt back, carry, pour, return.
 
     Like a person it never scoops the same way twice: each trial's seed draws where the lip enters and leaves the
-    pile, how deep it sweeps, how far it tips back to hold the rice and each phase's pace, within what still
-    lands a full scoop. The pile settles the same way in every trial, so without this every demonstration
-    repeats one scoop to the millimetre, and a policy never sees a state off that one path nor how to act there.
+    pile, how deep it sweeps, how far it tips back to hold the rice (misjudged at first and corrected while
+    lifting) and each phase's pace, within what still lands a full scoop. The pile settles the same way in every
+    trial, so without this every demonstration repeats one scoop to the millimetre, and a policy never sees a
+    state off that one path nor how to act there.
     """
 
     def __init__(self, world, task: RiceScoop) -> None:
@@ -156,11 +158,11 @@ class ScoopExpert(Expert):
         rng = np.random.default_rng(int(world.config.get("seed", 0)))
         enter, leave = rng.uniform(-0.01, 0.01, 2)  # m along the sweep
         a, b, zl = BOWL_A, task.bowl_b_xy, 0.009 + rng.uniform(-0.002, 0.002)
-        back = rng.uniform(*TILT_BACK)
+        back, miss = rng.uniform(*TILT_BACK), rng.uniform(*MISJUDGED)
         plan = [
             ("plunge", [a[0] - 0.045 + enter, a[1], zl], 1.2, 10),
             ("scoop", [a[0] + 0.04 + leave, a[1], zl + 0.002], 0.15, 14),
-            ("tiltback", [a[0] + 0.04 + leave, a[1], zl + 0.02], back, 8),
+            ("tiltback", [a[0] + 0.04 + leave, a[1], zl + 0.02], back + miss, 8),
             ("lift", [a[0] + 0.02 + leave, a[1], 0.12], back, 8),
             ("carry", [b[0], b[1], 0.11], back, 10),
             ("pour", [b[0], b[1], 0.09], 2.0, 10),
