@@ -128,6 +128,26 @@ def test_rice_poured_beside_the_bowl_is_spilled(worlds, paper_trial):
     assert d["grams_spilled"] >= 5.0 and d["grams_in_target"] == 0.0
 
 
+def test_rice_scoop_carries_rice_tipped_either_way(worlds, paper_trial):
+    """The scoop's lip and walls hold rice off the expert's carry angle, as a real scoop's bowl does."""
+    w = worlds("rice_scoop")
+
+    def one_scoop(carry_tilt: float | None = None) -> float:
+        w.reset(paper_trial("rice_scoop"))
+        expert = w.expert()
+        if carry_tilt is not None:
+            expert.cycle = [(name, p, carry_tilt if name in ("tiltback", "lift", "carry") else phi, ticks)
+                            for name, p, phi, ticks in expert.cycle]
+        while expert.cycles < 1:
+            w.step(expert.act())
+        return w.evaluate().score
+
+    own = one_scoop()
+    assert own >= 10.0
+    for tilt in (0.15, -0.9):  # open side down; tipped far back (the flat scoop kept 0 and 29 % of its grams)
+        assert one_scoop(tilt) >= 0.5 * own, tilt
+
+
 @pytest.mark.parametrize("embodiment", ["floating", "panda"])
 def test_rice_expert_resumes_with_rice_on_board(worlds, paper_trial, embodiment):
     w = worlds("rice_scoop", embodiment)

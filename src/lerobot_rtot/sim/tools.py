@@ -9,6 +9,10 @@ from __future__ import annotations
 GRIPPER = "gripper"
 SPOON = "spoon"
 TOOLS = (GRIPPER, SPOON)
+# m: the scoop's front lip above its floor, and its walls' half-height. A real scoop's bowl is curved and deep,
+# so it holds rice tipped a little either way; a flat plate with an open front and 2 cm walls lost it all tipped
+# 0.15 rad forward and most of it tipped back past 0.6 rad (rice_scoop's revision 4)
+SPOON_LIP, SPOON_WALL = 0.004, 0.018
 
 
 def tool_xml(tool: str, cam_pos: str) -> str:
@@ -16,16 +20,21 @@ def tool_xml(tool: str, cam_pos: str) -> str:
     if tool == GRIPPER:
         return cam + '<site name="tcp" pos="0 0 0" size="0.004" rgba="1 0 0 0.5" group="4"/>'
     if tool == SPOON:
-        # A scoop plate with three low walls, open towards +x; the tcp is its front lip, so tilting pivots there.
+        # A scoop plate with three walls and a low lip in front (+x); the tcp is the front edge, so tilting pivots
+        # there, and rice slides in over the lip while it sweeps.
         w = 'rgba=".9 .9 .9 1" friction="0.6 0.005 0.0002"'
+        walls = "".join(
+            f'<geom name="scoop_{side}" type="box" size="{sx} {sy} {SPOON_WALL}" pos="{x} {y} {0.002 - SPOON_WALL}"'
+            f' mass="0.01" {w}/>' for side, sx, sy, x, y in
+            (("back", 0.002, 0.03, -0.035, 0), ("left", 0.035, 0.002, 0, 0.03), ("right", 0.035, 0.002, 0, -0.03)))
         return cam + f"""
       <geom name="spoon_handle" type="capsule" fromto="0 0 -0.06 0 0 0.08" size="0.006" rgba=".7 .5 .3 1"
             mass="0.05" contype="0" conaffinity="0"/>
       <body name="scoop" pos="0 0 0.09">
         <geom name="scoop_bottom" type="box" size="0.035 0.03 0.002" mass="0.03" {w}/>
-        <geom name="scoop_back" type="box" size="0.002 0.03 0.012" pos="-0.035 0 -0.010" mass="0.01" {w}/>
-        <geom name="scoop_left" type="box" size="0.035 0.002 0.012" pos="0 0.03 -0.010" mass="0.01" {w}/>
-        <geom name="scoop_right" type="box" size="0.035 0.002 0.012" pos="0 -0.03 -0.010" mass="0.01" {w}/>
+        {walls}
+        <geom name="scoop_lip" type="box" size="0.002 0.03 {SPOON_LIP / 2}" pos="0.033 0 {-0.002 - SPOON_LIP / 2}"
+              mass="0.005" {w}/>
         <site name="tcp" pos="0.035 0 0" size="0.004" rgba="1 0 0 0.5" group="4"/>
       </body>"""
     raise ValueError(f"unknown tool {tool!r}; choose one of {TOOLS}")

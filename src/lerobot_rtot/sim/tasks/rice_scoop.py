@@ -2,7 +2,9 @@
 
 Rice is a pile of spheres with a real mass each (0.5 g, a small clump), so the score is in grams as in the
 paper. The receiving bowl is placed anywhere in a rectangle. The task is cyclic: the expert's demonstration
-is one scoop, starting and ending at the same pose above the source bowl.
+is one scoop, starting and ending at the same pose above the source bowl. The scoop (`tools.SPOON`) has a low
+front lip and 3.2 cm walls, so, like a real one's curved bowl, it carries rice tipped 0.3 rad forward or 0.9 rad
+back (the flat plate it replaced carried nothing tipped 0.15 rad forward).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ BOWL_B_REGION = np.array([[0.10, -0.02], [0.18, 0.12]])  # where the receiving b
 BOWL_R, BOWL_H, SEGMENTS = 0.07, 0.045, 24
 GRAINS, GRAIN_R, GRAIN_G = 200, 0.006, 0.5
 START_TILT = 1.2
-TILT_BACK = (-0.45, -0.2)  # rad the expert tips the scoop back to carry: at 0 it spills, at -0.6 over the back
+TILT_BACK = (-0.45, -0.2)  # rad the expert tips the scoop back to carry it
 MISJUDGED = (-0.15, 0.1)  # rad the tip-back misses that by before the lift corrects it
 
 
@@ -46,7 +48,9 @@ class RiceScoop(Task):
     option = ('<option timestep="0.005" integrator="implicitfast" cone="pyramidal" solver="CG"'
               ' tolerance="1e-4"/>')
     size = 'memory="128M"'
-    revision = 3  # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'; 3: the tip-back is corrected
+    # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'; 3: the tip-back is corrected;
+    # 4: the scoop has a front lip and deeper walls (tools.SPOON_LIP), so it holds rice tipped either way
+    revision = 4
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
     # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
