@@ -144,7 +144,7 @@ def test_rice_scoop_carries_rice_tipped_either_way(worlds, paper_trial):
 
     own = one_scoop()
     assert own >= 10.0
-    for tilt in (0.15, -0.9):  # open side down; tipped far back (the flat scoop kept 0 and 29 % of its grams)
+    for tilt in (0.15, -0.9):  # open side down; tipped far back (the flat scoop kept nothing at +0.15)
         assert one_scoop(tilt) >= 0.5 * own, tilt
 
 
