@@ -199,6 +199,9 @@ def test_failure_prediction_scores_auroc_tpr_and_lead_time():
     w = reports["window_max"]
     assert w.auroc == 1.0 and w.tpr_at_5fpr == 1.0 and w.caught == 1.0 and 0.5 < w.lead_time_s < 0.95
     assert reports["cumulative"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
+    # failures that happen before the first frame: none can be caught in time, so there is no lead time
+    uncaught = failure_prediction(pd.concat(rows), failed, {e: -1.0 for e in failed}, window=3)
+    assert all(r.caught == 0.0 and r.lead_time_s is None for r in uncaught)
     with pytest.raises(ValueError, match="both successes and failures"):
         failure_prediction(pd.concat(rows), {e: False for e in failed})
 

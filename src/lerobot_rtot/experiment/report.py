@@ -248,8 +248,9 @@ class Report:
             if "undefined" in f:
                 lines.append(f"| {f['estimator']} | — | undefined: {f['undefined']} | | | | | |")
             else:
+                lead = "—" if f["lead_time_s"] is None else f"{f['lead_time_s']:.1f}"  # None: no failure caught
                 lines.append(f"| {f['estimator']} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
-                             f"{f['lead_time_s']:.1f} | {100 * f['caught']:.0f} % | {f['n_success']} | "
+                             f"{lead} | {100 * f['caught']:.0f} % | {f['n_success']} | "
                              f"{f['n_failure']} |")
         lines += ["", "## Time per stage", ""]
         if r["reused_stages"]:

@@ -22,7 +22,8 @@ class PredictorReport:
     score: str
     auroc: float
     tpr_at_5fpr: float
-    lead_time_s: float  # median over failures caught in time, from the first crossing to the failure
+    lead_time_s: float | None  # median over failures caught in time, from the first crossing to the failure;
+    # None when none is caught (NaN is not JSON)
     caught: float  # share of failures whose score crossed before the failure
     n_success: int
     n_failure: int
@@ -60,7 +61,7 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
             end = (failure_t or {}).get(e, float(times[e][-1]))
             if len(over) and times[e][over[0]] <= end:
                 leads.append(end - float(times[e][over[0]]))
-        out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else float("nan"),
+        out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else None,
                                    len(leads) / int(y.sum()), int((~y).sum()), int(y.sum())))
     return out
 
