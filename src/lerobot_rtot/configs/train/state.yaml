@@ -16,6 +16,7 @@ policy:
   num_inference_steps: 100
   optimizer_lr: 3.0e-4
   scheduler_warmup_steps: 200
+  normalization_mapping: {VISUAL: MEAN_STD, STATE: MIN_MAX, ENV: MIN_MAX, ACTION: MIN_MAX}
 steps: 6000
 batch_size: 64
 num_workers: 0
