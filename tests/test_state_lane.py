@@ -12,18 +12,24 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from lerobot.configs.types import FeatureType, PolicyFeature
+import torch
+import yaml
+from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.datasets import LeRobotDataset
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+from lerobot.utils.feature_utils import dataset_to_policy_features
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.envs.configs import RtotSimEnvConfig
 from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.policy.checkpoint import load_policy, policy_config
 from lerobot_rtot.policy.embeddings import PolicyEmbedder
 from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
+from lerobot_rtot.scripts.train import unnormalized_inputs, warn_unnormalized
+from lerobot_rtot.shipped import named
 from lerobot_rtot.sim.features import TCP_NAMES, TILT_NAMES
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.sim.tasks.rice_scoop import tilt_quat
@@ -149,6 +155,41 @@ def test_expert_demos_send_no_rate_jitter(state_policy):
     assert not actions[:, [names.index("ee.wx.vel"), names.index("ee.wy.vel")]].any()
     assert actions[:, names.index("ee.wz.vel")].any()  # the yaw to the pen is still sent
     assert ds.meta.stats["observation.environment_state"]["max"].shape == (10,)
+
+
+def test_state_preset_normalizes_the_environment_state(state_policy, tmp_path):
+    """LeRobot's diffusion defaults normalize no `ENV` feature: under them (the tiny preset) the policy sees the
+    environment state raw; the state preset maps it to [-1, 1] as it does the robot's state (raw, rice's grams
+    of 0-100 drowned every other input)."""
+    base, tiny = state_policy
+    demos = DatasetRef("local/pen_state", base / "demos")
+    state = train_policy(demos, tmp_path / "train", "state", "--steps=1", "--save_freq=1", "--num_workers=0")
+    frames = LeRobotDataset(demos.repo_id, root=demos.path).hf_dataset.with_format("numpy")
+    batch = {k: torch.from_numpy(np.stack(frames[k])) for k in ("observation.state", "observation.environment_state")}
+    raw = batch["observation.environment_state"]
+
+    def seen(ckpt: Path) -> torch.Tensor:
+        _, pre, _ = load_policy(policy_config(ckpt), "cpu")
+        return pre({**batch, "task": [""] * len(raw), "robot_type": [""] * len(raw)})["observation.environment_state"]
+
+    assert torch.equal(seen(tiny), raw)
+    normalized = seen(state)
+    varies = raw.amax(0) > raw.amin(0)  # the box's position is fixed: it stays at -1
+    assert varies.sum() >= 5
+    assert torch.allclose(normalized.amin(0), torch.full((raw.shape[1],), -1.0), atol=1e-5)
+    assert torch.allclose(normalized.amax(0)[varies], torch.ones(int(varies.sum())), atol=1e-5)
+
+
+def test_rtot_train_names_the_inputs_a_policy_leaves_unnormalized(state_policy, caplog):
+    base, _ = state_policy
+    features = dataset_to_policy_features(DatasetRef("local/pen_state", base / "demos").meta().features)
+    assert unnormalized_inputs(DiffusionConfig(), features) == {"observation.environment_state": "ENV"}
+    with caplog.at_level("WARNING", logger="lerobot_rtot.scripts.train"):
+        warn_unnormalized(DiffusionConfig(), features)
+    assert "observation.environment_state" in caplog.text and "ENV: MIN_MAX" in caplog.text
+    preset = yaml.safe_load(named("train", "state").read_text())["policy"]["normalization_mapping"]
+    assert unnormalized_inputs(DiffusionConfig(normalization_mapping={
+        k: NormalizationMode(v) for k, v in preset.items()}), features) == {}
 
 
 @pytest.mark.slow

@@ -20,9 +20,9 @@ from unittest import mock
 
 import lerobot.scripts.lerobot_train as lerobot_train
 from huggingface_hub import constants
-from lerobot.configs import parser
+from lerobot.configs import PreTrainedConfig, parser
 from lerobot.configs.train import TrainPipelineConfig
-from lerobot.configs.types import FeatureType
+from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
 from ..datasets import DatasetRef
@@ -56,6 +56,22 @@ def select_camera(cfg: RtotTrainConfig) -> None:
         f.type is not FeatureType.VISUAL or k == key)}
 
 
+def unnormalized_inputs(policy: PreTrainedConfig, features: dict[str, PolicyFeature]) -> dict[str, str]:
+    """The features (and their types) the policy's normalizer passes through raw: LeRobot normalizes by feature
+    type, and a type its `normalization_mapping` does not name is left as it is. Its diffusion defaults name no
+    `ENV`, which fed rice's grams (0-100) to the network beside positions in metres."""
+    mapping = getattr(policy, "normalization_mapping", {})
+    return {k: f.type.value for k, f in features.items() if f.type.value not in mapping}
+
+
+def warn_unnormalized(policy: PreTrainedConfig, features: dict[str, PolicyFeature]) -> None:
+    if raw := unnormalized_inputs(policy, features):
+        types = sorted(set(raw.values()))
+        logger.warning("%s reach the policy unnormalized: its normalization_mapping names no %s. If that is not "
+                       "meant, add %s under policy.normalization_mapping in the config, as configs/train/state.yaml "
+                       "does for ENV", sorted(raw), " or ".join(types), ", ".join(f"{t}: MIN_MAX" for t in types))
+
+
 @contextlib.contextmanager
 def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
     """While LeRobot trains, its training split is seen through `TakeoverTrainingData`."""
@@ -76,7 +92,9 @@ def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
 
 def rtot_train(cfg: RtotTrainConfig) -> None:
     if cfg.dataset.root or constants.HF_HUB_OFFLINE:  # a local dataset: name a missing folder or damaged file
-        DatasetRef(cfg.dataset.repo_id, cfg.dataset.root).meta()  # before LeRobot looks for it on the Hub
+        meta = DatasetRef(cfg.dataset.repo_id, cfg.dataset.root).meta()  # before LeRobot looks for it on the Hub
+        if cfg.policy is not None:
+            warn_unnormalized(cfg.policy, dataset_to_policy_features(meta.features))
     if cfg.policy is not None and cfg.context == "mask" and hasattr(cfg.policy, "do_mask_loss_for_padding"):
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:
