@@ -8,7 +8,6 @@ import sys
 import time
 from functools import partial
 from pathlib import Path
-from types import SimpleNamespace
 
 import draccus
 import numpy as np
@@ -17,7 +16,7 @@ import pytest
 from lerobot.datasets import LeRobotDatasetMetadata
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check
+from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
@@ -166,52 +165,84 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     assert check.output_dir == tmp_path / "seed_7" and check.repo_prefix.endswith("_s7")
     with pytest.raises(ValueError, match="repeats"):
         ExperimentConfig(seeds=[1, 1])
-    # the pooled report over three planted runs: pen-like 0/1 scores on the same trials
+    # the pooled report over three planted seeds' reports: pen-like 0/1 scores on the same trials, each seed's
+    # results.json where its run leaves it
     rng = np.random.default_rng(0)
     names = [("pi_I_40", "π_I^40", 40), ("pi_IT_a", "π_IT^a", 40)]
-    runs = []
-    for seed in cfg.seeds:
-        evals = {(n, split): {"seeds": list(range(k)), "scores": rng.binomial(1, 0.3 + 0.4 * (n == "pi_IT_a"),
-                                                                               k).tolist()}
-                 for n, _, _ in names for split, k in (("paper", 10), ("extended", 40))}
-        policies = [SimpleNamespace(name=n, label=lab, demos=d) for n, lab, d in names]
-        runs.append(SimpleNamespace(cfg=SimpleNamespace(seed=seed), evals=evals, policies=policies, reused={},
-                                    fmt=lambda m, std=None: f"{100 * m:.0f} %"))
-    text = SeedsReport(cfg, runs).write().read_text()
+
+    def plant(seed: int, reused_diffs: list[float] | None = None) -> dict:
+        trials = {n: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.3 + 0.4 * (n == "pi_IT_a"),
+                                                                                k).tolist()}
+                      for split, k in (("paper", 10), ("extended", 40))} for n, _, _ in names}
+        diff = np.subtract(trials["pi_IT_a"]["extended"]["scores"], trials["pi_I_40"]["extended"]["scores"])
+        comps = [{"policy": "π_IT^a", "against": "π_I^40", "diff": diff.mean(), "diffs": diff.tolist()}]
+        if reused_diffs is not None:
+            comps.append({"policy": "π_IT^a", "against": "π_IT^a of the reused run", "diffs": reused_diffs})
+        results = {"scores": {n: {"label": lab, "demos": d} for n, lab, d in names}, "trials": trials,
+                   "comparisons": comps}
+        path = cfg.for_seed(seed).output_dir / "report" / "results.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(results))
+        return results
+
+    runs = {seed: plant(seed) for seed in cfg.seeds}
+    assert seed_results(cfg) == runs
+    text = SeedsReport(cfg, seed_results(cfg)).write().read_text()
     results = json.loads((tmp_path / "report" / "results.json").read_text())
     for n, label, _ in names:
-        ext = np.array([r.evals[n, "extended"]["scores"] for r in runs], float)
+        ext = np.array([r["trials"][n]["extended"]["scores"] for r in runs.values()], float)
         got = results["policies"][n]
         assert got["trials"]["extended"]["scores_by_seed"]["2"] == ext[1].tolist()
         assert got["extended_mean"] == pytest.approx(ext.mean())
         assert got["extended_ci"][0] < ext.mean() < got["extended_ci"][1]
         assert re.search(rf"\| {re.escape(label)} \| 40 \|.* {100 * ext.mean():.0f} % \[", text)
-    diff = (np.array([r.evals["pi_IT_a", "extended"]["scores"] for r in runs], float)
-            - np.array([r.evals["pi_I_40", "extended"]["scores"] for r in runs], float))
+    diff = np.array([r["comparisons"][0]["diffs"] for r in runs.values()])
     comp = results["comparisons"][0]
     assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^40")
     assert comp["per_seed"] == pytest.approx(diff.mean(axis=1).tolist()) and comp["ci"][0] < diff.mean()
     assert len(results["comparisons"]) == 1
-    # an ablation's runs: π_IT^a trained anew, against the reused run's π_IT^a on the same trials (π_I^40 taken
-    # from that run as it is: no comparison with itself)
-    for r in runs:
-        r.evals["pi_IT_a", "extended"]["key"], r.evals["pi_I_40", "extended"]["key"] = "ablation", "shared"
-        r.reused = {"eval_pi_IT_a_extended": {"key": "main", "seconds": 1.0, "seeds": list(range(40)),
-                                              "scores": rng.binomial(1, 0.5, 40).tolist()},
-                    "eval_pi_I_40_extended": {**r.evals["pi_I_40", "extended"], "seconds": 1.0}}
-    SeedsReport(cfg, runs).write()
+    # an ablation's seeds: each also compares its π_IT^a with the reused run's, on the same trials
+    ablated = rng.choice([-1.0, 0.0, 1.0], (3, 40))
+    runs = {seed: plant(seed, d.tolist()) for seed, d in zip(cfg.seeds, ablated, strict=True)}
+    SeedsReport(cfg, seed_results(cfg)).write()
     comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
     assert [(c["policy"], c["against"]) for c in comps] == [("π_IT^a", "π_I^40"),
                                                             ("π_IT^a", "π_IT^a of the reused run")]
-    ablated = np.array([np.subtract(r.evals["pi_IT_a", "extended"]["scores"],
-                                    r.reused["eval_pi_IT_a_extended"]["scores"]) for r in runs], float)
     assert comps[1]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
-    runs[0].reused = {}
+    plant(1)  # seed 1 without the reused run's comparison
     with pytest.raises(ValueError, match="different pairs"):
-        SeedsReport(cfg, runs).write()
-    runs[1].evals["pi_I_40", "paper"]["seeds"] = list(range(1, 11))
+        SeedsReport(cfg, seed_results(cfg)).write()
+    runs = {seed: plant(seed) for seed in cfg.seeds}
+    runs[2]["trials"]["pi_I_40"]["paper"]["seeds"] = list(range(1, 11))
     with pytest.raises(ValueError, match="different trials"):
         SeedsReport(cfg, runs).write()
+    (cfg.for_seed(3).output_dir / "report" / "results.json").unlink()
+    with pytest.raises(FileNotFoundError, match=r"no report for seed 3 .*without --report_only"):
+        seed_results(cfg)
+    with pytest.raises(ValueError, match="two or more --seeds"):
+        ExperimentConfig(seeds=[1], report_only=True)
+
+
+def test_report_only_pools_the_seeds_reports_without_running_anything(tmp_path):
+    """The CLI with --report_only=true: seeds run elsewhere (their report/ folders copied in) pool into one report;
+    nothing is trained, collected or evaluated, so no stage cache appears."""
+    args = [f"--config_path={ROOT / 'configs/experiment/state.yaml'}", f"--output_dir={tmp_path}",
+            "--seeds=[5, 6]", "--report_only=true"]
+    missing = subprocess.run([sys.executable, "-m", "lerobot_rtot.scripts.experiment", *args], capture_output=True,
+                             text=True, timeout=300)
+    assert missing.returncode != 0 and "no report for seed 5" in missing.stderr + missing.stdout
+    for seed, rate in ((5, 0.2), (6, 0.8)):
+        trials = {n: {split: {"seeds": list(range(k)), "scores": [float(i < k * rate) for i in range(k)]}
+                      for split, k in (("paper", 10), ("extended", 40))} for n in ("pi_I_40", "pi_IT_a")}
+        results = {"scores": {"pi_I_40": {"label": "π_I^40", "demos": 40}, "pi_IT_a": {"label": "π_IT^a", "demos": 40}},
+                   "trials": trials, "comparisons": [{"policy": "π_IT^a", "against": "π_I^40", "diffs": [0.0] * 40}]}
+        (tmp_path / f"seed_{seed}" / "report").mkdir(parents=True)
+        (tmp_path / f"seed_{seed}" / "report" / "results.json").write_text(json.dumps(results))
+    subprocess.run([sys.executable, "-m", "lerobot_rtot.scripts.experiment", *args], check=True, timeout=300)
+    pooled = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert pooled["seeds"] == [5, 6] and pooled["policies"]["pi_I_40"]["extended_mean"] == pytest.approx(0.5)
+    assert "| π_I^40 | 40 | 20 % / 20 % | 80 % / 80 % |" in (tmp_path / "report" / "report.md").read_text()
+    assert not list(tmp_path.rglob("stages.json"))
 
 
 @pytest.fixture(scope="module")

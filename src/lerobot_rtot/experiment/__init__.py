@@ -3,6 +3,6 @@
 from .config import ExperimentConfig
 from .protocol import run_protocol, run_scale_check
 from .report import Report
-from .seeds_report import SeedsReport
+from .seeds_report import SeedsReport, seed_results
 
-__all__ = ["ExperimentConfig", "Report", "SeedsReport", "run_protocol", "run_scale_check"]
+__all__ = ["ExperimentConfig", "Report", "SeedsReport", "run_protocol", "run_scale_check", "seed_results"]

@@ -44,6 +44,7 @@ class ExperimentConfig:
     seeds: list[int] = field(default_factory=list)  # every policy once per seed, each under seed_<s>/ (default [seed])
     output_dir: Path | None = None  # default: outputs/experiment/<name>/<task>_<camera>[_context_imitate]
     scale_check: bool = False  # only π_I^<demos> and its trials, beside the expert: the check that picks a preset
+    report_only: bool = False  # run nothing: the report over --seeds from each seed's report/results.json
     reuse: Path | None = None  # a run's output_dir whose finished stages with the same inputs are taken, not redone
     # (default for --context=imitate: the masked run's folder, so the ablation shares its π_I and their trials)
     hub: Path = Path("outputs/hub")  # the local hub folder every dataset lands in
@@ -66,6 +67,9 @@ class ExperimentConfig:
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]
+        if self.report_only and (len(self.seeds) < 2 or self.scale_check):
+            raise ValueError(f"--report_only=true pools two or more --seeds' reports (got --seeds={self.seeds}"
+                             f"{' and --scale_check=true' if self.scale_check else ''}): name the seeds to pool")
         run = f"{self.task}_{self.view}"
         ablation = "" if self.context == "mask" else f"_context_{self.context}"  # never the masked run's folder
         self.output_dir = self.output_dir or Path("outputs/experiment") / self.name / f"{run}{ablation}"
@@ -77,7 +81,7 @@ class ExperimentConfig:
         stages a run over several seeds finds there), else a run in its own folder and datasets."""
         if self.seeds == [seed] and not own_folder:
             return self
-        return replace(self, seed=seed, seeds=[seed], output_dir=self.output_dir / f"seed_{seed}",
+        return replace(self, seed=seed, seeds=[seed], report_only=False, output_dir=self.output_dir / f"seed_{seed}",
                        reuse=self.reuse and self.reuse / f"seed_{seed}", repo_prefix=f"{self.repo_prefix}_s{seed}")
 
     @property

@@ -48,6 +48,13 @@ def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]],
     return out
 
 
+def fmt_score(mean: float, std: float | None = None, grams: bool = False) -> str:
+    """A task score as the report writes it: grams of rice, or a success rate in %."""
+    if grams:
+        return f"{mean:.1f} ± {std:.1f} g" if std is not None else f"{mean:.1f} g"
+    return f"{100 * mean:.0f} %"
+
+
 def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
     """95 % percentile interval of the mean of `x`: trials, or (seeds, trials) on the same trials. Seeds are
     resampled, then trials (the same trials in every seed, so a paired difference stays paired): the interval
@@ -71,9 +78,7 @@ class Report:
         self.grams = self.facts.grams
 
     def fmt(self, mean: float, std: float | None = None) -> str:
-        if self.grams:
-            return f"{mean:.1f} ± {std:.1f} g" if std is not None else f"{mean:.1f} g"
-        return f"{100 * mean:.0f} %"
+        return fmt_score(mean, std, self.grams)
 
     def paper_value(self, policy: Policy) -> str:
         """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
@@ -105,8 +110,8 @@ class Report:
 
     def comparisons(self) -> list[dict[str, Any]]:
         """The paired differences over the same extended trials, with their intervals."""
-        return [{"policy": p, "against": ref, "diff": d.mean(), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
-                for p, ref, d in paired(self.policies, self.evals, self.reused)]
+        return [{"policy": p, "against": ref, "diff": d.mean(), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng),
+                 "diffs": d.tolist()} for p, ref, d in paired(self.policies, self.evals, self.reused)]
 
     @staticmethod
     def seconds(ref: DatasetRef) -> np.ndarray:

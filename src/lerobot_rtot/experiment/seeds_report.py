@@ -1,5 +1,8 @@
 """The report over seeds: every policy trained once per seed on the same data and evaluated on the same trials;
-per-seed rows, trials pooled across seeds, intervals and paired differences that resample seeds and trials."""
+per-seed rows, trials pooled across seeds, intervals and paired differences that resample seeds and trials.
+
+It reads each seed's own report (`seed_<s>/report/results.json`), nothing else: seeds run in separate sessions
+or on separate machines pool as well as seeds run in one go."""
 
 from __future__ import annotations
 
@@ -10,31 +13,47 @@ from typing import Any
 
 import numpy as np
 
+from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .report import Report, bootstrap_ci, paired
+from .report import bootstrap_ci, fmt_score
 
 logger = logging.getLogger(__name__)
 
 
+def seed_results(cfg: ExperimentConfig) -> dict[int, dict[str, Any]]:
+    """Each seed's results.json, by seed; an error that names the missing ones and how to make them."""
+    paths = {s: cfg.for_seed(s).output_dir / "report" / "results.json" for s in cfg.seeds}
+    if missing := [f"{s} ({p})" for s, p in paths.items() if not p.is_file()]:
+        raise FileNotFoundError(f"no report for seed {', '.join(missing)}: run them (the same command without "
+                                "--report_only) or copy their report/ folder from where they ran")
+    return {s: json.loads(p.read_text()) for s, p in paths.items()}
+
+
 class SeedsReport:
-    def __init__(self, cfg: ExperimentConfig, runs: list[Report]) -> None:
+    def __init__(self, cfg: ExperimentConfig, runs: dict[int, dict[str, Any]]) -> None:
+        """`runs`: each seed's results.json (what `Report.write` leaves in its report/), by seed."""
         self.cfg, self.runs = cfg, runs
         self.out = Path(cfg.output_dir) / "report"
         self.rng = np.random.default_rng(cfg.seed)
-        self.first = runs[0]
+        self.grams = task_facts(cfg.task).grams
+        self.policies = next(iter(runs.values()))["scores"]  # name -> label, demos, ... in the report's order
+        if any(list(r["scores"]) != list(self.policies) for r in runs.values()):
+            raise ValueError("the seeds' runs trained different policies "
+                             f"({ {s: list(r['scores']) for s, r in runs.items()} })")
+
+    def fmt(self, mean: float) -> str:
+        return fmt_score(mean, grams=self.grams)
 
     def grid(self, policy: str, split: str) -> np.ndarray:
         """(seeds, trials) scores; every seed's run evaluates the same trials, in the same order."""
-        rows = [r.evals[policy, split] for r in self.runs]
+        rows = [r["trials"][policy][split] for r in self.runs.values()]
         if any(row["seeds"] != rows[0]["seeds"] for row in rows):
             raise ValueError(f"{policy} on {split}: the seeds' runs evaluated different trials")
         return np.array([row["scores"] for row in rows], float)
 
     def write(self) -> Path:
-        c, fmt = self.cfg, self.first.fmt
+        c, fmt, seeds = self.cfg, self.fmt, list(self.runs)
         self.out.mkdir(parents=True, exist_ok=True)
-        policies = self.first.policies
-        seeds = [r.cfg.seed for r in self.runs]
         lines = [f"# RTOT in simulation: {c.task}, {c.view}, {len(seeds)} seeds", "",
                  f"Every policy trained once per seed ({', '.join(map(str, seeds))}: initialization and data order; "
                  "the takeover rounds run each seed's own policies) and evaluated on the same trials. Per-seed "
@@ -44,26 +63,26 @@ class SeedsReport:
                  f"all seeds, paper ({c.eval_paper} × {len(seeds)}) | all seeds, extended ({c.eval_extended} × "
                  f"{len(seeds)}), 95 % CI |", "|---|---|" + "---|" * (len(seeds) + 2)]
         results: dict[str, Any] = {"seeds": seeds, "policies": {}, "comparisons": []}
-        for p in policies:
-            paper, ext = self.grid(p.name, "paper"), self.grid(p.name, "extended")
+        for name, p in self.policies.items():
+            paper, ext = self.grid(name, "paper"), self.grid(name, "extended")
             lo, hi = bootstrap_ci(ext, c.bootstrap, self.rng)
             per_seed = " | ".join(f"{fmt(a.mean())} / {fmt(b.mean())}" for a, b in zip(paper, ext, strict=True))
-            lines.append(f"| {p.label} | {p.demos} | {per_seed} | {fmt(paper.mean())} | "
+            lines.append(f"| {p['label']} | {p['demos']} | {per_seed} | {fmt(paper.mean())} | "
                          f"{fmt(ext.mean())} [{fmt(lo)}, {fmt(hi)}] |")
-            results["policies"][p.name] = {
-                "label": p.label, "demos": p.demos, "paper_mean": paper.mean(), "extended_mean": ext.mean(),
+            results["policies"][name] = {
+                "label": p["label"], "demos": p["demos"], "paper_mean": paper.mean(), "extended_mean": ext.mean(),
                 "extended_ci": (lo, hi),
-                "trials": {split: {"seeds": self.runs[0].evals[p.name, split]["seeds"],
+                "trials": {split: {"seeds": next(iter(self.runs.values()))["trials"][name][split]["seeds"],
                                    "scores_by_seed": dict(zip(map(str, seeds), grid.tolist(), strict=True))}
                            for split, grid in (("paper", paper), ("extended", ext))}}
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
-        by_seed = [{(p, ref): d for p, ref, d in paired(r.policies, r.evals, r.reused)} for r in self.runs]
+        by_seed = [{(d["policy"], d["against"]): d["diffs"] for d in r["comparisons"]} for r in self.runs.values()]
         if any(list(pairs) != list(by_seed[0]) for pairs in by_seed):
             raise ValueError(f"the seeds' runs compare different pairs ({[list(p) for p in by_seed]}): a seed "
                              "without the run it reuses? Run that seed of it first")
         for label, against in by_seed[0]:
-            d = np.array([pairs[label, against] for pairs in by_seed])  # (seeds, trials): the grids checked above
+            d = np.array([pairs[label, against] for pairs in by_seed], float)  # (seeds, trials): the same trials
             lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
             lines.append(f"| {label} | {against} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
                          f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")

@@ -7,6 +7,8 @@ and a Markdown report with the paper's tables and figures.
     rtot-experiment --config_path=configs/experiment/cpu.yaml --context=imitate   # ablation: context actions
     rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop  # the state lane: no cameras
     rtot-experiment --config_path=configs/experiment/state.yaml --seeds='[1, 2, 3]'  # each policy once per seed
+    rtot-experiment --config_path=configs/experiment/state.yaml --seeds='[1, 2, 3]' --report_only=true  # pool the
+        # seeds' reports (seed_<s>/report/results.json, run here or elsewhere) without running anything
     rtot-experiment --config_path=configs/experiment/state.yaml --task=rice_scoop --scale_check=true  # π_I^60 alone,
         # in seed_1000/ where the run with --seeds='[1000, 1001]' takes it as done
 
@@ -19,7 +21,7 @@ import time
 
 from lerobot.configs import parser
 
-from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check
+from ..experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -37,17 +39,15 @@ def experiment_cli(cfg: ExperimentConfig) -> None:
                         100 * r["paper"]["of_expert"], 100 * r["extended"]["of_expert"])
         logger.info("this run: %.0f s", time.perf_counter() - t0)
         return
-    reports = []
-    for seed in cfg.seeds:
+    for seed in [] if cfg.report_only else cfg.seeds:
         parts = run_protocol(cfg.for_seed(seed))
-        reports.append(Report(*parts))
-        path = reports[-1].write()
+        path = Report(*parts).write()
         stages = parts[0].stages
         spent = "\n".join(f"  {name:<28} {s:>8.0f} s{'' if name in stages.ran else ' (cached)'}"
                           for name, s in stages.seconds().items())
         logger.info("seed %d, time per stage:\n%s", seed, spent)
-    if len(reports) > 1:
-        path = SeedsReport(cfg, reports).write()
+    if len(cfg.seeds) > 1:
+        path = SeedsReport(cfg, seed_results(cfg)).write()
     logger.info("this run: %.0f s. The report: %s", time.perf_counter() - t0, path)
 
 
