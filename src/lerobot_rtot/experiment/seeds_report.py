@@ -36,7 +36,8 @@ class SeedsReport:
         self.out = Path(cfg.output_dir) / "report"
         self.rng = np.random.default_rng(cfg.seed)
         self.grams = task_facts(cfg.task).grams
-        self.policies = next(iter(runs.values()))["scores"]  # name -> label, demos, ... in the report's order
+        self.first = next(iter(runs.values()))
+        self.policies = self.first["scores"]  # name -> label, demos, ... in the report's order
         if any(list(r["scores"]) != list(self.policies) for r in runs.values()):
             raise ValueError("the seeds' runs trained different policies "
                              f"({ {s: list(r['scores']) for s, r in runs.items()} })")
@@ -72,7 +73,7 @@ class SeedsReport:
             results["policies"][name] = {
                 "label": p["label"], "demos": p["demos"], "paper_mean": paper.mean(), "extended_mean": ext.mean(),
                 "extended_ci": (lo, hi),
-                "trials": {split: {"seeds": next(iter(self.runs.values()))["trials"][name][split]["seeds"],
+                "trials": {split: {"seeds": self.first["trials"][name][split]["seeds"],
                                    "scores_by_seed": dict(zip(map(str, seeds), grid.tolist(), strict=True))}
                            for split, grid in (("paper", paper), ("extended", ext))}}
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
