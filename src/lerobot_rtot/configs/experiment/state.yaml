@@ -13,6 +13,7 @@ rounds: [a, b]
 takeovers: 20
 takeover_rollouts: 100
 train_config: state
+train_steps: 3000  # the scale check's pick on pen-in-box (6 000: 94 %, above the band; 1 500: 14 %); docs/results/README.md
 eval_paper: 10
 eval_extended: 40
 eval_batch_size: 10
