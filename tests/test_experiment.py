@@ -129,6 +129,30 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
     assert (lane.camera_names, lane.state, lane.env_state) == ([], "tcp", True)
 
 
+def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_config(tmp_path):
+    """The state lane keeps the trousers' landmarks raw (its scale check): their run writes the preset with that
+    one mapping changed and keys its trainings on it; pen's run trains on the preset itself, its keys as before."""
+    def lane(task: str, *flags: str) -> Protocol:
+        return Protocol(draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/state.yaml"),
+                                      args=[f"--task={task}", f"--output_dir={tmp_path / task}", *flags]))
+
+    pen, trousers = lane("pen_in_box"), lane("trousers_fold")
+    preset = ROOT / "configs/train/state.yaml"
+    assert pen.train_file.samefile(preset) and not (tmp_path / "pen_in_box").exists()
+    assert pen.train_inputs("pi_I_60", "k", False)["config"] == preset.read_text()
+    written = trousers.train_file
+    assert written.parent == tmp_path / "trousers_fold" and written.name == "state_env_identity.yaml"
+    parsed = draccus.parse(RtotTrainConfig, config_path=str(written), args=["--dataset.repo_id=x"])
+    assert {k: v.value for k, v in parsed.policy.normalization_mapping.items()} == {
+        "VISUAL": "MEAN_STD", "STATE": "MIN_MAX", "ENV": "IDENTITY", "ACTION": "MIN_MAX"}
+    assert (parsed.steps, parsed.policy.down_dims) == (6000, (32, 64, 128))  # the rest is the preset's
+    normalized = lane("trousers_fold", "--env_state_norm={trousers_fold: MIN_MAX}")  # the preset says so
+    assert normalized.train_file.samefile(preset)
+    assert trousers.train_inputs("pi_I_60", "k", False) != normalized.train_inputs("pi_I_60", "k", False)
+    with pytest.raises(ValueError, match="modes of"):
+        ExperimentConfig(env_state_norm={"trousers_fold": "RAW"})
+
+
 @pytest.mark.parametrize("mode", CONTEXT_MODES)
 def test_every_context_mode_passes_through_the_clis(mode):
     """draccus takes a flag value starting with "include" for a file to include: no mode may be spelled so."""

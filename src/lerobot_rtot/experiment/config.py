@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from lerobot.configs.types import NormalizationMode
+
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
@@ -31,6 +33,9 @@ class ExperimentConfig:
     train_config: str = "cpu"  # a preset under configs/train/ (tiny, cpu, gpu) or an rtot-train config file
     train_steps: int = 0  # 0: the preset's steps
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--batch_size=16']
+    # per task, how the environment state is normalized where the preset's choice does not suit it, e.g.
+    # {trousers_fold: IDENTITY}: the run trains on the preset with that ENV mapping, written into its folder
+    env_state_norm: dict[str, str] = field(default_factory=dict)
     eval_paper: int = 10  # the paper's trials
     eval_extended: int = 50  # the extended list, for intervals
     eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
@@ -64,6 +69,9 @@ class ExperimentConfig:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
         if min(self.eval_paper, self.eval_extended, self.eval_workers) < 1 or self.takeovers < 1:
             raise ValueError("--eval_paper, --eval_extended, --eval_workers and --takeovers must each be at least 1")
+        modes = [m.value for m in NormalizationMode]
+        if bad := {t: m for t, m in self.env_state_norm.items() if t not in TASK_FACTS or m not in modes}:
+            raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]

@@ -17,7 +17,7 @@ from typing import Any
 
 from lerobot.configs.dataset import DatasetRecordConfig
 
-from ..atomic import write_json
+from ..atomic import write_json, write_text
 from ..datasets import DatasetRef, push_local, subset
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..policy.checkpoint import policy_config
@@ -27,7 +27,7 @@ from ..shipped import config_file
 from ..sim.catalog import task_facts
 from ..sim.tasks import TASKS
 from ..teleoperators.sim_operator import SimOperatorConfig
-from ..training.presets import train_policy
+from ..training.presets import train_policy, with_env_normalization
 from ..training.rounds import RoundConfig, run_round
 from .config import ExperimentConfig
 from .stages import Stages
@@ -62,7 +62,11 @@ class Protocol:
     def __init__(self, cfg: ExperimentConfig) -> None:
         self.cfg = cfg
         self.stages = Stages(cfg.output_dir, cfg.reuse)
-        self.train_file = config_file(cfg.train_config, "train")
+        preset = config_file(cfg.train_config, "train")
+        mode = cfg.env_state_norm.get(cfg.task) if cfg.env_state else None
+        own = mode and with_env_normalization(preset, mode)
+        self.train_text = own or preset.read_text()
+        self._train_file = cfg.output_dir / f"{preset.stem}_env_{mode.lower()}.yaml" if own else preset
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
         c = self.cfg
@@ -82,8 +86,15 @@ class Protocol:
         context = c.context if takeovers else "mask"
         return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args]
 
+    @property
+    def train_file(self) -> Path:
+        """The train config the policies train on: the preset, or the run's own (written here when first needed)."""
+        if not self._train_file.is_file() or self._train_file.read_text() != self.train_text:
+            write_text(self._train_file, self.train_text)
+        return self._train_file
+
     def train_inputs(self, name: str, data_key: str, takeovers: bool = True) -> dict[str, Any]:
-        return {"data": data_key, "config": self.train_file.read_text(), "args": self.train_args(name, takeovers)}
+        return {"data": data_key, "config": self.train_text, "args": self.train_args(name, takeovers)}
 
     # stages ---------------------------------------------------------------------------------------------------
 

@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import yaml
+
 from ..datasets import DatasetRef
 from ..shipped import config_file
 
@@ -26,3 +28,20 @@ def train_policy(dataset: DatasetRef, out: Path, config: str | Path = "tiny", *a
     logger.info("training: %s", " ".join(cmd))
     subprocess.run(cmd, check=True)
     return out / "checkpoints" / "last" / "pretrained_model"
+
+
+def with_env_normalization(config: Path, mode: str) -> str | None:
+    """The text of train config `config` with its environment state (`ENV`) normalized by `mode` (MIN_MAX,
+    IDENTITY, ...), or None where it already says so: a run keys its trainings on the config's text, so runs on
+    the preset as it is keep their keys. The mapping replaces the policy's defaults whole, so `config` must name
+    it: a mapping of `ENV` alone would leave every other input raw."""
+    data = yaml.safe_load(Path(config).read_text())
+    mapping = (data.get("policy") or {}).get("normalization_mapping")
+    if not mapping:
+        raise ValueError(f"{config} names no policy.normalization_mapping to set ENV: {mode} in: write the whole "
+                         "mapping into it, as configs/train/state.yaml does")
+    if mapping.get("ENV") == mode:
+        return None
+    mapping["ENV"] = mode
+    return f"# {Path(config).name} with the environment state normalized by {mode}\n" + yaml.safe_dump(
+        data, sort_keys=False)
