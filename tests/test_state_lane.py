@@ -24,7 +24,7 @@ from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.envs.configs import RtotSimEnvConfig
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.policy.checkpoint import load_policy, policy_config
-from lerobot_rtot.policy.embeddings import PolicyEmbedder
+from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
@@ -190,6 +190,19 @@ def test_rtot_train_names_the_inputs_a_policy_leaves_unnormalized(state_policy, 
     preset = yaml.safe_load(named("train", "state").read_text())["policy"]["normalization_mapping"]
     assert unnormalized_inputs(DiffusionConfig(normalization_mapping={
         k: NormalizationMode(v) for k, v in preset.items()}), features) == {}
+
+
+def test_embeddings_from_memory_are_the_datasets_own(state_policy):
+    """Algorithm 1 reads a camera-less dataset from memory: the same embeddings, frame for frame, as through
+    LeRobotDataset's items (history padded at episode starts alike)."""
+    base, ckpt = state_policy
+    embedder = PolicyEmbedder.load(ckpt)
+    (fast,), where = embed_dataset_under([embedder], "local/pen_state", base / "demos", batch_size=16)
+    (slow,), where_slow = embed_dataset_under([embedder], "local/pen_state", base / "demos", batch_size=16,
+                                              from_memory=False)
+    np.testing.assert_allclose(fast, slow, atol=1e-6)
+    assert all(np.array_equal(where[k], where_slow[k]) for k in where)
+    assert fast.shape[0] == LeRobotDataset("local/pen_state", root=base / "demos").num_frames
 
 
 @pytest.mark.slow

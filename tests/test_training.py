@@ -16,8 +16,8 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.factory import make_policy
 
 from lerobot_rtot.datasets import DatasetRef, merge
+from lerobot_rtot.datasets.frame_table import FrameTable
 from lerobot_rtot.training import TakeoverTrainingData
-from lerobot_rtot.training.frame_table import FrameTable
 from synthetic import CAM, make
 
 TINY = Path(__file__).parents[1] / "configs" / "train" / "tiny.yaml"

@@ -18,6 +18,7 @@ from lerobot.utils.constants import OBS_IMAGES
 from tqdm import tqdm
 
 from ..datasets import DatasetRef
+from ..datasets.frame_table import FrameTable
 from .checkpoint import load_policy, policy_config
 
 WHERE = ("episode_index", "frame_index", "timestamp")  # which frame each embedding is
@@ -73,14 +74,16 @@ class PolicyEmbedder:
 
 
 def embed_dataset_under(embedders: Sequence[PolicyEmbedder], repo_id: str, root: str | Path | None,
-                        batch_size: int = 64, episodes: list[int] | None = None,
-                        num_workers: int = 0) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
+                        batch_size: int = 64, episodes: list[int] | None = None, num_workers: int = 0,
+                        from_memory: bool = True) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
     """Every frame's embedding under each of `embedders` (which must read alike), and which frame each is
-    (`episode_index`, `frame_index`, `timestamp`): the frames read and their videos decoded once for all."""
+    (`episode_index`, `frame_index`, `timestamp`): the frames read and their videos decoded once for all. A
+    dataset without cameras is read from memory (`from_memory`; LeRobot's items, 7 ms a frame through Arrow)."""
     if len({e.reads for e in embedders}) != 1:
         raise ValueError("these policies read different inputs or histories: embed each on its own")
     ds = embedders[0].dataset(repo_id, root, episodes)
-    loader = torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=False, num_workers=num_workers)
+    frames = FrameTable(ds) if from_memory and FrameTable.fits(ds) else ds
+    loader = torch.utils.data.DataLoader(frames, batch_size=batch_size, shuffle=False, num_workers=num_workers)
     out, where = [[] for _ in embedders], {k: [] for k in WHERE}
     keys = embedders[0].config.input_features
     for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):

@@ -18,9 +18,9 @@ import torch
 from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
+from ..datasets.frame_table import FrameTable
 from ..episode_meta import read_episode_meta
 from ..schema import context_flags
-from .frame_table import FrameTable
 
 # --context: mask the context frames' actions from the loss, or imitate them too. Not "include": draccus reads a
 # flag value starting with "include" as a file to include (draccus issue 17), so no CLI could pass it.
