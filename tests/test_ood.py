@@ -199,11 +199,25 @@ def test_failure_prediction_scores_auroc_tpr_and_lead_time():
     w = reports["window_max"]
     assert w.auroc == 1.0 and w.tpr_at_5fpr == 1.0 and w.caught == 1.0 and 0.5 < w.lead_time_s < 0.95
     assert reports["cumulative"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
+    assert reports["elapsed"].auroc == 0.5  # every episode is 3 s long: time alone tells nothing here
     # failures that happen before the first frame: none can be caught in time, so there is no lead time
     uncaught = failure_prediction(pd.concat(rows), failed, {e: -1.0 for e in failed}, window=3)
     assert all(r.caught == 0.0 and r.lead_time_s is None for r in uncaught)
     with pytest.raises(ValueError, match="both successes and failures"):
         failure_prediction(pd.concat(rows), {e: False for e in failed})
+
+
+def test_elapsed_time_is_the_baseline_where_failures_run_to_the_time_limit():
+    """Successes stop early, failures run on at the same distance: the cumulative distance ranks them by length
+    alone, as well as the elapsed time does, and the window maximum cannot tell them apart."""
+    rows, failed = [], {}
+    for e in range(20):
+        failed[e] = e % 2 == 1
+        t = np.arange(0, 5.0 if failed[e] else 2.0 + 0.1 * e, 0.1)
+        rows.append(pd.DataFrame({"episode_index": e, "t": t, "distance": 1.0}))
+    reports = {r.score: r for r in failure_prediction(pd.concat(rows), failed, window=3)}
+    assert reports["elapsed"].auroc == reports["cumulative"].auroc == 1.0
+    assert reports["window_max"].auroc == 0.5
 
 
 def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):

@@ -1,7 +1,9 @@
 """Does the distance predict failure? Per rollout episode, two scores of its distance trace, the paper's
 "max over a window" and "cumulative" readings, judged against known outcomes: AUROC, TPR at 5 % FPR, and
 how long before the failure (the episode's end, or a given failure time) the score first crosses a threshold
-set on successful episodes (5 % of them cross it).
+set on successful episodes (5 % of them cross it). Beside them the time elapsed, which knows no distance: where
+failures run to the time limit and successes stop early, it predicts failure by itself, and the cumulative
+distance, which grows with every frame, must beat it to say more than the episode's length does.
 """
 
 from __future__ import annotations
@@ -29,27 +31,31 @@ class PredictorReport:
     n_failure: int
 
 
-def traces(d: np.ndarray, window: int) -> dict[str, np.ndarray]:
-    """Running scores over one episode: the running max of the mean over the last `window` frames, and the
-    cumulative distance."""
+SCORES = ("window_max", "cumulative", "elapsed")
+
+
+def traces(d: np.ndarray, t: np.ndarray, window: int) -> dict[str, np.ndarray]:
+    """Running scores over one episode: the running max of the mean over the last `window` frames, the
+    cumulative distance, and the time elapsed (the baseline)."""
     c = np.concatenate([[0.0], np.cumsum(d)])
     i = np.arange(1, len(d) + 1)
     lo = np.maximum(0, i - window)
-    return {"window_max": np.maximum.accumulate((c[i] - c[lo]) / (i - lo)), "cumulative": c[1:]}
+    return {"window_max": np.maximum.accumulate((c[i] - c[lo]) / (i - lo)), "cumulative": c[1:],
+            "elapsed": t - t[0]}
 
 
 def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dict[int, float] | None = None,
                        window: int = 10, fpr: float = 0.05) -> list[PredictorReport]:
     """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
     groups = {int(e): g for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
-    runs = {e: traces(g["distance"].to_numpy(), window) for e, g in groups.items()}
+    runs = {e: traces(g["distance"].to_numpy(), g["t"].to_numpy(), window) for e, g in groups.items()}
     times = {e: g["t"].to_numpy() for e, g in groups.items()}
     eps = sorted(e for e in runs if e in failed)
     y = np.array([failed[e] for e in eps], bool)
     if y.all() or not y.any():
         raise ValueError(f"need both successes and failures to judge a predictor, got {y.sum()} failures of {len(y)}")
     out = []
-    for name in ("window_max", "cumulative"):
+    for name in SCORES:
         final = np.array([runs[e][name][-1] for e in eps])
         auroc = float(roc_auc_score(y, final))
         f, tp, _ = roc_curve(y, final)
