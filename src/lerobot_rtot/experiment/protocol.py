@@ -66,7 +66,8 @@ class Protocol:
         mode = cfg.env_state_norm.get(cfg.task) if cfg.env_state else None
         own = mode and with_env_normalization(preset, mode)
         self.train_text = own or preset.read_text()
-        self._train_file = cfg.output_dir / f"{preset.stem}_env_{mode.lower()}.yaml" if own else preset
+        self._own_config = cfg.output_dir / f"{preset.stem}_env_{mode.lower()}.yaml" if own else None
+        self._preset = preset
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
         c = self.cfg
@@ -89,9 +90,12 @@ class Protocol:
     @property
     def train_file(self) -> Path:
         """The train config the policies train on: the preset, or the run's own (written here when first needed)."""
-        if not self._train_file.is_file() or self._train_file.read_text() != self.train_text:
-            write_text(self._train_file, self.train_text)
-        return self._train_file
+        own = self._own_config
+        if own is None:
+            return self._preset
+        if not own.is_file() or own.read_text() != self.train_text:
+            write_text(own, self.train_text)
+        return own
 
     def train_inputs(self, name: str, data_key: str, takeovers: bool = True) -> dict[str, Any]:
         return {"data": data_key, "config": self.train_text, "args": self.train_args(name, takeovers)}
