@@ -48,8 +48,8 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
                        window: int = 10, fpr: float = 0.05) -> list[PredictorReport]:
     """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
     groups = {int(e): g for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
-    runs = {e: traces(g["distance"].to_numpy(), g["t"].to_numpy(), window) for e, g in groups.items()}
     times = {e: g["t"].to_numpy() for e, g in groups.items()}
+    runs = {e: traces(g["distance"].to_numpy(), times[e], window) for e, g in groups.items()}
     eps = sorted(e for e in runs if e in failed)
     y = np.array([failed[e] for e in eps], bool)
     if y.all() or not y.any():
