@@ -327,7 +327,9 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     assert sorted(p.name for p in report.glob("trial_*.png")) == sorted(f"trial_{p}_paper_000.png" for p in POLICIES)
     df = pd.read_parquet(out / "run" / "ood" / "distances.parquet")
     assert set(df["model"]) == set(POLICIES) and set(df["estimator"]) == {"mcd", "oas"}
-    assert all(r["estimator"] in ("mcd", "oas") for r in results["failure_prediction"])
+    # each estimator's distance scores, then the time elapsed once: it knows no estimator
+    assert [r["estimator"] for r in results["failure_prediction"]][-1] is None
+    assert {r["estimator"] for r in results["failure_prediction"][:-1]} == {"mcd", "oas"}
 
 
 @pytest.mark.slow

@@ -198,7 +198,7 @@ def test_failure_prediction_scores_auroc_tpr_and_lead_time():
     reports = {r.score: r for r in failure_prediction(pd.concat(rows), failed, window=3)}
     w = reports["window_max"]
     assert w.auroc == 1.0 and w.tpr_at_5fpr == 1.0 and w.caught == 1.0 and 0.5 < w.lead_time_s < 0.95
-    assert reports["cumulative"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
+    assert reports["cumulative"].auroc > 0.9 and reports["mean"].auroc > 0.9 and (w.n_success, w.n_failure) == (30, 10)
     assert reports["elapsed"].auroc == 0.5  # every episode is 3 s long: time alone tells nothing here
     # failures that happen before the first frame: none can be caught in time, so there is no lead time
     uncaught = failure_prediction(pd.concat(rows), failed, {e: -1.0 for e in failed}, window=3)
@@ -209,7 +209,8 @@ def test_failure_prediction_scores_auroc_tpr_and_lead_time():
 
 def test_elapsed_time_is_the_baseline_where_failures_run_to_the_time_limit():
     """Successes stop early, failures run on at the same distance: the cumulative distance ranks them by length
-    alone, as well as the elapsed time does, and the window maximum cannot tell them apart."""
+    alone, as well as the elapsed time does; the window maximum and the mean, blind to length, cannot tell them
+    apart."""
     rows, failed = [], {}
     for e in range(20):
         failed[e] = e % 2 == 1
@@ -217,7 +218,7 @@ def test_elapsed_time_is_the_baseline_where_failures_run_to_the_time_limit():
         rows.append(pd.DataFrame({"episode_index": e, "t": t, "distance": 1.0}))
     reports = {r.score: r for r in failure_prediction(pd.concat(rows), failed, window=3)}
     assert reports["elapsed"].auroc == reports["cumulative"].auroc == 1.0
-    assert reports["window_max"].auroc == 0.5
+    assert reports["window_max"].auroc == reports["mean"].auroc == 0.5
 
 
 def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
@@ -237,6 +238,11 @@ def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
     df = pd.concat(rows)
     window = own_rollout_prediction(df, specs, ["oas"], window=2)[0]
     assert window["auroc"] == 1.0 and (window["n_success"], window["n_failure"]) == (6, 6)
+    # two estimators: each its distance scores, the elapsed time once (all episodes last 0.4 s: it tells nothing)
+    both = own_rollout_prediction(pd.concat([df, df.assign(estimator="mcd")]), specs, ["oas", "mcd"], window=2)
+    assert [(r["estimator"], r["score"]) for r in both] == [
+        (e, s) for e in ("oas", "mcd") for s in ("window_max", "cumulative", "mean")] + [(None, "elapsed")]
+    assert both[-1]["auroc"] == 0.5 and both[-1]["n_failure"] == 6
     raw = df.assign(episode_index=df["episode_index"] + 6 * (df["model"] == "m2"))  # one id per episode
     outcomes = {e: e % 2 == 1 for e in raw["episode_index"].unique()}
     assert failure_prediction(raw, outcomes, window=2)[0].auroc < 1.0

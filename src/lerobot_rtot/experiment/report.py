@@ -246,15 +246,16 @@ class Report:
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]
         lines += [f"![]({f})" for f in figures]
         lines += ["", "Does the distance predict failure? Every policy's own rollouts (paper + extended), distance "
-                  "over its threshold, pooled:", "",
+                  "over its threshold, pooled; `mean` is the distance's mean so far, blind to the episode's length, "
+                  "and `elapsed` the time alone, the baseline that knows no distance:", "",
                   "| estimator | score | AUROC | TPR at 5 % FPR | lead time [s] | failures caught | successes | "
                   "failures |", "|---|---|---|---|---|---|---|---|"]
         for f in r["failure_prediction"]:
             if "undefined" in f:
-                lines.append(f"| {f['estimator']} | — | undefined: {f['undefined']} | | | | | |")
+                lines.append(f"| {f['estimator'] or '—'} | — | undefined: {f['undefined']} | | | | | |")
             else:
                 lead = "—" if f["lead_time_s"] is None else f"{f['lead_time_s']:.1f}"  # None: no failure caught
-                lines.append(f"| {f['estimator']} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
+                lines.append(f"| {f['estimator'] or '—'} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
                              f"{lead} | {100 * f['caught']:.0f} % | {f['n_success']} | "
                              f"{f['n_failure']} |")
         lines += ["", "## Time per stage", ""]

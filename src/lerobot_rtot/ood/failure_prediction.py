@@ -1,10 +1,10 @@
-"""Does the distance predict failure? Per rollout episode, two scores of its distance trace, the paper's
-"max over a window" and "cumulative" readings, judged against known outcomes: AUROC, TPR at 5 % FPR, and
-how long before the failure (the episode's end, or a given failure time) the score first crosses a threshold
-set on successful episodes (5 % of them cross it). Beside them the time elapsed, which knows no distance: where
-failures run to the time limit and successes stop early, it predicts failure by itself, and the cumulative
-distance, which grows with every frame, must beat it to say more than the episode's length does.
-"""
+"""Does the distance predict failure? Per rollout episode, three scores of its distance trace, the paper's
+"max over a window" and "cumulative" readings and the mean so far, judged against known outcomes: AUROC, TPR at
+5 % FPR, and how long before the failure (the episode's end, or a given failure time) the score first crosses a
+threshold set on successful episodes (5 % of them cross it). Beside them the time elapsed, which knows no
+distance: where failures run to the time limit and successes stop early, it predicts failure by itself. The
+cumulative distance grows with every frame, so it carries the episode's length; the mean does not, so it says
+what the distance knows beyond the length."""
 
 from __future__ import annotations
 
@@ -31,21 +31,23 @@ class PredictorReport:
     n_failure: int
 
 
-SCORES = ("window_max", "cumulative", "elapsed")
+DISTANCE_SCORES = ("window_max", "cumulative", "mean")
+BASELINE = "elapsed"
+SCORES = (*DISTANCE_SCORES, BASELINE)
 
 
 def traces(d: np.ndarray, t: np.ndarray, window: int) -> dict[str, np.ndarray]:
     """Running scores over one episode: the running max of the mean over the last `window` frames, the
-    cumulative distance, and the time elapsed (the baseline)."""
+    cumulative distance, its mean over the frames so far, and the time elapsed (the baseline)."""
     c = np.concatenate([[0.0], np.cumsum(d)])
     i = np.arange(1, len(d) + 1)
     lo = np.maximum(0, i - window)
     return {"window_max": np.maximum.accumulate((c[i] - c[lo]) / (i - lo)), "cumulative": c[1:],
-            "elapsed": t - t[0]}
+            "mean": c[1:] / i, BASELINE: t - t[0]}
 
 
 def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dict[int, float] | None = None,
-                       window: int = 10, fpr: float = 0.05) -> list[PredictorReport]:
+                       window: int = 10, fpr: float = 0.05, scores: tuple[str, ...] = SCORES) -> list[PredictorReport]:
     """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
     groups = {int(e): g for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
     times = {e: g["t"].to_numpy() for e, g in groups.items()}
@@ -55,7 +57,7 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
     if y.all() or not y.any():
         raise ValueError(f"need both successes and failures to judge a predictor, got {y.sum()} failures of {len(y)}")
     out = []
-    for name in SCORES:
+    for name in scores:
         final = np.array([runs[e][name][-1] for e in eps])
         auroc = float(roc_auc_score(y, final))
         f, tp, _ = roc_curve(y, final)
@@ -76,7 +78,8 @@ def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[st
                            window: int = 10) -> list[dict[str, Any]]:
     """Per estimator, pooled over every rollout set under the model that drove it (`RolloutSpec.policy`),
     with outcomes from its episodes' `success`: the distance over that model's calibrated threshold (so that
-    models of different scales pool) as a failure predictor. A row says why where it cannot be judged."""
+    models of different scales pool) as a failure predictor; the time elapsed once beside them, under no
+    estimator (`None`). A row says why where it cannot be judged."""
     parts, failed, uid = [], {}, 0
     for r in rollouts:
         meta = read_episode_meta(Path(r.root)) if r.root else {}
@@ -90,10 +93,15 @@ def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[st
         return [{"estimator": e, "undefined": "no rollouts with a driving model and outcomes"} for e in estimators]
     pooled, rows = pd.concat(parts), []
     for estimator in estimators:
-        try:
-            reports = failure_prediction(pooled[pooled["estimator"] == estimator], failed, window=window)
-        except ValueError as err:
-            rows.append({"estimator": estimator, "undefined": str(err)})
-            continue
-        rows += [{"estimator": estimator, **r.__dict__} for r in reports]
-    return rows
+        rows += _rows(pooled[pooled["estimator"] == estimator], failed, window, DISTANCE_SCORES, estimator)
+    # the time elapsed knows no estimator: one row, on the episodes every estimator saw
+    return rows + _rows(pooled[pooled["estimator"] == estimators[0]], failed, window, (BASELINE,), None)
+
+
+def _rows(df: pd.DataFrame, failed: dict[int, bool], window: int, scores: tuple[str, ...],
+          estimator: str | None) -> list[dict[str, Any]]:
+    try:
+        return [{"estimator": estimator, **r.__dict__}
+                for r in failure_prediction(df, failed, window=window, scores=scores)]
+    except ValueError as err:
+        return [{"estimator": estimator, "undefined": str(err)}]
