@@ -162,3 +162,21 @@ def test_rice_expert_resumes_with_rice_on_board(worlds, paper_trial, embodiment)
         w.step(second.act())
     assert w.evaluate().score >= 3.0
     assert np.linalg.norm(w.robot.tcp_pos() - w.task.start_pose()[0]) < 0.03  # cyclic: back at the start pose
+
+
+def test_rice_expert_begun_mid_task_with_an_empty_scoop_scoops_before_it_is_finished(worlds, paper_trial):
+    """The simulated operator lets go when the expert is finished: a return to the start pose is not a scoop."""
+    w = worlds("rice_scoop")
+    w.reset(paper_trial("rice_scoop", 2))
+    first = w.expert()
+    while first.cycles < 1:
+        w.step(first.act())
+    for _ in range(5):  # a policy wanders off with the empty scoop
+        w.step(np.array([-0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    delivered = w.evaluate().score
+    second = w.expert()  # as the operator starts one
+    assert second.cycle[second.i][0] == "return" and w.task.in_spoon(w) < 5
+    while not second.finished:
+        w.step(second.act())
+        assert w.tick < w.max_ticks
+    assert w.evaluate().score >= delivered + 5.0  # it scooped and poured again

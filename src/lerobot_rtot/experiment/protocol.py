@@ -122,6 +122,13 @@ class Protocol:
                 "demos": c.demos, "state": c.state, "env_state": c.env_state,
                 **({"task_revision": revision} if revision else {})}
 
+    def round_inputs(self, name: str, driver_key: str, data_key: str, first_trial: int) -> dict[str, Any]:
+        """What a takeover round depends on. The expert's recovery revision only from 1 on, as the task's."""
+        c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
+        return {**self.train_inputs(name, data_key), "driver": driver_key, "takeovers": c.takeovers,
+                "rollouts": c.takeover_rollouts, "context_s": c.context_s, "first_trial": first_trial,
+                **({"recovery_revision": recovery} if recovery else {})}
+
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}
         for n in self.cfg.subsets:
@@ -164,9 +171,7 @@ class Protocol:
             return {"policy": done["train"]["policy"], "takeovers": _as_dict(takeovers), **_as_dict(merged),
                     "lineage": str(out / "lineage.json")}
 
-        inputs = {**self.train_inputs(name, base["key"]), "driver": driver.key, "takeovers": c.takeovers,
-                  "rollouts": c.takeover_rollouts, "context_s": c.context_s, "first_trial": robot.first_trial}
-        result = self.stages.run(f"round_{r}", inputs, run)
+        result = self.stages.run(f"round_{r}", self.round_inputs(name, driver.key, base["key"], robot.first_trial), run)
         policy = Policy(name, f"π_IT^{r}", driver.demos + c.takeovers, dataset_ref(result), Path(result["policy"]),
                         result["key"])
         return policy, result

@@ -72,6 +72,10 @@ class Task(abc.ABC):
     # experiment collects its demonstrations again (and redoes what it trained on them) instead of taking the
     # old ones from its cache
     revision: ClassVar[int] = 0
+    # raised whenever what its expert does from a mid-task state changes but its demonstrations (which start at
+    # the start pose) do not: that is what a simulated operator drives in a takeover, so an experiment redoes its
+    # takeover rounds and what it trained on them, and keeps its demonstrations and π_I
+    recovery_revision: ClassVar[int] = 0
 
     def limits(self) -> MotionLimits:
         """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""

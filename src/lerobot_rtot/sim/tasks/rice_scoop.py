@@ -51,6 +51,9 @@ class RiceScoop(Task):
     # 1: the scoop varies per trial; 2: the pile's centroid, not all grains'; 3: the tip-back is corrected;
     # 4: the scoop has a front lip and deeper walls (tools.SPOON_LIP), so it holds rice tipped either way
     revision = 4
+    # 1: begun mid-task with an empty scoop, the expert scoops before it reports finished (it counted its return
+    # to the start pose as a whole scoop, so a takeover ended before any rice was touched)
+    recovery_revision = 1
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
     # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
@@ -178,7 +181,7 @@ class ScoopExpert(Expert):
         self.i = 3 if task.in_spoon(world) >= 5 else 6
         if self.i == 6 and np.linalg.norm(world.robot.tcp_pos() - task.start_pose()[0]) < 0.01:
             self.i = 0
-        self.k, self.cycles = 0, 0
+        self.k, self.cycles, self.poured = 0, 0, False
         self._segment_start()
 
     def _segment_start(self) -> None:
@@ -188,6 +191,7 @@ class ScoopExpert(Expert):
 
     @property
     def finished(self) -> bool:
+        """One scoop poured and back at the start pose: a return that follows no pour is not a scoop."""
         return self.cycles >= 1
 
     def act(self) -> np.ndarray:
@@ -198,8 +202,10 @@ class ScoopExpert(Expert):
         a = self.servo(ref, tilt_quat((1 - s) * self.phi0 + s * phi), 0.0, kp=8.0, kr=6.0)
         self.k += 1
         if self.k >= ticks + 2:
-            if self.cycle[self.i][0] == "return":
+            name = self.cycle[self.i][0]
+            if name == "return" and self.poured:
                 self.cycles += 1
+            self.poured = self.poured or name == "pour"
             self.i, self.k = (self.i + 1) % len(self.cycle), 0
             self._segment_start()
         return a
