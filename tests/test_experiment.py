@@ -100,10 +100,28 @@ def test_a_new_task_revision_collects_the_demonstrations_again(monkeypatch):
 
 def test_a_new_recovery_revision_redoes_the_rounds_and_keeps_the_demonstrations(monkeypatch):
     proto = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True))
-    collect, round_a = fingerprint(proto.collect_inputs()), fingerprint(proto.round_inputs("pi_IT_a", "d", "b", 100))
+    collect, round_a = fingerprint(proto.collect_inputs()), fingerprint(proto.round_inputs("d", "b", 100))
     monkeypatch.setattr(TASKS["pen_in_box"], "recovery_revision", 1)
     assert fingerprint(proto.collect_inputs()) == collect
-    assert fingerprint(proto.round_inputs("pi_IT_a", "d", "b", 100)) != round_a
+    assert fingerprint(proto.round_inputs("d", "b", 100)) != round_a
+
+
+def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
+    """--round_train_args change π_IT's training alone; --operator changes the rounds' takeovers too."""
+    lane = {"name": "state", "state_only": True, "state": "tcp", "env_state": True}
+    base = Protocol(ExperimentConfig(**lane))
+    variant = Protocol(ExperimentConfig(**lane, round_train_args=["--normalization_stats=initial"]))
+    operator = Protocol(ExperimentConfig(**lane, operator={"settle_s": 2.0}))
+    assert variant.train_inputs("pi_I_20", "k", False) == base.train_inputs("pi_I_20", "k", False)
+    assert variant.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)
+    assert variant.train_args("pi_IT_a")[-1] == "--normalization_stats=initial"
+    assert variant.train_inputs("pi_IT_a", "k") != base.train_inputs("pi_IT_a", "k")
+    assert operator.round_inputs("d", "b", 100) != base.round_inputs("d", "b", 100)
+    assert operator.train_inputs("pi_IT_a", "k") == base.train_inputs("pi_IT_a", "k")
+    with pytest.raises(ValueError, match="settle_s"):
+        ExperimentConfig(operator={"settle": 2.0})
+    with pytest.raises(ValueError, match=">= 0"):
+        ExperimentConfig(operator={"settle_s": -1.0})
 
 
 def test_config_names_the_fix_for_bad_input():

@@ -242,3 +242,22 @@ def test_batched_rollouts_record_each_robot_on_its_own_trial(state_policy, tmp_p
     replayed = replay_demos(replace(cfg, id="replay"), "local/batched", tmp_path / "b")
     assert [r.max_state_error for r in replayed] == [0.0] * 4
     assert [r.replayed_score for r in replayed] == [r.recorded_score for r in replayed]
+
+
+def test_an_evaluation_repeats_and_its_noise_is_the_seeds(state_policy, tmp_path):
+    """The policy's sampling noise is seeded per trial group and tick: the same policy, trials and seed give the
+    same rollouts whatever torch's generator held before; another seed gives other rollouts."""
+    _, ckpt = state_policy
+    cfg = RtotSimConfig(id="noise", task="pen_in_box", camera_names=[], state="tcp", env_state=True,
+                        trial_split="paper", first_trial=0)
+
+    def actions(name: str, seed: int) -> np.ndarray:
+        torch.manual_seed(len(name))  # whatever the global generator holds, the evaluation is the seed's
+        record_policy_rollouts(ckpt, cfg, f"local/{name}", tmp_path / name, episodes=2, batch_size=2,
+                               noise_seed=seed)
+        return np.stack(LeRobotDataset(f"local/{name}", root=tmp_path / name).hf_dataset.with_format("numpy")["action"])
+
+    first = actions("first", 0)
+    np.testing.assert_array_equal(actions("repeated", 0), first)
+    other = actions("other_seed", 1)
+    assert other.shape != first.shape or np.abs(other - first).max() > 1e-3

@@ -172,6 +172,20 @@ def test_rtot_train_trains_on_a_plain_lerobot_record_dataset(tmp_path):
     assert act_once(ckpt, ref).shape == (1, 2)
 
 
+def test_normalization_statistics_of_the_initial_demonstrations_alone(merged):
+    """--normalization_stats=initial: the policy is scaled to the initial episodes' ranges, not the union's."""
+    ds = merged.load()
+    initial = LeRobotDataset("local/initial", root=merged.path.parent / "initial").meta.stats
+    view = TakeoverTrainingData(ds, None, stats_from="initial")
+    for key in ("action", "observation.state"):
+        for stat in ("min", "max", "mean", "std"):
+            np.testing.assert_allclose(view.meta.stats[key][stat], initial[key][stat], rtol=1e-6, atol=1e-6)
+        assert not np.allclose(ds.meta.stats[key]["max"], initial[key]["max"])  # the takeovers reach further
+    assert TakeoverTrainingData(ds, None).meta is ds.meta and view.meta.stats is not ds.meta.stats
+    with pytest.raises(ValueError, match="choose one of"):
+        TakeoverTrainingData(ds, None, stats_from="takeovers")
+
+
 def test_takeover_share_draws_that_share(merged):
     ds = merged.load()
     view = TakeoverTrainingData(ds, None, takeover_share=0.5, seed=1)

@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from lerobot.configs.types import NormalizationMode
+from lerobot.teleoperators.config import TeleoperatorConfig
 
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
+from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training import CONTEXT_MODES
+
+
+def operator_settings() -> list[str]:
+    """What `--operator` may set: the simulated operator's own fields, not a teleop's id or the robot it watches."""
+    base = {f.name for f in fields(TeleoperatorConfig)} | {"robot_id"}
+    return sorted(f.name for f in fields(SimOperatorConfig) if f.name not in base)
 
 
 @dataclass
@@ -33,6 +41,11 @@ class ExperimentConfig:
     train_config: str = "cpu"  # a preset under configs/train/ (tiny, cpu, gpu) or an rtot-train config file
     train_steps: int = 0  # 0: the preset's steps
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--batch_size=16']
+    # rtot-train flags for the π_IT policies only, e.g. ['--normalization_stats=initial']: a variant of the rounds'
+    # training that reuses (--reuse) a run's π_I, their evaluations and its rounds' takeovers
+    round_train_args: list[str] = field(default_factory=list)
+    # the simulated operator's settings in the rounds (--teleop.* of rtot_sim_operator), e.g. {settle_s: 2.0}
+    operator: dict[str, float] = field(default_factory=dict)
     # per task, how the environment state is normalized where the preset's choice does not suit it, e.g.
     # {trousers_fold: IDENTITY}: the run trains on the preset with that ENV mapping, written into its folder
     env_state_norm: dict[str, str] = field(default_factory=dict)
@@ -72,6 +85,10 @@ class ExperimentConfig:
         modes = [m.value for m in NormalizationMode]
         if bad := {t: m for t, m in self.env_state_norm.items() if t not in TASK_FACTS or m not in modes}:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
+        settings = operator_settings()
+        if bad := sorted(set(self.operator) - set(settings)):
+            raise ValueError(f"--operator: {bad} are not the simulated operator's settings; choose from {settings}")
+        SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]

@@ -85,7 +85,9 @@ class Protocol:
         steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
         camera = [] if c.state_only else [f"--camera={c.camera}"]
         context = c.context if takeovers else "mask"
-        return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args]
+        extra = c.round_train_args if takeovers else []
+        return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args,
+                *extra]
 
     @property
     def train_file(self) -> Path:
@@ -122,12 +124,14 @@ class Protocol:
                 "demos": c.demos, "state": c.state, "env_state": c.env_state,
                 **({"task_revision": revision} if revision else {})}
 
-    def round_inputs(self, name: str, driver_key: str, data_key: str, first_trial: int) -> dict[str, Any]:
-        """What a takeover round depends on. The expert's recovery revision only from 1 on, as the task's."""
+    def round_inputs(self, driver_key: str, data_key: str, first_trial: int) -> dict[str, Any]:
+        """What a takeover round's collection and merge depend on (its training is a stage of its own). The
+        expert's recovery revision only from 1 on, as the task's; the operator's settings where set."""
         c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
-        return {**self.train_inputs(name, data_key), "driver": driver_key, "takeovers": c.takeovers,
-                "rollouts": c.takeover_rollouts, "context_s": c.context_s, "first_trial": first_trial,
-                **({"recovery_revision": recovery} if recovery else {})}
+        return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
+                "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed,
+                **({"recovery_revision": recovery} if recovery else {}),
+                **({"operator": c.operator} if c.operator else {})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}
@@ -137,14 +141,17 @@ class Protocol:
                 **_as_dict(subset(dataset_ref(full), ref, first=n, overwrite=True)), "episodes": n})
         return out
 
-    def train(self, name: str, label: str, demos: int, data: dict[str, Any]) -> Policy:
+    def train(self, name: str, label: str, demos: int, data: dict[str, Any], takeovers: bool = False) -> Policy:
+        """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply)."""
         out = self.cfg.output_dir / "train" / name
-        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"], False), lambda resume: {
-            "policy": str(train_policy(dataset_ref(data), out, self.train_file, *self.train_args(name, False)))})
+        args = self.train_args(name, takeovers)
+        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"], takeovers), lambda resume: {
+            "policy": str(train_policy(dataset_ref(data), out, self.train_file, *args))})
         return Policy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
 
     def takeover_round(self, index: int, r: str, driver: Policy, base: dict[str, Any]) -> tuple[Policy, dict]:
-        """Deploy `driver` with the simulated operator, merge its takeovers into `base`, train π_IT^r."""
+        """Deploy `driver` with the simulated operator, merge its takeovers into `base` (one stage), train π_IT^r on
+        the union (another: a variant that changes only the training reuses the round's takeovers)."""
         c, name = self.cfg, f"pi_IT_{r}"
         out = c.output_dir / "rounds" / r
         robot = self.robot(f"round_{r}", first_trial=ROUND_TRIALS * (index + 1))
@@ -154,10 +161,10 @@ class Protocol:
                 shutil.rmtree(out, ignore_errors=True)
             policy = policy_config(driver.path)
             lineage = run_round(RoundConfig(
-                robot=robot, teleop=SimOperatorConfig(robot_id=robot.id), policy=policy, round_name=r,
+                robot=robot, teleop=SimOperatorConfig(robot_id=robot.id, **c.operator), policy=policy, round_name=r,
                 play_sounds=False, num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
-                base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id,
-                train_config=str(self.train_file), train_args=self.train_args(name), output_dir=out,
+                base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id, train=False,
+                noise_seed=c.seed, output_dir=out,
                 dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,
                                             num_episodes=c.takeover_rollouts,
                                             single_task=task_facts(c.task).instruction,
@@ -168,13 +175,10 @@ class Protocol:
                                    f"rollouts, {c.takeovers} asked for; raise --takeover_rollouts")
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
             merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
-            return {"policy": done["train"]["policy"], "takeovers": _as_dict(takeovers), **_as_dict(merged),
-                    "lineage": str(out / "lineage.json")}
+            return {"takeovers": _as_dict(takeovers), **_as_dict(merged), "lineage": str(out / "lineage.json")}
 
-        result = self.stages.run(f"round_{r}", self.round_inputs(name, driver.key, base["key"], robot.first_trial), run)
-        policy = Policy(name, f"π_IT^{r}", driver.demos + c.takeovers, dataset_ref(result), Path(result["policy"]),
-                        result["key"])
-        return policy, result
+        result = self.stages.run(f"round_{r}", self.round_inputs(driver.key, base["key"], robot.first_trial), run)
+        return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True), result
 
     def eval_jobs(self, policies: list[Policy]) -> list[tuple[Policy, str, int]]:
         """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""
@@ -184,9 +188,10 @@ class Protocol:
     def evaluate(self, jobs: list[tuple[Policy, str, int]]) -> Evals:
         """Each (policy, split, n): the policy on the split's first n trials, `eval_workers` stages at a time."""
         c = self.cfg
-        stages = [(f"eval_{p.name}_{split}", {"policy": p.key, "split": split, "n": n},
+        stages = [(f"eval_{p.name}_{split}", {"policy": p.key, "split": split, "n": n, "noise_seed": c.seed,
+                                               "batch": c.eval_batch_size},
                    partial(record_evaluation, p.path, self.robot(f"eval_{p.name}", trial_split=split, first_trial=0),
-                           self.hub_ref(f"eval_{p.name}_{split}"), n, c.eval_batch_size, c.eval_device))
+                           self.hub_ref(f"eval_{p.name}_{split}"), n, c.eval_batch_size, c.eval_device, c.seed))
                   for p, split, n in jobs]
         results = self.stages.run_all(stages, c.eval_workers)
         return {(p.name, split): r for (p, split, _), r in zip(jobs, results, strict=True)}
@@ -208,10 +213,12 @@ class Protocol:
 
 
 def record_evaluation(policy: Path, robot: RtotSimConfig, ref: DatasetRef, n: int, batch_size: int,
-                      device: str) -> dict[str, Any]:
-    """One evaluation stage: every frame recorded, the score per trial (module level: it runs in a worker)."""
+                      device: str, noise_seed: int) -> dict[str, Any]:
+    """One evaluation stage: every frame recorded, the score per trial (module level: it runs in a worker). The
+    sampling noise is seeded per trial and tick, the same for every policy of the run (common random numbers)."""
     shutil.rmtree(ref.path, ignore_errors=True)
-    eps = record_policy_rollouts(policy, robot, ref.repo_id, ref.path, n, batch_size=batch_size, device=device)
+    eps = record_policy_rollouts(policy, robot, ref.repo_id, ref.path, n, batch_size=batch_size, device=device,
+                                 noise_seed=noise_seed)
     return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
             "frames": [e.frames for e in eps]}
 

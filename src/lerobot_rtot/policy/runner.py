@@ -45,7 +45,7 @@ def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -
 
 class PolicyRunner:
     def __init__(self, path: str | Path, ds_features: dict[str, dict], device: str = "cpu",
-                 task: str | None = None, robot_type: str | None = None) -> None:
+                 task: str | None = None, robot_type: str | None = None, noise_seed: int | None = None) -> None:
         cfg = policy_config(path)
         check_policy_features(cfg, ds_features)
         if torch.device(device).type == "cpu":
@@ -54,6 +54,8 @@ class PolicyRunner:
         self.ds_features, self.device = ds_features, torch.device(device)
         self.task, self.robot_type = task, robot_type
         self.use_amp = bool(getattr(cfg, "use_amp", False))
+        self.noise_seed = noise_seed
+        self._episode, self._calls = 0, 0
 
         self.detector: MahalanobisDetector | None = None
         self.ood_distances = np.full(1, np.nan)  # per batch row, of the last observations the policy acted on
@@ -62,6 +64,19 @@ class PolicyRunner:
     def ood_distance(self) -> float:
         """The live loop's case: one robot."""
         return float(self.ood_distances[0])
+
+    def start_episode(self, key: int) -> None:
+        """Seed this episode's sampling noise from `key` (e.g. its trial's seed), with `noise_seed` set."""
+        self._episode, self._calls = key, 0
+
+    def _seed_noise(self) -> None:
+        """A diffusion policy samples its chunks from torch's global generator. Seeded from (noise_seed, episode,
+        call), the noise of a trial at a tick is the same for every policy run on it in the same batch position:
+        an evaluation repeats, and two policies compared on the same trials meet the same noise (common random
+        numbers), so a paired difference is paired in the sampling noise too."""
+        if self.noise_seed is not None:
+            torch.manual_seed(((self.noise_seed * 1_000_003 + self._episode) * 100_003 + self._calls) % 2**63)
+            self._calls += 1
 
     def attach_detector(self, detector: MahalanobisDetector) -> None:
         """Score every observation the policy acts on (its own embedding, the paper's signal)."""
@@ -78,6 +93,7 @@ class PolicyRunner:
         rows = [prepare_observation_for_inference(dict(f), self.device) for f in obs_frames]
         batch = {k: torch.cat([r[k] for r in rows]) for k, v in rows[0].items() if isinstance(v, torch.Tensor)}
         batch |= {"task": [self.task or ""] * len(rows), "robot_type": [self.robot_type or ""] * len(rows)}
+        self._seed_noise()
         amp = torch.autocast(self.device.type) if self.device.type == "cuda" and self.use_amp else nullcontext()
         with amp:
             actions = self.post(self.policy.select_action(self.pre(batch))).cpu()

@@ -49,7 +49,7 @@ class _ExpertDriver:
         self.teleop = SimExpert(SimExpertConfig(robot_id=robot_cfg.id))
         self.teleop.connect()
 
-    def reset(self) -> None:
+    def reset(self, trials: list[dict]) -> None:
         """The expert is rebuilt by the teleop when the trial changes."""
 
     def act(self, frames: list[dict[str, np.ndarray]]) -> list[dict[str, float]]:
@@ -74,8 +74,10 @@ class _PolicyDriver:
     def __init__(self, runner: PolicyRunner) -> None:
         self.runner = runner
 
-    def reset(self) -> None:
+    def reset(self, trials: list[dict]) -> None:
+        """A new group of trials: fresh queues, and the group's noise keyed on its first trial."""
         self.runner.reset()
+        self.runner.start_episode(trials[0]["seed"])
 
     def act(self, frames: list[dict[str, np.ndarray]]) -> list[dict[str, float]]:
         return self.runner.act_batch(frames)
@@ -108,7 +110,7 @@ def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: i
                 group = trials[start:start + len(robots)]  # the last group may be smaller: a new batch size
                 for robot, config in zip(robots, group, strict=False):
                     robot.reset_episode(config)
-                driver.reset()
+                driver.reset(group)
                 frames = _run_group(robots[:len(group)], driver, dataset.features, text)
                 for k in range(len(group)):
                     for frame in frames[k]:
@@ -160,11 +162,14 @@ def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, epis
 
 def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id: str, root: Path, episodes: int,
                            detector: MahalanobisDetector | None = None, batch_size: int = 1,
-                           device: str = "cpu") -> list[RecordedEpisode]:
+                           device: str = "cpu", noise_seed: int | None = 0) -> list[RecordedEpisode]:
     """The policy alone on the next `episodes` trial configurations (set `robot_cfg.trial_split` /
     `first_trial` for a fixed evaluation list): every frame recorded, the outcome per episode, and with a
     `detector` the live OOD distance per frame. `batch_size` robots run in lockstep on one policy call per
-    tick (as `lerobot-eval --eval.batch_size`); the episodes are the same whatever the batch size."""
+    tick (as `lerobot-eval --eval.batch_size`); the trials are the same whatever the batch size. With a
+    `noise_seed` (None: torch's generator as it stands) the policy's sampling noise is seeded per trial group and
+    tick, so the same policy, trials, batch size and seed give the same rollouts, and two policies evaluated
+    alike meet the same noise on each trial."""
     if batch_size < 1:
         raise ValueError(f"batch_size={batch_size}: pass at least 1 robot per policy call")
     robots = [RtotSim(replace(robot_cfg, id=f"{robot_cfg.id}_{k}")) for k in range(max(1, min(batch_size, episodes)))]
@@ -172,7 +177,7 @@ def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id:
         robot.connect()
     features = robot_dataset_features(robots[0])
     runner = PolicyRunner(policy_path, features, device=device, task=task_facts(robot_cfg.task).instruction,
-                          robot_type=robots[0].name)
+                          robot_type=robots[0].name, noise_seed=noise_seed)
     if detector is not None:
         runner.attach_detector(detector)
     return _record(robots, _PolicyDriver(runner), repo_id, root, episodes, True, policy=str(policy_path))

@@ -45,6 +45,7 @@ class RtotRecordConfig:
     trigger_mode: str = "hold"  # hold | toggle
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
+    noise_seed: int | None = None  # seed the policy's sampling noise per rollout and tick (a simulated round repeats)
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
     ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
     ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
@@ -126,7 +127,7 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
     policy = None
     if cfg.takeover:  # loading checks the policy against the robot's features, before anything is created
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.policy.device or "cpu", cfg.dataset.single_task,
-                              robot.name)
+                              robot.name, noise_seed=cfg.noise_seed)
         if cfg.ood_detector is not None:
             policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
     if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
@@ -192,6 +193,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
                 recorder.forget_context()
             if policy is not None:
                 policy.reset()
+                policy.start_episode(rollout)
             say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
             run_loop(robot, teleop, recorder, features, options, policy)
             redo = events["rerecord_episode"] and not cfg.takeover

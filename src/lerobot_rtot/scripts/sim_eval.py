@@ -47,6 +47,7 @@ class SimEvalConfig:
     output_dir: Path = Path("outputs/eval")  # eval_info.json, and the rollouts dataset in rollouts/
     repo_id: str = "local/rtot_eval"  # the rollouts dataset's repo id
     ood_detector: Path | None = None  # a detector for this policy (rtot-ood): the live distance per frame
+    seed: int | None = 1000  # seeds the policy's sampling noise per trial group and tick (lerobot-eval's --seed)
 
     def __post_init__(self) -> None:
         self.policy = policy_from_cli() or self.policy
@@ -69,7 +70,7 @@ def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
     detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
     return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.output_dir / "rollouts",
                                   cfg.eval.n_episodes, detector, batch_size=cfg.eval.batch_size,
-                                  device=cfg.policy.device or "cpu")
+                                  device=cfg.policy.device or "cpu", noise_seed=cfg.seed)
 
 
 def eval_info(results: list[RecordedEpisode], seconds: float) -> dict:

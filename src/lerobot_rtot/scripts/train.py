@@ -5,6 +5,7 @@ the dataset); added flags:
 
     --context=mask|imitate   context frames' actions as targets? (default mask; imitate = the paper's reading)
     --takeover_share=0.5     draw this share of samples from takeover episodes (IWR's balance; default: natural)
+    --normalization_stats=initial  normalize with the initial demonstrations' statistics alone (default: all)
     --camera=ee_cam          train on this camera only (the paper uses one), default: every camera
 
     rtot-train --config_path=configs/train/cpu.yaml --dataset.repo_id=local/d_it_a --dataset.root=data/d_it_a \
@@ -26,7 +27,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
 from ..datasets import DatasetRef
-from ..training import CONTEXT_MODES, TakeoverTrainingData
+from ..training import CONTEXT_MODES, STATS_SOURCES, TakeoverTrainingData
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -37,11 +38,16 @@ class RtotTrainConfig(TrainPipelineConfig):
     context: str = "mask"  # mask: no loss on takeover context actions (the policy's own); imitate: train on them
     takeover_share: float | None = None  # oversample takeover episodes to this share of each batch (None: as recorded)
     camera: str | None = None  # the one camera the policy sees (None: every camera of the dataset)
+    # all: the statistics of every episode (LeRobot's); initial: of the non-takeover episodes alone, so takeovers do
+    # not widen the ranges the policy's inputs and actions are scaled to
+    normalization_stats: str = "all"
 
     def validate(self) -> None:
         super().validate()
         if self.context not in CONTEXT_MODES:
             raise ValueError(f"--context={self.context!r}: choose one of {CONTEXT_MODES}")
+        if self.normalization_stats not in STATS_SOURCES:
+            raise ValueError(f"--normalization_stats={self.normalization_stats!r}: choose one of {STATS_SOURCES}")
 
 
 def select_camera(cfg: RtotTrainConfig) -> None:
@@ -83,7 +89,7 @@ def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
         view = TakeoverTrainingData(train, policy.action_delta_indices, mask_context=cfg.context == "mask",
                                     takeover_share=cfg.takeover_share,
                                     drop_n_last_frames=getattr(policy, "drop_n_last_frames", 0),
-                                    seed=cfg.seed or 0)
+                                    seed=cfg.seed or 0, stats_from=cfg.normalization_stats)
         return view, evaluation
 
     with mock.patch.object(lerobot_train, "make_train_eval_datasets", make_wrapped):
@@ -99,8 +105,10 @@ def rtot_train(cfg: RtotTrainConfig) -> None:
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:
         select_camera(cfg)
-    logger.info("training with context frames' actions %s%s", "masked" if cfg.context == "mask" else "imitated",
-                f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "")
+    logger.info("training with context frames' actions %s%s, normalization statistics of %s episodes",
+                "masked" if cfg.context == "mask" else "imitated",
+                f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "",
+                cfg.normalization_stats)
     with takeover_view(cfg):
         lerobot_train.train.__wrapped__(cfg)  # LeRobot's loop itself (its wrapper would re-parse the CLI)
 

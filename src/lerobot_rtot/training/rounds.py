@@ -32,6 +32,7 @@ class RoundConfig(RtotRecordConfig):
     merged_repo_id: str = ""  # default: <base_repo_id>_it_<round_name>
     train_config: str = "tiny"  # a preset (tiny, cpu, gpu: configs/train/) or an rtot-train config file
     train_args: list[str] = field(default_factory=list)  # more rtot-train flags, e.g. ['--camera=ee_cam']
+    train: bool = True  # false: collect and merge only (train the merged dataset yourself, e.g. other flags)
     output_dir: Path = Path("outputs/rounds/a")  # takeovers/, dataset/, train/, lineage.json
 
     def __post_init__(self) -> None:
@@ -70,9 +71,9 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
     """Run (or go on with) the round `cfg` describes; returns the lineage."""
     out = Path(cfg.output_dir)
     base = DatasetRef(cfg.base_repo_id, Path(cfg.base_root) if cfg.base_root else None)
+    training = {"train_config": cfg.train_config, "train_args": list(cfg.train_args)} if cfg.train else {"train": False}
     inputs = {"round": cfg.round_name, "policy": str(cfg.policy.pretrained_path), "dataset": base.repo_id,
-              "dataset_root": str(base.path), "takeovers": cfg.num_takeovers, "train_config": cfg.train_config,
-              "train_args": list(cfg.train_args)}
+              "dataset_root": str(base.path), "takeovers": cfg.num_takeovers, **training}
     rnd = Round(out, inputs)
     takeovers = DatasetRef(cfg.dataset.repo_id, out / "takeovers")
     merged = DatasetRef(cfg.merged_repo_id or f"{base.repo_id}_it_{cfg.round_name}", out / "dataset")
@@ -92,7 +93,7 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
         merge([base, takeovers], merged, overwrite=True)
         rnd.finish("merge", t0, repo_id=merged.repo_id, root=merged.path,
                    episodes=merged.info().total_episodes)
-    if not rnd.done("train"):
+    if cfg.train and not rnd.done("train"):
         t0 = time.perf_counter()
         logger.info("round %s: training π_IT^%s", cfg.round_name, cfg.round_name)
         policy = train_policy(merged, train_dir, cfg.train_config, f"--job_name=pi_IT_{cfg.round_name}",

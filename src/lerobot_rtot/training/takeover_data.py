@@ -5,12 +5,14 @@ each sample's action chunk are marked in `action_is_pad`, the mask LeRobot's pol
 action loss (copy-padding at episode ends; diffusion with `do_mask_loss_for_padding`). Their observations
 still condition the chunks that follow. Optionally, samples are drawn so that a set share comes from
 takeover episodes (IWR's balance); with LeRobot 0.6.1's diffusion policy, whose `forward` has no per-sample
-`reduction`, drawing is how a weight reaches its loss (in expectation, the same). A dataset without cameras
-is read from memory (`FrameTable`), so training a state-based policy is bound by the policy, not the reads.
+`reduction`, drawing is how a weight reaches its loss (in expectation, the same). Optionally, the
+normalization statistics are the initial demonstrations' alone. A dataset without cameras is read from
+memory (`FrameTable`), so training a state-based policy is bound by the policy, not the reads.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,7 @@ import torch
 from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
+from ..datasets.episode_stats import episodes_stats
 from ..datasets.frame_table import FrameTable
 from ..episode_meta import read_episode_meta
 from ..schema import context_flags
@@ -27,11 +30,19 @@ from ..schema import context_flags
 CONTEXT_MODES = ("mask", "imitate")
 
 
+# --normalization_stats: which episodes the policy's normalization statistics come from
+STATS_SOURCES = ("all", "initial")
+
+
 class TakeoverTrainingData(Dataset):
-    """Wraps `base`; everything but the items (meta, episodes, num_frames, ...) is the base dataset's."""
+    """Wraps `base`; everything but the items (episodes, num_frames, ...) is the base dataset's, and so is `meta`
+    unless `stats_from="initial"`: then its statistics are the initial demonstrations' alone, so the ranges the
+    policy's inputs and outputs are scaled to stay those of the data it was first trained on, however far the
+    takeovers reach."""
 
     def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
-                 takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0) -> None:
+                 takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0,
+                 stats_from: str = "all") -> None:
         self._base = base
         self._frames = FrameTable(base) if FrameTable.fits(base) else base
         cols = base.hf_dataset.select_columns(["index", "episode_index"]).with_format("numpy")
@@ -46,15 +57,26 @@ class TakeoverTrainingData(Dataset):
         self._deltas = np.asarray(action_deltas if action_deltas is not None else [0], np.int64)
         self._mask = mask_context
         self._order = None
+        takeover_eps = self._takeover_episodes(episode, context)
         if takeover_share is not None:
-            self._order = self._draw(index, episode, context, takeover_share, drop_n_last_frames, seed)
+            self._order = self._draw(index, episode, takeover_eps, takeover_share, drop_n_last_frames, seed)
+        self.meta = base.meta
+        if stats_from == "initial":
+            initial = sorted(set(range(base.meta.total_episodes)) - takeover_eps)
+            self.meta = copy.copy(base.meta)
+            self.meta.stats = episodes_stats(base.meta, initial)
+        elif stats_from != "all":
+            raise ValueError(f"normalization statistics from {stats_from!r}: choose one of {STATS_SOURCES}")
 
-    def _draw(self, index, episode, context, share, drop_n, seed) -> np.ndarray:
+    def _takeover_episodes(self, episode: np.ndarray, context: np.ndarray) -> set[int]:
+        """Episodes with context frames, or recorded as takeovers."""
+        sources = read_episode_meta(self._base.root)
+        return {int(e) for e in np.unique(episode[context])} | {
+            e for e, m in sources.items() if m.get("source") == "takeover"}
+
+    def _draw(self, index, episode, takeover_eps, share, drop_n, seed) -> np.ndarray:
         if not 0.0 < share < 1.0:
             raise ValueError(f"takeover_share must be in (0, 1), got {share}")
-        sources = read_episode_meta(self._base.root)
-        takeover_eps = {e for e in np.unique(episode[context])} | {
-            e for e, m in sources.items() if m.get("source") == "takeover"}
         is_takeover = np.isin(episode, list(takeover_eps))
         usable = index < self._stop[episode] - drop_n  # what LeRobot's sampler would draw from
         groups = [np.flatnonzero(usable & is_takeover), np.flatnonzero(usable & ~is_takeover)]

@@ -1,0 +1,39 @@
+"""A dataset's normalization statistics over some of its episodes, from the per-episode statistics LeRobot keeps.
+
+LeRobot writes each episode's statistics into `meta/episodes` (`stats/<feature>/<stat>` columns) and its
+merges keep them, so the statistics of a subset of a merged dataset (its initial demonstrations, say) need no
+pass over the frames: min and max exactly, mean and std by LeRobot's own parallel aggregation, quantiles as
+its count-weighted mean (what its merges do).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.datasets.compute_stats import aggregate_stats
+from lerobot.datasets.io_utils import load_nested_dataset
+from lerobot.datasets.utils import EPISODES_DIR
+
+PREFIX = "stats/"
+
+
+def episodes_stats(meta: LeRobotDatasetMetadata, episodes: list[int]) -> dict[str, dict[str, np.ndarray]]:
+    """The statistics of every feature over `episodes` (episode indices)."""
+    if not episodes:
+        raise ValueError("no episodes to take normalization statistics from")
+    table = load_nested_dataset(Path(meta.root) / EPISODES_DIR)  # LeRobot's `meta.episodes` leaves stats/ out
+    rows = {int(e): k for k, e in enumerate(table["episode_index"])}
+    table = table.select([rows[e] for e in episodes]).with_format("numpy")
+    columns = [c for c in table.column_names if c.startswith(PREFIX)]
+    if not columns:
+        raise ValueError(f"{meta.root} keeps no per-episode statistics in meta/episodes; re-save it with "
+                         "LeRobot >= 0.4 (lerobot-edit-dataset) to take statistics from some of its episodes")
+    per_episode: list[dict[str, dict[str, np.ndarray]]] = [defaultdict(dict) for _ in episodes]
+    for column in columns:
+        feature, stat = column[len(PREFIX):].rsplit("/", 1)
+        for row, value in zip(per_episode, table[column], strict=True):
+            row[feature][stat] = np.asarray(value, np.float64)
+    return aggregate_stats([dict(row) for row in per_episode])
