@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import Any
 
 from lerobot.configs.types import NormalizationMode
 from lerobot.teleoperators.config import TeleoperatorConfig
@@ -13,6 +14,8 @@ from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
 from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training import CONTEXT_MODES
+
+ROUND_INITS = ("scratch", "driver")
 
 
 def operator_settings() -> list[str]:
@@ -44,8 +47,9 @@ class ExperimentConfig:
     # rtot-train flags for the π_IT policies only, e.g. ['--normalization_stats=initial']: a variant of the rounds'
     # training that reuses (--reuse) a run's π_I, their evaluations and its rounds' takeovers
     round_train_args: list[str] = field(default_factory=list)
+    round_init: str = "scratch"  # π_IT^r from a fresh initialization, or from its round's driver's weights (driver)
     # the simulated operator's settings in the rounds (--teleop.* of rtot_sim_operator), e.g. {settle_s: 2.0}
-    operator: dict[str, float] = field(default_factory=dict)
+    operator: dict[str, Any] = field(default_factory=dict)
     # per task, how the environment state is normalized where the preset's choice does not suit it, e.g.
     # {trousers_fold: IDENTITY}: the run trains on the preset with that ENV mapping, written into its folder
     env_state_norm: dict[str, str] = field(default_factory=dict)
@@ -85,6 +89,8 @@ class ExperimentConfig:
         modes = [m.value for m in NormalizationMode]
         if bad := {t: m for t, m in self.env_state_norm.items() if t not in TASK_FACTS or m not in modes}:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
+        if self.round_init not in ROUND_INITS:
+            raise ValueError(f"--round_init={self.round_init!r}: choose one of {ROUND_INITS}")
         settings = operator_settings()
         if bad := sorted(set(self.operator) - set(settings)):
             raise ValueError(f"--operator: {bad} are not the simulated operator's settings; choose from {settings}")

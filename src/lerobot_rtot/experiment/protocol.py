@@ -141,11 +141,14 @@ class Protocol:
                 **_as_dict(subset(dataset_ref(full), ref, first=n, overwrite=True)), "episodes": n})
         return out
 
-    def train(self, name: str, label: str, demos: int, data: dict[str, Any], takeovers: bool = False) -> Policy:
-        """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply)."""
+    def train(self, name: str, label: str, demos: int, data: dict[str, Any], takeovers: bool = False,
+              init: Policy | None = None) -> Policy:
+        """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply);
+        `init`: start from that policy's weights (LeRobot's fine-tuning, `--policy.path`), not from scratch."""
         out = self.cfg.output_dir / "train" / name
-        args = self.train_args(name, takeovers)
-        result = self.stages.run(f"train_{name}", self.train_inputs(name, data["key"], takeovers), lambda resume: {
+        args = [*self.train_args(name, takeovers), *([f"--policy.path={init.path}"] if init else [])]
+        inputs = {**self.train_inputs(name, data["key"], takeovers), **({"init": init.key} if init else {})}
+        result = self.stages.run(f"train_{name}", inputs, lambda resume: {
             "policy": str(train_policy(dataset_ref(data), out, self.train_file, *args))})
         return Policy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
 
@@ -175,10 +178,13 @@ class Protocol:
                                    f"rollouts, {c.takeovers} asked for; raise --takeover_rollouts")
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
             merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
-            return {"takeovers": _as_dict(takeovers), **_as_dict(merged), "lineage": str(out / "lineage.json")}
+            collected = {k: done["collect"][k] for k in ("episodes", "rollouts", "discarded")}
+            return {"takeovers": _as_dict(takeovers), **_as_dict(merged), "lineage": str(out / "lineage.json"),
+                    "collected": collected}
 
         result = self.stages.run(f"round_{r}", self.round_inputs(driver.key, base["key"], robot.first_trial), run)
-        return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True), result
+        init = driver if c.round_init == "driver" else None
+        return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True, init=init), result
 
     def eval_jobs(self, policies: list[Policy]) -> list[tuple[Policy, str, int]]:
         """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""

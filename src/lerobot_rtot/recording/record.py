@@ -112,12 +112,15 @@ def connect(*devices: Robot | Teleoperator) -> None:
 
 @dataclass
 class Recorded:
-    """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none)."""
+    """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none),
+    from `rollouts` rollouts; `discarded` takeovers were shorter than the minimum."""
 
     repo_id: str
     root: Path
     episodes: int
     frames: int
+    rollouts: int = 0
+    discarded: int = 0
 
 
 def rtot_record(cfg: RtotRecordConfig) -> Recorded:
@@ -207,7 +210,8 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
     if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing
         shutil.rmtree(writer.root, ignore_errors=True)
     return Recorded(cfg.dataset.repo_id, writer.root, recorder.stats.saved,
-                    sum(e.context_frames + e.operator_frames for e in recorder.stats.kept))
+                    sum(e.context_frames + e.operator_frames for e in recorder.stats.kept), rollout,
+                    recorder.stats.discarded)
 
 
 def push_to_hub(rec: Recorded, dcfg: DatasetRecordConfig) -> None:

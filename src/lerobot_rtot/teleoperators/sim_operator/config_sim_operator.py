@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
+HANDBACKS = ("progress", "finish")
+
 
 @TeleoperatorConfig.register_subclass("rtot_sim_operator")
 @dataclass
@@ -18,8 +20,16 @@ class SimOperatorConfig(TeleoperatorConfig):
     max_takeover_s: float = 12.0  # let go even if the expert has not made progress by then
     settle_s: float = 0.5  # after progress, keep control this long before handing back
     cooldown_s: float = 2.0  # after a release, give the policy at least this long
+    # progress: hand back once the task has progressed past where it stood at the press (+ settle_s);
+    # finish: keep control until the task is done (RaC's operator, Diff-DAgger's expert), or max_takeover_s
+    handback: str = "progress"
+    takeovers_per_trial: int = 0  # take over at most this often per trial (0: no limit)
 
     def __post_init__(self) -> None:
         for name in ("reaction_s", "patience_s", "drift_s", "max_takeover_s", "settle_s", "cooldown_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")
+        if self.handback not in HANDBACKS:
+            raise ValueError(f"--teleop.handback={self.handback!r}: choose one of {HANDBACKS}")
+        if self.takeovers_per_trial < 0:
+            raise ValueError(f"--teleop.takeovers_per_trial={self.takeovers_per_trial} must be >= 0 (0: no limit)")

@@ -18,8 +18,9 @@ class SimOperator(SimExpert):
     Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
     for `patience_s` (stuck), or the tool moving against where the expert would move it for `drift_s`
     (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state,
-    drives until the task has progressed past where it stood at the press (plus `settle_s`), or
-    `max_takeover_s` runs out; then the trigger is released.
+    drives until the task has progressed past where it stood at the press (plus `settle_s`; with
+    `handback="finish"`, until the task is done), or `max_takeover_s` runs out; then the trigger is released.
+    `takeovers_per_trial` caps the presses per trial.
     """
 
     config_class = SimOperatorConfig
@@ -38,7 +39,7 @@ class SimOperator(SimExpert):
         self.best_at, self.against_since = 0.0, None
         self.prev_tcp = world.robot.tcp_pos()
         self.press_progress = self.recovered_at = self.pressed_at = None
-        self.requested = None
+        self.requested, self.presses = None, 0
 
     def task_progress(self, world) -> float:
         return world.task.progress(world)
@@ -55,7 +56,7 @@ class SimOperator(SimExpert):
         moving = np.linalg.norm(v_real) > 0.02 and np.linalg.norm(v_exp) > 0.02
         against = moving and float(v_real @ v_exp) / (np.linalg.norm(v_real) * np.linalg.norm(v_exp)) < c.drift_cos
         self.against_since = (self.against_since if self.against_since is not None else t) if against else None
-        if t - self.released_at < c.cooldown_s:
+        if t - self.released_at < c.cooldown_s or 0 < c.takeovers_per_trial <= self.presses:
             return None
         if self.requested is not None:
             why, self.requested = self.requested, None
@@ -84,6 +85,7 @@ class SimOperator(SimExpert):
                 self.pending_at, self.reason = t + c.reaction_s, why
             if self.pending_at is not None and t >= self.pending_at - 1e-9:
                 self.engaged, self.pending_at, self.pressed_at = True, None, t
+                self.presses += 1
                 self.press_progress, self.recovered_at = self.task_progress(world), None
                 self._expert = world.expert()  # the operator starts from the state the policy left
                 logger.info("simulated operator takes over at %.1f s (%s)", t, self.reason)
@@ -92,7 +94,7 @@ class SimOperator(SimExpert):
         p = self.task_progress(world)
         if self.recovered_at is None and p > self.press_progress:
             self.recovered_at = t
-        done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s
+        done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s and c.handback == "progress"
         if done or t - self.pressed_at >= c.max_takeover_s or self._expert.finished:
             self.engaged, self.released_at = False, t
             self.best, self.best_at, self.against_since = max(self.best, p), t, None
