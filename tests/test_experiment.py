@@ -17,6 +17,7 @@ from lerobot.datasets import LeRobotDatasetMetadata
 
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
+from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
@@ -411,3 +412,52 @@ def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round
     main_results = json.loads((main / "report" / "results.json").read_text())
     assert results["demo_seconds"]["D_I^4"] == main_results["demo_seconds"]["D_I^4"]  # the masked run's D_I
     assert "| train_pi_I_4 (reused) |" in (out / "ablation" / "report" / "report.md").read_text()
+
+
+def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paired_differences(tmp_path):
+    """Variants reuse the default run; the table's differences recompute from the planted per-trial scores."""
+    variants = {"default": Variant(), "stats": Variant(["--round_train_args=[--normalization_stats=initial]"]),
+                "more": Variant(["--subsets=[20, 27]"], policy="pi_I_27"), "unfinished": Variant(["--x=1"])}
+    cfg = DiagnosisConfig(seeds=[5, 6], flags=["--rounds=[a]"], variants=variants, output_dir=tmp_path)
+    cmd = cfg.command("stats", 6)
+    assert cmd[1:4] == ["--config_path=state", "--task=pen_in_box", "--seed=6"]
+    assert cmd[4:6] == ["--rounds=[a]", "--round_train_args=[--normalization_stats=initial]"]
+    assert f"--reuse={tmp_path / 'seed_6' / 'default'}" in cmd
+    assert f"--output_dir={tmp_path / 'seed_6' / 'stats'}" in cmd
+    assert not any(a.startswith("--reuse") for a in cfg.command("default", 6))
+    with pytest.raises(ValueError, match="choose from"):
+        DiagnosisConfig(only=["nothing"])
+    rng = np.random.default_rng(3)
+    planted: dict[tuple[str, int], dict] = {}
+    for variant, policies in (("default", ["pi_I_20", "pi_I_40", "pi_IT_a"]), ("stats", ["pi_I_20", "pi_I_40",
+                              "pi_IT_a"]), ("more", ["pi_I_20", "pi_I_27", "pi_I_40", "pi_IT_a"])):
+        for seed in cfg.seeds:
+            trials = {p: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.5, k).tolist()}
+                          for split, k in (("paper", 10), ("extended", 40))} for p in policies}
+            for p in ("pi_I_20", "pi_I_40"):  # reused: the same evaluations in every variant
+                trials[p] = planted.get(("default", seed), {"trials": trials})["trials"][p]
+            planted[variant, seed] = {"trials": trials, "operator_seconds": {"D_T^a": 40.0 + seed}}
+            run = cfg.run_dir(variant, seed)
+            (run / "report").mkdir(parents=True)
+            (run / "report" / "results.json").write_text(json.dumps(planted[variant, seed]))
+            (run / "stages.json").write_text(json.dumps({"round_a": {
+                "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9}}}))
+    (cfg.run_dir("unfinished", 5) / "report").mkdir(parents=True)  # one seed of two: left out of the table
+    (cfg.run_dir("unfinished", 5) / "report" / "results.json").write_text(json.dumps(planted["default", 5]))
+    text = Diagnosis(cfg).write().read_text()
+    results = json.loads((tmp_path / "report" / "results.json").read_text())
+    rows = {r["variant"]: r for r in results["rows"]}
+    assert list(rows) == ["default", "stats", "more"]
+
+    def grid(variant: str, policy: str) -> np.ndarray:
+        return np.array([[*planted[variant, s]["trials"][policy]["paper"]["scores"],
+                          *planted[variant, s]["trials"][policy]["extended"]["scores"]] for s in cfg.seeds], float)
+
+    d = grid("stats", "pi_IT_a") - grid("default", "pi_I_20")
+    assert rows["stats"]["minus_pi_I_20"]["diff"] == pytest.approx(d.mean())
+    lo, hi = rows["stats"]["minus_pi_I_20"]["ci"]
+    assert lo < d.mean() < hi
+    assert rows["default"]["minus_default"]["diff"] == 0.0
+    assert rows["more"]["mean"] == pytest.approx(grid("more", "pi_I_27").mean()) and "operator_s" not in rows["more"]
+    assert rows["stats"]["operator_s"] == [45.0, 46.0] and rows["stats"]["discarded"] == [5, 6]
+    assert "| stats |" in text and "20 / 5 · 20 / 6" in text and "| more |" in text

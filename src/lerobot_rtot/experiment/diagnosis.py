@@ -1,0 +1,185 @@
+"""Why takeovers help or hurt: controlled variants of one round, each changing one thing against the default.
+
+Every variant is an `rtot-experiment` run of the same lane, seed and round a with its own flags; all but the
+default reuse the default run's stages (`--reuse`), so a variant redoes only what its flags change: a training
+flag only π_IT^a and its evaluation, an operator setting the round's takeovers too, an extra subset only that
+π_I. Evaluations are seeded per trial (common random numbers), so every policy of a seed meets the same noise
+on the same trial and a paired difference is paired in the noise too. The table pools seeds and resamples
+seeds, then trials, as the report over seeds does.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..atomic import write_json, write_text
+from ..ledger import Ledger
+from .report import bootstrap_ci, fmt_score
+
+logger = logging.getLogger(__name__)
+DEFAULT = "default"
+SPLITS = ("paper", "extended")
+
+
+@dataclass
+class Variant:
+    flags: list[str] = field(default_factory=list)  # rtot-experiment flags beside the shared ones
+    policy: str = "pi_IT_a"  # the policy the row scores (pi_I_<n> for a control with more demonstrations)
+    tests: str = ""  # the hypothesis, for the table
+
+
+@dataclass
+class DiagnosisConfig:
+    experiment: str = "state"  # the experiment preset (configs/experiment/) or file every variant starts from
+    task: str = "pen_in_box"
+    seeds: list[int] = field(default_factory=lambda: [1000, 1001])
+    flags: list[str] = field(default_factory=list)  # rtot-experiment flags every variant shares
+    variants: dict[str, Variant] = field(default_factory=lambda: {DEFAULT: Variant()})
+    only: list[str] = field(default_factory=list)  # run these variants (and the default they reuse); [] = all
+    workers: int = 2  # runs side by side, each trains with one torch thread (2 cores: two runs at once)
+    output_dir: Path = Path("outputs/diagnosis/pen_in_box")  # seed_<s>/<variant>/, logs/, report/
+    report_only: bool = False  # run nothing: the table from the runs already there
+    bootstrap: int = 2000  # resamples for the intervals (seeds, then trials)
+
+    def __post_init__(self) -> None:
+        if DEFAULT not in self.variants:
+            raise ValueError(f"--variants needs a {DEFAULT!r} variant: the others reuse its stages")
+        if bad := sorted(set(self.only) - set(self.variants)):
+            raise ValueError(f"--only={bad}: choose from {sorted(self.variants)}")
+        if not self.seeds or self.workers < 1:
+            raise ValueError("--seeds needs a seed and --workers at least 1")
+
+    def run_dir(self, variant: str, seed: int) -> Path:
+        return self.output_dir / f"seed_{seed}" / variant
+
+    def command(self, variant: str, seed: int) -> list[str]:
+        """The variant's run as a user types it."""
+        name = "" if variant == DEFAULT else f"_{variant}"
+        reuse = [] if variant == DEFAULT else [f"--reuse={self.run_dir(DEFAULT, seed)}"]
+        return [str(Path(sys.executable).parent / "rtot-experiment"), f"--config_path={self.experiment}",
+                f"--task={self.task}", f"--seed={seed}", *self.flags, *self.variants[variant].flags,
+                "--eval_workers=1", f"--output_dir={self.run_dir(variant, seed)}",
+                f"--repo_prefix=local/diag_{self.task}_s{seed}{name}", *reuse]
+
+
+def run_variants(cfg: DiagnosisConfig) -> None:
+    """The default of every seed first (the others reuse it), then the rest, `workers` at a time."""
+    names = cfg.only or list(cfg.variants)
+    waves = [[(DEFAULT, s) for s in cfg.seeds], [(v, s) for v in names if v != DEFAULT for s in cfg.seeds]]
+    env = {**os.environ, **({"OMP_NUM_THREADS": "1"} if cfg.workers > 1 else {})}
+    logs = cfg.output_dir / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+
+    def run(job: tuple[str, int]) -> None:
+        variant, seed = job
+        log = logs / f"{variant}_s{seed}.log"
+        logger.info("%s, seed %d: running (log: %s)", variant, seed, log)
+        with log.open("w") as out:
+            done = subprocess.run(cfg.command(variant, seed), env=env, stdout=out, stderr=subprocess.STDOUT)
+        if done.returncode != 0:
+            raise RuntimeError(f"{variant}, seed {seed} failed (exit {done.returncode}); its log: {log}")
+        logger.info("%s, seed %d: done", variant, seed)
+
+    with ThreadPoolExecutor(cfg.workers) as pool:
+        for wave in waves:
+            list(pool.map(run, wave))
+
+
+def scores(results: dict[str, Any], policy: str) -> np.ndarray:
+    """A policy's score on every trial of the run, the paper's then the extended ones."""
+    trials = results["trials"][policy]
+    return np.concatenate([np.asarray(trials[split]["scores"], float) for split in SPLITS])
+
+
+class Diagnosis:
+    def __init__(self, cfg: DiagnosisConfig) -> None:
+        self.cfg = cfg
+        self.rng = np.random.default_rng(cfg.seeds[0])
+        done = {v: [s for s in cfg.seeds if self._report(v, s).is_file()] for v in cfg.variants}
+        if missing := [f"{v} (seed {', '.join(str(s) for s in cfg.seeds if s not in have)})"
+                       for v, have in done.items() if have != cfg.seeds]:
+            logger.warning("not in the table, their runs unfinished: %s", "; ".join(missing))
+        self.names = [v for v, have in done.items() if have == cfg.seeds]
+        if DEFAULT not in self.names:
+            raise FileNotFoundError(f"the default runs are not all there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, "
+                                    "...): run the diagnosis without --report_only first")
+        self.runs = {v: {s: self._load(v, s) for s in cfg.seeds} for v in self.names}
+
+    def _report(self, variant: str, seed: int) -> Path:
+        return self.cfg.run_dir(variant, seed) / "report" / "results.json"
+
+    def _load(self, variant: str, seed: int) -> dict[str, Any]:
+        run = self.cfg.run_dir(variant, seed)
+        results = json.loads(self._report(variant, seed).read_text())
+        results["round"] = Ledger(run / "stages.json").steps.get("round_a", {})
+        return results
+
+    def grid(self, variant: str, policy: str) -> np.ndarray:
+        """(seeds, trials) scores of `policy` in `variant`'s runs."""
+        return np.stack([scores(self.runs[variant][s], policy) for s in self.cfg.seeds])
+
+    def row(self, name: str) -> dict[str, Any]:
+        v, runs = self.cfg.variants[name], self.runs[name]
+        mine = self.grid(name, v.policy)
+        row: dict[str, Any] = {"variant": name, "tests": v.tests, "flags": v.flags, "policy": v.policy,
+                               "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
+                               "scores": mine.tolist()}
+        against = {"pi_I_20": self.grid(name, "pi_I_20"), "pi_I_40": self.grid(name, "pi_I_40"),
+                   "default": self.grid(DEFAULT, "pi_IT_a")}
+        for ref, theirs in against.items():
+            d = mine - theirs
+            row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
+        if v.policy.startswith("pi_IT"):
+            row["operator_s"] = [r["operator_seconds"]["D_T^a"] for r in runs.values()]
+            collected = [r["round"].get("collected", {}) for r in runs.values()]
+            row["kept"] = [c.get("episodes") for c in collected]
+            row["discarded"] = [c.get("discarded") for c in collected]
+            row["rollouts"] = [c.get("rollouts") for c in collected]
+        return row
+
+    def results(self) -> dict[str, Any]:
+        first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"]["pi_I_20"]
+        return {"task": self.cfg.task, "seeds": self.cfg.seeds,
+                "pi_I": {p: self.grid(DEFAULT, p).mean(axis=1).tolist() for p in ("pi_I_20", "pi_I_40")},
+                "trial_seeds": {split: first[split]["seeds"] for split in SPLITS},
+                "rows": [self.row(n) for n in self.names]}
+
+    def write(self) -> Path:
+        out = self.cfg.output_dir / "report"
+        res = self.results()
+        write_json(out / "results.json", res, indent=2)
+        fmt = fmt_score
+        n = len(res["rows"][0]["scores"][0])
+
+        def ci(d: dict[str, Any]) -> str:
+            return f"{100 * d['diff']:+.0f} [{100 * d['ci'][0]:+.0f}, {100 * d['ci'][1]:+.0f}]"
+
+        def each(xs: list, f: str = "{}") -> str:
+            return " / ".join("—" if x is None else f.format(x) for x in xs)
+
+        pis = ", ".join(f"{p.replace('pi_I_', 'π_I^')} {each([fmt(m) for m in ms])}" for p, ms in res["pi_I"].items())
+        lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.cfg.seeds))}", "",
+                 f"Each row one training (per seed) evaluated on the same {n} trials (the paper's and the extended "
+                 f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
+                 f"then trials, in points. Per seed: {pis}.", "",
+                 "| variant | tests | policy | score (per seed) | − π_I^20 | − π_I^40 | − default π_IT^a | operator s "
+                 "| kept / discarded presses | rollouts |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in res["rows"]:
+            op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{k} / {d}" for k, d in zip(r["kept"], r["discarded"],
+                  strict=True)), each(r["rollouts"])) if "operator_s" in r else ("—", "—", "—")
+            lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
+                         f"({each([fmt(m) for m in r['per_seed']])}) | {ci(r['minus_pi_I_20'])} | "
+                         f"{ci(r['minus_pi_I_40'])} | {ci(r['minus_default'])} | {' | '.join(op)} |")
+        write_text(out / "table.md", "\n".join(lines) + "\n")
+        return out / "table.md"
