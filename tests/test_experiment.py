@@ -3,6 +3,7 @@
 import json
 import os
 import re
+import shlex
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ import pandas as pd
 import pytest
 from lerobot.datasets import LeRobotDatasetMetadata
 
+from lerobot_rtot.datasets import DatasetRef, subset
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
@@ -24,6 +26,7 @@ from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.training import CONTEXT_MODES
+from synthetic import make
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ["pi_I_2", "pi_I_3", "pi_IT_a", "pi_I_4", "pi_IT_b"]  # the paper's table order at smoke size
@@ -414,10 +417,37 @@ def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round
     assert "| train_pi_I_4 (reused) |" in (out / "ablation" / "report" / "report.md").read_text()
 
 
+def plant_diagnosis(cfg: DiagnosisConfig, data: Path) -> dict[tuple[str, int], dict]:
+    """Each variant's runs as their reports and stages leave them, with planted per-trial scores (π_I's the same
+    in every variant: reused), and small datasets for the default round's label check."""
+    rng = np.random.default_rng(3)
+    demos = make(data / "demos", 1, [12, 14, 10], camera=False)  # D_I^2 is its first 2 episodes
+    takeovers = make(data / "takeovers", 3, [9, 11], context=3, source="takeover", camera=False)
+    datasets = {"collect": {"repo_id": demos.repo_id, "root": str(demos.path)}, "subset_2": {
+        "repo_id": "local/d1_2", "root": str(subset(demos, DatasetRef("local/d1_2", data / "d2"), 2).path)},
+        "takeovers": {"repo_id": takeovers.repo_id, "root": str(takeovers.path)}}
+    planted: dict[tuple[str, int], dict] = {}
+    for variant, v in cfg.variants.items():
+        for seed in cfg.seeds:
+            policies = {"pi_I_20", "pi_I_40", "pi_IT_a", v.policy}
+            trials = {p: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.5, k).tolist()}
+                          for split, k in (("paper", 10), ("extended", 40))} for p in sorted(policies)}
+            for p in ("pi_I_20", "pi_I_40"):
+                trials[p] = planted.get(("default", seed), {"trials": trials})["trials"][p]
+            planted[variant, seed] = {"trials": trials, "operator_seconds": {"D_T^a": 40.0 + seed}}
+            run = cfg.run_dir(variant, seed)
+            (run / "report").mkdir(parents=True)
+            (run / "report" / "results.json").write_text(json.dumps(planted[variant, seed]))
+            (run / "stages.json").write_text(json.dumps({**datasets, "round_a": {
+                "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9},
+                "takeovers": datasets["takeovers"]}}))
+    return planted
+
+
 def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paired_differences(tmp_path):
     """Variants reuse the default run; the table's differences recompute from the planted per-trial scores."""
     variants = {"default": Variant(), "stats": Variant(["--round_train_args=[--normalization_stats=initial]"]),
-                "more": Variant(["--subsets=[20, 27]"], policy="pi_I_27"), "unfinished": Variant(["--x=1"])}
+                "more": Variant(["--subsets=[20, 27]"], policy="pi_I_27")}
     cfg = DiagnosisConfig(seeds=[5, 6], flags=["--rounds=[a]"], variants=variants, output_dir=tmp_path)
     cmd = cfg.command("stats", 6)
     assert cmd[1:4] == ["--config_path=state", "--task=pen_in_box", "--seed=6"]
@@ -427,21 +457,8 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert not any(a.startswith("--reuse") for a in cfg.command("default", 6))
     with pytest.raises(ValueError, match="choose from"):
         DiagnosisConfig(only=["nothing"])
-    rng = np.random.default_rng(3)
-    planted: dict[tuple[str, int], dict] = {}
-    for variant, policies in (("default", ["pi_I_20", "pi_I_40", "pi_IT_a"]), ("stats", ["pi_I_20", "pi_I_40",
-                              "pi_IT_a"]), ("more", ["pi_I_20", "pi_I_27", "pi_I_40", "pi_IT_a"])):
-        for seed in cfg.seeds:
-            trials = {p: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.5, k).tolist()}
-                          for split, k in (("paper", 10), ("extended", 40))} for p in policies}
-            for p in ("pi_I_20", "pi_I_40"):  # reused: the same evaluations in every variant
-                trials[p] = planted.get(("default", seed), {"trials": trials})["trials"][p]
-            planted[variant, seed] = {"trials": trials, "operator_seconds": {"D_T^a": 40.0 + seed}}
-            run = cfg.run_dir(variant, seed)
-            (run / "report").mkdir(parents=True)
-            (run / "report" / "results.json").write_text(json.dumps(planted[variant, seed]))
-            (run / "stages.json").write_text(json.dumps({"round_a": {
-                "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9}}}))
+    planted = plant_diagnosis(cfg, tmp_path / "data")
+    cfg.variants["unfinished"] = Variant(["--x=1"])
     (cfg.run_dir("unfinished", 5) / "report").mkdir(parents=True)  # one seed of two: left out of the table
     (cfg.run_dir("unfinished", 5) / "report" / "results.json").write_text(json.dumps(planted["default", 5]))
     text = Diagnosis(cfg).write().read_text()
@@ -461,3 +478,23 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert rows["more"]["mean"] == pytest.approx(grid("more", "pi_I_27").mean()) and "operator_s" not in rows["more"]
     assert rows["stats"]["operator_s"] == [45.0, 46.0] and rows["stats"]["discarded"] == [5, 6]
     assert "| stats |" in text and "20 / 5 · 20 / 6" in text and "| more |" in text
+    labels = results["label_consistency"]["5"]  # synthetic takeovers: state (3, e, i), demos (1, e, i)
+    assert labels["takeovers"]["frames"] == 20 - 2 * 3 and labels["new_demos"]["frames"] == 10
+    assert labels["takeovers"]["state_gap"] > labels["new_demos"]["state_gap"]
+    assert labels["takeovers"]["actions_outside_range"] > 0 == labels["new_demos"]["actions_outside_range"]
+
+
+def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
+    """`rtot-diagnose ... --report_only=true` from the README, in a checkout-like folder holding finished runs."""
+    line = next(ln for ln in (ROOT / "README.md").read_text().splitlines()
+                if ln.startswith("rtot-diagnose") and "--report_only=true" in ln)
+    argv = shlex.split(line.split("#")[0])
+    (tmp_path / "configs").symlink_to(ROOT / "configs")
+    cfg = draccus.parse(DiagnosisConfig, config_path=str(ROOT / argv[1].split("=", 1)[1]), args=[])
+    cfg.output_dir = tmp_path / cfg.output_dir
+    plant_diagnosis(cfg, tmp_path / "data")
+    p = subprocess.run([str(Path(sys.executable).parent / argv[0]), *argv[1:]], cwd=tmp_path, capture_output=True,
+                       text=True, env={**os.environ, "HF_HUB_OFFLINE": "1"}, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    table = (cfg.output_dir / "report" / "table.md").read_text()
+    assert all(f"| {name} |" in table for name in cfg.variants) and "Label consistency" in table

@@ -21,9 +21,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from lerobot.datasets import LeRobotDataset
 
 from ..atomic import write_json, write_text
 from ..ledger import Ledger
+from .label_consistency import label_consistency
 from .report import bootstrap_ci, fmt_score
 
 logger = logging.getLogger(__name__)
@@ -121,8 +123,21 @@ class Diagnosis:
     def _load(self, variant: str, seed: int) -> dict[str, Any]:
         run = self.cfg.run_dir(variant, seed)
         results = json.loads(self._report(variant, seed).read_text())
-        results["round"] = Ledger(run / "stages.json").steps.get("round_a", {})
+        results["stages"] = Ledger(run / "stages.json").steps
+        results["round"] = results["stages"].get("round_a", {})
         return results
+
+    def labels(self, seed: int) -> dict[str, Any]:
+        """The default round's takeover labels against D_I^20, beside D_I^40's other 20 demonstrations."""
+        stages = self.runs[DEFAULT][seed]["stages"]
+        first = int(next(k for k in stages if k.startswith("subset_")).removeprefix("subset_"))
+
+        def load(d: dict[str, Any], **kw: Any) -> LeRobotDataset:
+            return LeRobotDataset(d["repo_id"], root=d["root"], **kw)
+
+        full = load(stages["collect"])
+        new = load(stages["collect"], episodes=list(range(first, full.meta.total_episodes)))
+        return label_consistency(load(stages[f"subset_{first}"]), load(stages["round_a"]["takeovers"]), new)
 
     def grid(self, variant: str, policy: str) -> np.ndarray:
         """(seeds, trials) scores of `policy` in `variant`'s runs."""
@@ -152,7 +167,8 @@ class Diagnosis:
         return {"task": self.cfg.task, "seeds": self.cfg.seeds,
                 "pi_I": {p: self.grid(DEFAULT, p).mean(axis=1).tolist() for p in ("pi_I_20", "pi_I_40")},
                 "trial_seeds": {split: first[split]["seeds"] for split in SPLITS},
-                "rows": [self.row(n) for n in self.names]}
+                "rows": [self.row(n) for n in self.names],
+                "label_consistency": {s: self.labels(s) for s in self.cfg.seeds}}
 
     def write(self) -> Path:
         out = self.cfg.output_dir / "report"
@@ -181,5 +197,18 @@ class Diagnosis:
             lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
                          f"({each([fmt(m) for m in r['per_seed']])}) | {ci(r['minus_pi_I_20'])} | "
                          f"{ci(r['minus_pi_I_40'])} | {ci(r['minus_default'])} | {' | '.join(op)} |")
+        lines += ["", "Label consistency (the default round): each frame matched to its nearest D_I^20 frame in the "
+                  "policy's scaled view; medians of the state and action gaps, and the action gap at states as near "
+                  "as new demonstrations' median (per seed).", "",
+                  "| frames of | state gap | action gap | action gap at near states (share near) | actions outside "
+                  "D_I^20's range |", "|---|---|---|---|---|"]
+        for kind, label in (("new_demos", "new demonstrations (D_I^40 beyond D_I^20)"),
+                            ("takeovers", "takeovers' operator frames (D_T^a)")):
+            rows = [res["label_consistency"][s][kind] for s in self.cfg.seeds]
+            lines.append(f"| {label} | {each([r['state_gap'] for r in rows], '{:.3f}')} | "
+                         f"{each([r['action_gap'] for r in rows], '{:.3f}')} | "
+                         f"{each([r['action_gap_near'] for r in rows], '{:.3f}')} "
+                         f"({each([100 * r['near_share'] for r in rows], '{:.0f} %')}) | "
+                         f"{each([100 * r['actions_outside_range'] for r in rows], '{:.1f} %')} |")
         write_text(out / "table.md", "\n".join(lines) + "\n")
         return out / "table.md"
