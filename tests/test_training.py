@@ -16,6 +16,7 @@ from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.policies.factory import make_policy
 
 from lerobot_rtot.datasets import DatasetRef, merge
+from lerobot_rtot.datasets.episode_stats import where_constant
 from lerobot_rtot.datasets.frame_table import FrameTable
 from lerobot_rtot.training import TakeoverTrainingData
 from synthetic import CAM, make
@@ -178,10 +179,19 @@ def test_normalization_statistics_of_the_initial_demonstrations_alone(merged):
     initial = LeRobotDataset("local/initial", root=merged.path.parent / "initial").meta.stats
     view = TakeoverTrainingData(ds, None, stats_from="initial")
     for key in ("action", "observation.state"):
+        varied = initial[key]["max"] != initial[key]["min"]  # the state's dataset tag is constant in `initial`
         for stat in ("min", "max", "mean", "std"):
-            np.testing.assert_allclose(view.meta.stats[key][stat], initial[key][stat], rtol=1e-6, atol=1e-6)
+            got, union = view.meta.stats[key][stat], ds.meta.stats[key][stat]
+            np.testing.assert_allclose(got[varied], initial[key][stat][varied], rtol=1e-6, atol=1e-6)
+            np.testing.assert_allclose(got[~varied], union[~varied], rtol=1e-6, atol=1e-6)
         assert not np.allclose(ds.meta.stats[key]["max"], initial[key]["max"])  # the takeovers reach further
     assert TakeoverTrainingData(ds, None).meta is ds.meta and view.meta.stats is not ds.meta.stats
+    # a dimension the demonstrations held constant keeps the union's range: 1 / eps would scale it otherwise
+    const = where_constant({"a": {"min": np.array([0.0, 1.0]), "max": np.array([0.0, 2.0]), "count": np.array([5])}},
+                           {"a": {"min": np.array([-0.2, 0.0]), "max": np.array([0.3, 3.0]), "count": np.array([9])}})
+    np.testing.assert_array_equal(const["a"]["min"], [-0.2, 1.0])
+    np.testing.assert_array_equal(const["a"]["max"], [0.3, 2.0])
+    assert const["a"]["count"].tolist() == [5]
     with pytest.raises(ValueError, match="choose one of"):
         TakeoverTrainingData(ds, None, stats_from="takeovers")
 

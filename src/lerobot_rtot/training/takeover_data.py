@@ -20,7 +20,7 @@ import torch
 from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
-from ..datasets.episode_stats import episodes_stats
+from ..datasets.episode_stats import episodes_stats, where_constant
 from ..datasets.frame_table import FrameTable
 from ..episode_meta import read_episode_meta
 from ..schema import context_flags
@@ -38,7 +38,7 @@ class TakeoverTrainingData(Dataset):
     """Wraps `base`; everything but the items (episodes, num_frames, ...) is the base dataset's, and so is `meta`
     unless `stats_from="initial"`: then its statistics are the initial demonstrations' alone, so the ranges the
     policy's inputs and outputs are scaled to stay those of the data it was first trained on, however far the
-    takeovers reach."""
+    takeovers reach (except in a dimension the demonstrations never varied: there the union's, `where_constant`)."""
 
     def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
                  takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0,
@@ -64,7 +64,7 @@ class TakeoverTrainingData(Dataset):
         if stats_from == "initial":
             initial = sorted(set(range(base.meta.total_episodes)) - takeover_eps)
             self.meta = copy.copy(base.meta)
-            self.meta.stats = episodes_stats(base.meta, initial)
+            self.meta.stats = where_constant(episodes_stats(base.meta, initial), base.meta.stats)
         elif stats_from != "all":
             raise ValueError(f"normalization statistics from {stats_from!r}: choose one of {STATS_SOURCES}")
 
