@@ -16,9 +16,10 @@ variants:
     tests: "normalization: D_I^20's statistics, not the union's"
     flags: ["--round_train_args=[--normalization_stats=initial]"]
   more_demos:
-    tests: "less data or worse data: D_I^20 plus as many demonstration frames as the takeovers' operator frames"
-    flags: ["--subsets=[20, 27]"]
-    policy: pi_I_27
+    # the default rounds' takeovers hold 419 and 504 operator frames; demonstrations 21-28 hold 470
+    tests: "less data or worse data: D_I^28, as many demonstration frames as the takeovers' operator frames"
+    flags: ["--subsets=[20, 28]"]
+    policy: pi_I_28
   op_finish:
     tests: "the operator: once in, finishes the trial (RaC, Diff-DAgger)"
     flags: ["--operator={handback: finish, max_takeover_s: 20.0}"]
