@@ -187,10 +187,11 @@ def test_normalization_statistics_of_the_initial_demonstrations_alone(merged):
         assert not np.allclose(ds.meta.stats[key]["max"], initial[key]["max"])  # the takeovers reach further
     assert TakeoverTrainingData(ds, None).meta is ds.meta and view.meta.stats is not ds.meta.stats
     # a dimension the demonstrations held constant keeps the union's range: 1 / eps would scale it otherwise
-    const = where_constant({"a": {"min": np.array([0.0, 1.0]), "max": np.array([0.0, 2.0]), "count": np.array([5])}},
-                           {"a": {"min": np.array([-0.2, 0.0]), "max": np.array([0.3, 3.0]), "count": np.array([9])}})
-    np.testing.assert_array_equal(const["a"]["min"], [-0.2, 1.0])
-    np.testing.assert_array_equal(const["a"]["max"], [0.3, 2.0])
+    const = where_constant(  # a zero range, float jitter about a constant, a range that varied
+        {"a": {"min": np.array([0.0, 0.12, 1.0]), "max": np.array([0.0, 0.12 + 1e-9, 2.0]), "count": np.array([5])}},
+        {"a": {"min": np.array([-0.2, 0.1198, 0.0]), "max": np.array([0.3, 0.12, 3.0]), "count": np.array([9])}})
+    np.testing.assert_array_equal(const["a"]["min"], [-0.2, 0.1198, 1.0])
+    np.testing.assert_array_equal(const["a"]["max"], [0.3, 0.12, 2.0])
     assert const["a"]["count"].tolist() == [5]
     with pytest.raises(ValueError, match="choose one of"):
         TakeoverTrainingData(ds, None, stats_from="takeovers")

@@ -39,19 +39,21 @@ def episodes_stats(meta: LeRobotDatasetMetadata, episodes: list[int]) -> dict[st
     return aggregate_stats([dict(row) for row in per_episode])
 
 
-def where_constant(stats: dict[str, dict[str, np.ndarray]], fallback: dict[str, dict[str, np.ndarray]]
-                   ) -> dict[str, dict[str, np.ndarray]]:
-    """`stats`, with `fallback`'s statistics in every dimension `stats` saw constant (min == max) and `fallback`
-    did not. LeRobot's min-max normalization divides a zero range by an epsilon (1e-8): a value the constant
-    never took (a demonstrator's exact-zero rate that a takeover sends) would become ~1e7, not a target a
-    network can fit; the wider set's range scales it instead."""
+def where_constant(stats: dict[str, dict[str, np.ndarray]], fallback: dict[str, dict[str, np.ndarray]],
+                   rel: float = 1e-3) -> dict[str, dict[str, np.ndarray]]:
+    """`stats`, with `fallback`'s statistics in every dimension `stats` saw (nearly) constant: a range below
+    `rel` of `fallback`'s. LeRobot's min-max normalization divides a zero range by an epsilon (1e-8), and a range
+    of float jitter by itself: a value the constant never took (a demonstrator's exact-zero rate that a takeover
+    sends; pen's fixed box, nudged 0.15 mm in a takeover, against a range of 1e-8 m) becomes 1e4-1e7, not an
+    input or target a network can take; the wider set's range scales it instead."""
     out = {}
     for key, s in stats.items():
         f = fallback.get(key)
         if f is None or "min" not in s or np.shape(s["min"]) != np.shape(f["min"]):
             out[key] = s
             continue
-        constant = (np.asarray(s["max"]) == np.asarray(s["min"])) & (np.asarray(f["max"]) != np.asarray(f["min"]))
+        span, wide = np.asarray(s["max"]) - np.asarray(s["min"]), np.asarray(f["max"]) - np.asarray(f["min"])
+        constant = (span <= rel * wide) & (wide > 0)
         out[key] = {k: np.where(constant, f[k], v) if k in f and np.shape(v) == np.shape(constant) else v
                     for k, v in s.items()}
     return out
