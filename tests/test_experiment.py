@@ -14,12 +14,13 @@ import draccus
 import numpy as np
 import pandas as pd
 import pytest
-from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 
 from lerobot_rtot.datasets import DatasetRef, subset
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
+from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
@@ -482,6 +483,7 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert labels["takeovers"]["frames"] == 20 - 2 * 3 and labels["new_demos"]["frames"] == 10
     assert labels["takeovers"]["state_gap"] > labels["new_demos"]["state_gap"]
     assert labels["takeovers"]["actions_outside_range"] > 0 == labels["new_demos"]["actions_outside_range"]
+    assert labels["reopens_gripper"] is None  # the synthetic episodes have no gripper
 
 
 def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
@@ -498,3 +500,19 @@ def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     table = (cfg.output_dir / "report" / "table.md").read_text()
     assert all(f"| {name} |" in table for name in cfg.variants) and "Label consistency" in table
+
+
+def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
+    """Two takeovers begin with the gripper closed: the operator opens it in one; a third begins open."""
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["x.pos", "gripper.pos"]},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    ds = LeRobotDataset.create("local/grip", fps=10, features=feats, root=tmp_path / "grip", use_videos=False)
+    for state, commands in ((1.0, [1.0, 0.0, 0.0]), (1.0, [1.0, 1.0, 1.0]), (0.0, [0.0, 0.0, 1.0])):
+        for i, command in enumerate([None, *commands]):  # a context frame, then the operator's
+            ds.add_frame({"observation.state": np.array([i, state], np.float32), "task": "t",
+                          "action": np.array([command if command is not None else state], np.float32),
+                          "intervention": np.array([command is not None])})
+        ds.save_episode()
+    ds.finalize()
+    assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 3)

@@ -210,5 +210,10 @@ class Diagnosis:
                          f"{each([r['action_gap_near'] for r in rows], '{:.3f}')} "
                          f"({each([100 * r['near_share'] for r in rows], '{:.0f} %')}) | "
                          f"{each([100 * r['actions_outside_range'] for r in rows], '{:.1f} %')} |")
+        reopened = [res["label_consistency"][s]["reopens_gripper"] for s in self.cfg.seeds]
+        if any(r is not None for r in reopened):
+            shares = each([None if r is None else 100 * r for r in reopened], "{:.0f} %")
+            lines += ["", "Takeovers that begin with the gripper closed and open it (a grasp undone; the "
+                      f"demonstrations open only to let go): {shares}."]
         write_text(out / "table.md", "\n".join(lines) + "\n")
         return out / "table.md"

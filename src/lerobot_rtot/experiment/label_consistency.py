@@ -60,4 +60,21 @@ def label_consistency(demos: LeRobotDataset, takeovers: LeRobotDataset, new_demo
         row["near_share"] = float(close.mean())
         row["state_gap"], row["action_gap"] = float(np.median(row["state_gap"])), float(np.median(row["action_gap"]))
     out["near_state_gap"] = float(near)
+    out["reopens_gripper"] = reopened_grasps(takeovers)
     return out
+
+
+def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos") -> float | None:
+    """The share of all takeovers that begin with the gripper closed and in which the operator opens it: a grasp
+    the operator undoes, where the demonstrations open only to let go. None without a gripper."""
+    state_names, action_names = takeovers.features["observation.state"]["names"], takeovers.features["action"]["names"]
+    if gripper not in state_names or gripper not in action_names:
+        return None
+    cols = takeovers.hf_dataset.with_format("numpy")
+    n = takeovers.num_frames
+    closed = np.stack(cols["observation.state"]).reshape(n, -1)[:, state_names.index(gripper)] > 0.5
+    opens = np.stack(cols["action"]).reshape(n, -1)[:, action_names.index(gripper)] < 0.5
+    operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
+    starts = [np.flatnonzero(operator & (episode == e)) for e in np.unique(episode)]
+    undone = [closed[rows[0]] and opens[rows].any() for rows in starts if len(rows)]
+    return float(np.mean(undone)) if undone else None
