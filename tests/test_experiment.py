@@ -472,6 +472,8 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
                           *planted[variant, s]["trials"][policy]["extended"]["scores"]] for s in cfg.seeds], float)
 
     d = grid("stats", "pi_IT_a") - grid("default", "pi_I_20")
+    assert results["pi_I"]["pi_I_20"]["scores"] == grid("default", "pi_I_20").tolist()  # every difference recomputes
+    assert rows["stats"]["scores"] == grid("stats", "pi_IT_a").tolist()
     assert rows["stats"]["minus_pi_I_20"]["diff"] == pytest.approx(d.mean())
     lo, hi = rows["stats"]["minus_pi_I_20"]["ci"]
     assert lo < d.mean() < hi

@@ -164,8 +164,9 @@ class Diagnosis:
 
     def results(self) -> dict[str, Any]:
         first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"]["pi_I_20"]
+        grids = {p: self.grid(DEFAULT, p) for p in ("pi_I_20", "pi_I_40")}
         return {"task": self.cfg.task, "seeds": self.cfg.seeds,
-                "pi_I": {p: self.grid(DEFAULT, p).mean(axis=1).tolist() for p in ("pi_I_20", "pi_I_40")},
+                "pi_I": {p: {"per_seed": g.mean(axis=1).tolist(), "scores": g.tolist()} for p, g in grids.items()},
                 "trial_seeds": {split: first[split]["seeds"] for split in SPLITS},
                 "rows": [self.row(n) for n in self.names],
                 "label_consistency": {s: self.labels(s) for s in self.cfg.seeds}}
@@ -183,7 +184,8 @@ class Diagnosis:
         def each(xs: list, f: str = "{}") -> str:
             return " / ".join("—" if x is None else f.format(x) for x in xs)
 
-        pis = ", ".join(f"{p.replace('pi_I_', 'π_I^')} {each([fmt(m) for m in ms])}" for p, ms in res["pi_I"].items())
+        pis = ", ".join(f"{p.replace('pi_I_', 'π_I^')} {each([fmt(m) for m in v['per_seed']])}"
+                        for p, v in res["pi_I"].items())
         lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.cfg.seeds))}", "",
                  f"Each row one training (per seed) evaluated on the same {n} trials (the paper's and the extended "
                  f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
