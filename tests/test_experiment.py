@@ -317,7 +317,8 @@ def test_smoke_preset_runs_every_stage_and_says_where_the_report_is(smoke):
     out, _, log = smoke
     stages = json.loads((out / "run" / "stages.json").read_text())
     expected = ["collect", "subset_2", "subset_3", "train_pi_I_2", "train_pi_I_3", "train_pi_I_4", "round_a",
-                "round_b", *[f"eval_{p}_{s}" for p in POLICIES for s in ("paper", "extended")], "ood"]
+                "train_pi_IT_a", "round_b", "train_pi_IT_b",
+                *[f"eval_{p}_{s}" for p in POLICIES for s in ("paper", "extended")], "ood"]
     assert list(stages) == expected and all("seconds" in s for s in stages.values())
     assert f"The report: {out / 'run' / 'report' / 'report.md'}" in log
     # every dataset in the local hub; round b's union holds the initial demos and both rounds' takeovers
@@ -325,8 +326,9 @@ def test_smoke_preset_runs_every_stage_and_says_where_the_report_is(smoke):
     sources = [m["source"] for m in read_episode_meta(merged).values()]
     assert sources == ["scripted_expert", "scripted_expert", "takeover", "takeover"]
     assert [m.get("round") for m in read_episode_meta(merged).values()][2:] == ["a", "b"]
-    lineage = Path(stages["round_b"]["policy"]) / "rtot_lineage.json"
-    assert json.loads(lineage.read_text())["inputs"]["policy"] == stages["round_a"]["policy"]
+    lineage = json.loads(Path(stages["round_b"]["lineage"]).read_text())  # round b drives π_IT^a, trained on D_IT^a
+    assert lineage["inputs"]["policy"] == stages["train_pi_IT_a"]["policy"] and lineage["inputs"]["train"] is False
+    assert stages["round_b"]["collected"]["episodes"] == 1 and stages["round_b"]["collected"]["rollouts"] >= 1
     for p in POLICIES:  # each policy on the same trials
         assert stages[f"eval_{p}_paper"]["seeds"] == stages[f"eval_{POLICIES[0]}_paper"]["seeds"]
 
@@ -398,15 +400,16 @@ def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round
                                  f"--reuse={main}"])
     parts = run_protocol(config)
     proto = parts[0]
-    anew = ["round_a", "eval_pi_IT_a_paper", "eval_pi_IT_a_extended", "ood"]
-    assert sorted(proto.stages.ran) == sorted(anew)  # no π_I trained or evaluated again
+    # no π_I trained or evaluated again, nor round a's takeovers collected: only π_IT^a's training differs
+    anew = ["train_pi_IT_a", "eval_pi_IT_a_paper", "eval_pi_IT_a_extended", "ood"]
+    assert sorted(proto.stages.ran) == sorted(anew)
     ours, theirs = proto.stages.log, json.loads(before)
     for name in set(ours) - set(anew):
         assert ours[name]["reused"] and {**ours[name], "reused": None} == {**theirs[name], "reused": None}
     assert (main / "stages.json").read_bytes() == before  # the masked run is left as it was
-    lineage = json.loads(Path(ours["round_a"]["lineage"]).read_text())["inputs"]
-    assert "--context=imitate" in lineage["train_args"] and lineage["policy"] == theirs["train_pi_I_2"]["policy"]
-    assert ours["round_a"]["repo_id"].endswith("_context_imitate_D_IT_a") and Path(ours["round_a"]["root"]).exists()
+    trained = json.loads((Path(ours["train_pi_IT_a"]["policy"]) / "train_config.json").read_text())
+    assert trained["context"] == "imitate" and trained["dataset"]["repo_id"] == theirs["round_a"]["repo_id"]
+    assert ours["train_pi_IT_a"]["policy"].startswith(str(out / "ablation"))
     Report(*parts).write()
     results = json.loads((out / "ablation" / "report" / "results.json").read_text())
     comps = {(c["policy"], c["against"]): c["diff"] for c in results["comparisons"]}
