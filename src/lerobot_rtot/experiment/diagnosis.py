@@ -26,11 +26,11 @@ from lerobot.datasets import LeRobotDataset
 from ..atomic import write_json, write_text
 from ..ledger import Ledger
 from .label_consistency import label_consistency
+from .protocol import SPLITS
 from .report import bootstrap_ci, fmt_score
 
 logger = logging.getLogger(__name__)
 DEFAULT = "default"
-SPLITS = ("paper", "extended")
 
 
 @dataclass
@@ -124,7 +124,6 @@ class Diagnosis:
         run = self.cfg.run_dir(variant, seed)
         results = json.loads(self._report(variant, seed).read_text())
         results["stages"] = Ledger(run / "stages.json").steps
-        results["round"] = results["stages"].get("round_a", {})
         return results
 
     def labels(self, seed: int) -> dict[str, Any]:
@@ -156,7 +155,7 @@ class Diagnosis:
             row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
         if v.policy.startswith("pi_IT"):
             row["operator_s"] = [r["operator_seconds"]["D_T^a"] for r in runs.values()]
-            collected = [r["round"].get("collected", {}) for r in runs.values()]
+            collected = [r["stages"].get("round_a", {}).get("collected", {}) for r in runs.values()]
             row["kept"] = [c.get("episodes") for c in collected]
             row["discarded"] = [c.get("discarded") for c in collected]
             row["rollouts"] = [c.get("rollouts") for c in collected]

@@ -43,6 +43,8 @@ class TakeoverTrainingData(Dataset):
     def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
                  takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0,
                  stats_from: str = "all") -> None:
+        if stats_from not in STATS_SOURCES:
+            raise ValueError(f"normalization statistics from {stats_from!r}: choose one of {STATS_SOURCES}")
         self._base = base
         self._frames = FrameTable(base) if FrameTable.fits(base) else base
         cols = base.hf_dataset.select_columns(["index", "episode_index"]).with_format("numpy")
@@ -57,16 +59,16 @@ class TakeoverTrainingData(Dataset):
         self._deltas = np.asarray(action_deltas if action_deltas is not None else [0], np.int64)
         self._mask = mask_context
         self._order = None
+        self.meta = base.meta
+        if takeover_share is None and stats_from == "all":
+            return  # neither needs to know which episodes are takeovers
         takeover_eps = self._takeover_episodes(episode, context)
         if takeover_share is not None:
             self._order = self._draw(index, episode, takeover_eps, takeover_share, drop_n_last_frames, seed)
-        self.meta = base.meta
         if stats_from == "initial":
             initial = sorted(set(range(base.meta.total_episodes)) - takeover_eps)
             self.meta = copy.copy(base.meta)
             self.meta.stats = where_constant(episodes_stats(base.meta, initial), base.meta.stats)
-        elif stats_from != "all":
-            raise ValueError(f"normalization statistics from {stats_from!r}: choose one of {STATS_SOURCES}")
 
     def _takeover_episodes(self, episode: np.ndarray, context: np.ndarray) -> set[int]:
         """Episodes with context frames, or recorded as takeovers."""
