@@ -7,6 +7,7 @@ import shlex
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -19,6 +20,7 @@ from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from lerobot_rtot.datasets import DatasetRef, subset
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
+from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Protocol
@@ -26,6 +28,7 @@ from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
 from lerobot_rtot.sim.tasks import TASKS
+from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training import CONTEXT_MODES
 from synthetic import make
 
@@ -123,6 +126,21 @@ def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
     assert variant.train_inputs("pi_IT_a", "k") != base.train_inputs("pi_IT_a", "k")
     assert operator.round_inputs("d", "b", 100) != base.round_inputs("d", "b", 100)
     assert operator.train_inputs("pi_IT_a", "k") == base.train_inputs("pi_IT_a", "k")
+    given = Protocol(ExperimentConfig(**lane, operator={"settle_s": SimOperatorConfig().settle_s}))
+    assert given.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)  # a default given is the default
+
+
+def test_a_changed_operator_default_collects_the_rounds_again(monkeypatch):
+    """Rounds are keyed on every setting their operator acts on, so no round an older default ran is reused."""
+    proto = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True))
+    before = fingerprint(proto.round_inputs("d", "b", 100))
+
+    @dataclass
+    class Newer(SimOperatorConfig):  # the same operator, one default changed
+        settle_s: float = 9.0
+
+    monkeypatch.setattr(experiment_config, "SimOperatorConfig", Newer)
+    assert fingerprint(proto.round_inputs("d", "b", 100)) != before
     with pytest.raises(ValueError, match="settle_s"):
         ExperimentConfig(operator={"settle": 2.0})
     with pytest.raises(ValueError, match=">= 0"):

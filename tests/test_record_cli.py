@@ -120,6 +120,9 @@ def test_takeover_without_a_policy_says_what_to_pass():
     with pytest.raises(ValueError, match=r"--policy\.path"):
         RtotRecordConfig(robot=RtotSimConfig(), teleop=SimExpertConfig(), takeover=True,
                          dataset=DatasetRecordConfig(repo_id="local/x"))
+    with pytest.raises(ValueError, match=r"--release_ends_rollout.*--takeover=true"):
+        RtotRecordConfig(robot=RtotSimConfig(), teleop=SimExpertConfig(), release_ends_rollout=True,
+                         dataset=DatasetRecordConfig(repo_id="local/x"))
 
 
 def test_a_policy_for_other_features_fails_before_the_robot_moves(policy, tmp_path):

@@ -229,6 +229,20 @@ def test_policy_queues_reset_before_it_acts_again(tmp_path):
     assert seen[7] == ("policy", 1)  # first policy tick after release acts on fresh queues
 
 
+def test_a_release_that_ends_the_rollout_saves_the_takeover_and_sends_no_policy_command(tmp_path):
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    policy = CountingPolicy(robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=1.0)
+    trig = pattern((False, 4), (True, 3), (False, 4))
+    with recording(rec):
+        stats = drive(robot, rec, features, trig, policy, release_ends_rollout=True)
+    assert stats.controller == ["policy"] * 4 + ["operator"] * 3  # the release tick ends it
+    assert robot.sent[-1] == 0.0 and len(robot.sent) == 8  # held still there, the policy not asked again
+    f = frames(tmp_path / "ds")
+    assert f[INTERVENTION].ravel().tolist() == [0.0] * 4 + [1.0] * 3
+
+
 def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
     robot = MockRobot()
     ds, features = make_dataset(tmp_path, robot)

@@ -116,6 +116,18 @@ class ExperimentConfig:
                        reuse=self.reuse and self.reuse / f"seed_{seed}", repo_prefix=f"{self.repo_prefix}_s{seed}")
 
     @property
+    def operator_config(self) -> SimOperatorConfig:
+        """The simulated operator of the rounds: its defaults, with --operator's settings over them."""
+        return SimOperatorConfig(**self.operator)
+
+    @property
+    def operator_effective(self) -> dict[str, Any]:
+        """Every setting the rounds' operator acts on, given or default: what their takeovers are keyed on, so a
+        changed default collects them again instead of reusing rounds that another operator ran."""
+        op = self.operator_config
+        return {name: getattr(op, name) for name in operator_settings()}
+
+    @property
     def view(self) -> str:
         return "state" if self.state_only else self.camera
 

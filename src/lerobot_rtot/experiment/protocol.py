@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,6 @@ from ..robots.rtot_sim import RtotSimConfig
 from ..shipped import config_file
 from ..sim.catalog import task_facts
 from ..sim.tasks import TASKS
-from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training.presets import train_policy, with_env_normalization
 from ..training.rounds import RoundConfig, run_round
 from .config import ExperimentConfig
@@ -126,12 +125,11 @@ class Protocol:
 
     def round_inputs(self, driver_key: str, data_key: str, first_trial: int) -> dict[str, Any]:
         """What a takeover round's collection and merge depend on (its training is a stage of its own). The
-        expert's recovery revision only from 1 on, as the task's; the operator's settings where set."""
+        expert's recovery revision only from 1 on, as the task's; every setting of the operator, given or default."""
         c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
         return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
                 "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed,
-                **({"recovery_revision": recovery} if recovery else {}),
-                **({"operator": c.operator} if c.operator else {})}
+                "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}
@@ -164,7 +162,7 @@ class Protocol:
                 shutil.rmtree(out, ignore_errors=True)
             policy = policy_config(driver.path)
             lineage = run_round(RoundConfig(
-                robot=robot, teleop=SimOperatorConfig(robot_id=robot.id, **c.operator), policy=policy, round_name=r,
+                robot=robot, teleop=replace(c.operator_config, robot_id=robot.id), policy=policy, round_name=r,
                 play_sounds=False, num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
                 base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id, train=False,
                 noise_seed=c.seed, output_dir=out,

@@ -43,6 +43,8 @@ class RtotRecordConfig:
     min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
     num_takeovers: int = 0  # with --takeover: stop once this many are saved (0: after --dataset.num_episodes rollouts)
     trigger_mode: str = "hold"  # hold | toggle
+    # with --takeover: a release ends the rollout (RaC: recover, finish the task, reset) instead of handing back
+    release_ends_rollout: bool = False
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
     noise_seed: int | None = None  # seed the policy's sampling noise per rollout and tick (a simulated round repeats)
@@ -62,6 +64,9 @@ class RtotRecordConfig:
                              "pretrained_model (or drop --takeover to record initial demonstrations)")
         if not self.takeover and self.policy is not None:
             raise ValueError("--policy.path is only used with --takeover=true; pass both, or neither")
+        if self.release_ends_rollout and not self.takeover:
+            raise ValueError("--release_ends_rollout ends a policy's rollout at the operator's release: it needs "
+                             "--takeover=true (a demonstration ends with → or --dataset.episode_time_s)")
         if self.ood_detector is not None and not self.takeover:
             raise ValueError("--ood_detector scores the policy's observations: it needs --takeover=true")
         if self.trigger_mode not in TRIGGER_MODES:
@@ -185,6 +190,7 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
 
     options = LoopOptions(fps=cfg.dataset.fps, max_ticks=round(cfg.dataset.episode_time_s * cfg.dataset.fps),
                           takeover=cfg.takeover, trigger_mode=cfg.trigger_mode, realtime=sim_world is None,
+                          release_ends_rollout=cfg.release_ends_rollout,
                           handover_s=cfg.handover_s, stop=stop, on_tick=view.log_tick if view is not None else None,
                           ood_alert=alert)
     with recording(recorder):

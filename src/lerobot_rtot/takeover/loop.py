@@ -5,7 +5,8 @@ the robot (trigger engaged: recorded) or the policy's (its frame goes to the con
 policy and no trigger, the robot holds still (an idle tick: not recorded). The trigger is read before anything
 is sent, so a press takes over in the same tick and a release hands back in the same tick, the policy's
 queues reset first so no chunk planned before the takeover is replayed; the finished episode is handed to the
-writer only after that first policy command.
+writer only after that first policy command. With `release_ends_rollout` a release ends the rollout instead
+(RaC's protocol: the operator finishes the task, then the scene is reset).
 
 Actions and observations pass through LeRobot's three record-loop processors as `lerobot-record` applies them
 (`Processors`, identity by default): the teleop's action through the teleop action processor, every command
@@ -96,6 +97,9 @@ class LoopOptions:
     # trigger-gated demonstration, ended by the caller with `recorder.end()`
     takeover: bool = True
     trigger_mode: str = "hold"  # hold | toggle (a fresh trigger each run: a run starts released)
+    # a release ends the run (RaC: the operator recovers, finishes the task, and the scene is reset) instead of
+    # handing back to the policy; the robot holds still on the release tick
+    release_ends_rollout: bool = False
     realtime: bool = False  # sleep out each tick's period (a real robot); a simulation runs as fast as it steps
     handover_s: float = 2.0  # an absolute-position leader arm's move to the follower at a press (0: off)
     stop: Callable[[], bool] | None = None  # asked after every tick: True ends the run early
@@ -142,6 +146,10 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
                 policy.reset()
             if actuated:
                 teleop.enable_torque()  # the leader holds still until the next takeover
+            if takeover and o.release_ends_rollout:
+                proc.send(robot, hold_action(last_sent or operator_action), obs)
+                recorder.end(reason="release")
+                break
         elif edge is Edge.PRESS:
             stats.presses += 1
             if ood_alert is not None:
