@@ -23,7 +23,7 @@ from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_p
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
-from lerobot_rtot.experiment.protocol import Protocol
+from lerobot_rtot.experiment.protocol import Policy, Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
@@ -154,6 +154,31 @@ def test_config_names_the_fix_for_bad_input():
         ExperimentConfig(camera="wrist")
     with pytest.raises(ValueError, match="choose from"):
         ExperimentConfig(estimators=["mincovdet"])
+    with pytest.raises(ValueError, match=r"--round_from=30: .*name one of them"):
+        ExperimentConfig(subsets=[10, 20], round_from=30)
+
+
+def test_round_a_deploys_the_pi_I_that_round_from_names_on_its_own_data(monkeypatch):
+    """--subsets='[10, 20, 30]' --round_from=20: π_I^10 and π_I^30 join the table; round a starts from π_I^20."""
+    cfg = ExperimentConfig(name="state", state_only=True, subsets=[10, 20, 30], round_from=20, rounds=["a"])
+    rounds = []
+
+    def train(self, name, label, demos, data, **kw):
+        return Policy(name, label, demos, None, Path(name), name)
+
+    def takeover_round(self, index, r, driver, base):
+        rounds.append((driver.name, base))
+        return Policy(f"pi_IT_{r}", f"π_IT^{r}", driver.demos + 20, None, Path(r), r), base
+
+    monkeypatch.setattr(Protocol, "collect", lambda self: "D_I_60")
+    monkeypatch.setattr(Protocol, "initial_data", lambda self, full: {n: f"D_I_{n}" for n in (10, 20, 30, 60)})
+    monkeypatch.setattr(Protocol, "train", train)
+    monkeypatch.setattr(Protocol, "takeover_round", takeover_round)
+    monkeypatch.setattr(Protocol, "evaluate", lambda self, jobs: {})
+    monkeypatch.setattr(Protocol, "ood", lambda self, policies, evals: {})
+    _, policies, _, _ = run_protocol(cfg)
+    assert rounds == [("pi_I_20", "D_I_20")]
+    assert [p.name for p in policies] == ["pi_I_10", "pi_I_20", "pi_I_30", "pi_IT_a", "pi_I_60"]
 
 
 def test_switches_reach_the_training_flags_and_name_the_outputs():
@@ -251,7 +276,8 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
         comps = [{"policy": "π_IT^a", "against": "π_I^40", "diff": diff.mean(), "diffs": diff.tolist()}]
         if reused_diffs is not None:
             comps.append({"policy": "π_IT^a", "against": "π_IT^a of the reused run", "diffs": reused_diffs})
-        results = {"scores": {n: {"label": lab, "demos": d} for n, lab, d in names}, "trials": trials,
+        results = {"scores": {n: {"label": lab, "demos": d, "expert_s": 5.0 * d} for n, lab, d in names},
+                   "trials": trials,
                    "comparisons": comps}
         path = cfg.for_seed(seed).output_dir / "report" / "results.json"
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -262,6 +288,7 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     assert seed_results(cfg) == runs
     text = SeedsReport(cfg, seed_results(cfg)).write().read_text()
     results = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert (tmp_path / "report" / "expert_time.png").stat().st_size > 10_000 and "![](expert_time.png)" in text
     for n, label, _ in names:
         ext = np.array([r["trials"][n]["extended"]["scores"] for r in runs.values()], float)
         got = results["policies"][n]
@@ -373,7 +400,10 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     # the expert drove every initial frame; a takeover's context frames are the policy's
     assert results["operator_seconds"]["D_I^4"] == pytest.approx(total)
     assert 0 < results["operator_seconds"]["D_T^a"] < sum(results["demo_seconds"]["D_T^a"])
-    for png in ("demo_time.png", "trials.png", "violins.png"):
+    # each policy's expert seconds: every frame of an initial set, a union's operator frames
+    assert results["scores"]["pi_I_4"]["expert_s"] == pytest.approx(total)
+    assert results["scores"]["pi_IT_a"]["expert_s"] == pytest.approx(results["operator_seconds"]["D_IT^a"])
+    for png in ("demo_time.png", "trials.png", "violins.png", "expert_time.png"):
         assert (report / png).stat().st_size > 10_000 and f"![]({png})" in text
     assert sorted(p.name for p in report.glob("trial_*.png")) == sorted(f"trial_{p}_paper_000.png" for p in POLICIES)
     df = pd.read_parquet(out / "run" / "ood" / "distances.parquet")

@@ -36,7 +36,10 @@ class ExperimentConfig:
     image_size: int = 64  # square camera images, pixels
     demos: int = 60  # D_I^60, by the scripted expert
     subsets: list[int] = field(default_factory=lambda: [20, 40])  # D_I^20, D_I^40: the first N of D_I^60
-    rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<first subset>, then b, ...
+    rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<round_from>, then b, ...
+    # the π_I^N round a deploys (0: the first of --subsets); e.g. --subsets='[10, 20, 30, 40]' --round_from=20
+    # puts π_I^10 and π_I^30 on the curve of score against the seconds the expert drove, beside the rounds
+    round_from: int = 0
     takeovers: int = 20  # takeover demonstrations per round
     takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
     context_s: float = 3.0  # seconds before each takeover kept with it
@@ -79,6 +82,9 @@ class ExperimentConfig:
             raise ValueError(f"--camera={self.camera!r}: choose one of {list(CAMERAS)} (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:
             raise ValueError(f"--subsets={self.subsets} must be increasing and below --demos={self.demos}")
+        if self.round_from and self.round_from not in self.subsets:
+            raise ValueError(f"--round_from={self.round_from}: round a deploys a π_I^N of --subsets={self.subsets}; "
+                             "name one of them (or 0: the first)")
         if self.context not in CONTEXT_MODES:
             raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or imitate (the "
                              "context frames' too)")
@@ -126,6 +132,11 @@ class ExperimentConfig:
         changed default collects them again instead of reusing rounds that another operator ran."""
         op = self.operator_config
         return {name: getattr(op, name) for name in operator_settings()}
+
+    @property
+    def round_start(self) -> int:
+        """N of the π_I^N round a deploys."""
+        return self.round_from or self.subsets[0]
 
     @property
     def view(self) -> str:

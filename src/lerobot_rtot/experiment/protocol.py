@@ -258,7 +258,8 @@ def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tu
     full = proto.collect()
     initial = proto.initial_data(full)
     pis = [proto.train(f"pi_I_{n}", f"π_I^{n}", n, initial[n]) for n in sorted(initial)]
-    rounds, driver, base = [], pis[0], initial[cfg.subsets[0]]
+    rounds, base = [], initial[cfg.round_start]
+    driver = next(p for p in pis if p.demos == cfg.round_start)
     for i, r in enumerate(cfg.rounds):  # each round deploys the last policy and adds to its training data
         driver, base = proto.takeover_round(i, r, driver, base)
         rounds.append(driver)

@@ -48,6 +48,34 @@ def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]],
     return out
 
 
+def plot_expert_time(points: list[dict[str, Any]], path: Path, title: str, grams: bool) -> Path:
+    """Score against the seconds the expert drove in each policy's training data (a takeover's operator frames;
+    its context frames are the policy's): π_I^N a line, what more demonstrations buy; π_IT^r points, what
+    takeovers buy for the same seconds. `points`: label, takeovers (bool), expert_s, mean, ci."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for takeovers, style in ((False, {"color": "C0", "marker": "o", "ls": "-"}),
+                             (True, {"color": "C1", "marker": "s", "ls": "none"})):
+        pts = sorted((p for p in points if p["takeovers"] == takeovers), key=lambda p: p["expert_s"])
+        if not pts:
+            continue
+        x, y = np.array([p["expert_s"] for p in pts]), np.array([p["mean"] for p in pts])
+        err = np.abs(np.array([p["ci"] for p in pts], float).T - y)
+        scale = 1.0 if grams else 100.0
+        ax.errorbar(x, scale * y, yerr=scale * err, capsize=3, label="π_IT (takeovers)" if takeovers else "π_I^N",
+                    **style)
+        for p, xi, yi in zip(pts, x, y, strict=True):
+            ax.annotate(p["label"], (xi, scale * yi), textcoords="offset points", xytext=(5, -12), fontsize=8)
+    ax.set_xlabel("seconds the expert drove in the training data")
+    ax.set_ylabel("grams, extended trials" if grams else "success, extended trials [%]")
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def fmt_score(mean: float, std: float | None = None, grams: bool = False) -> str:
     """A task score as the report writes it: grams of rice, or a success rate in %."""
     if grams:
@@ -92,13 +120,15 @@ class Report:
 
     # numbers --------------------------------------------------------------------------------------------------
 
-    def scores(self, seconds: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
-        """`seconds`: per demonstration, by dataset repo_id (every policy's training set among them)."""
+    def scores(self, seconds: dict[str, np.ndarray], expert: dict[str, float]) -> dict[str, dict[str, Any]]:
+        """`seconds`: per demonstration, `expert`: the seconds the expert drove, both by dataset repo_id (every
+        policy's training set among them)."""
         out = {}
         for p in self.policies:
             paper = np.array(self.evals[p.name, "paper"]["scores"], float)
             ext = np.array(self.evals[p.name, "extended"]["scores"], float)
             out[p.name] = {"label": p.label, "demos": p.demos, "demo_s": seconds[p.dataset.repo_id].sum(),
+                           "expert_s": expert[p.dataset.repo_id],
                            "paper_mean": paper.mean(), "paper_std": paper.std(), "extended_mean": ext.mean(),
                            "extended_ci": bootstrap_ci(ext, self.cfg.bootstrap, self.rng), "n_extended": len(ext)}
         return out
@@ -188,10 +218,11 @@ class Report:
         """Every number of the report (its results.json); the markdown is rendered from these alone."""
         refs = self.demo_refs()
         sets = {n: self.seconds(ref) for n, ref in refs.items()}
-        scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()})  # before comparisons: one rng
+        operator = {n: self.operator_seconds(ref) for n, ref in refs.items()}
+        scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()},  # before comparisons: one rng
+                             {ref.repo_id: operator[n] for n, ref in refs.items()})
         return {"scores": scores, "comparisons": self.comparisons(), "trials": self.trials(),
-                "demo_seconds": {n: v.tolist() for n, v in sets.items()},
-                "operator_seconds": {n: self.operator_seconds(ref) for n, ref in refs.items()},
+                "demo_seconds": {n: v.tolist() for n, v in sets.items()}, "operator_seconds": operator,
                 "failure_prediction": self.failure_table(), "stage_seconds": self.proto.stages.seconds(),
                 "reused_stages": [n for n, s in self.proto.stages.log.items() if s.get("reused")]}
 
@@ -201,6 +232,10 @@ class Report:
         results = self.results()
         self.plot_demo_time({n: np.asarray(v) for n, v in results["demo_seconds"].items()}, self.out / "demo_time.png")
         self.plot_trials(self.out / "trials.png")
+        plot_expert_time([{**s, "takeovers": name.startswith("pi_IT"), "mean": s["extended_mean"],
+                           "ci": s["extended_ci"]} for name, s in results["scores"].items()],
+                         self.out / "expert_time.png", f"{self.cfg.task}, {self.cfg.view}: seed {self.cfg.seed}",
+                         self.grams)
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
         path = self.out / "report.md"
         path.write_text(self.markdown(results, [Path(f).name for f in figures]))
@@ -226,7 +261,8 @@ class Report:
             lines.append(f"| {s['label']} | {s['demos']} | {s['demo_s']:.1f} | "
                          f"{self.fmt(s['paper_mean'], s['paper_std'])} | {self.paper_value(p)} | "
                          f"{self.fmt(s['extended_mean'])} [{self.fmt(lo)}, {self.fmt(hi)}] |")
-        lines += ["", "Paired differences on the extended trials (same trial configurations):", "",
+        lines += ["", "![](expert_time.png)", "",
+                  "Paired differences on the extended trials (same trial configurations):", "",
                   "| policy | against | difference | 95 % CI |", "|---|---|---|---|"]
         lines += [f"| {d['policy']} | {d['against']} | {self.fmt(d['diff'])} | [{self.fmt(d['ci'][0])}, "
                   f"{self.fmt(d['ci'][1])}] |" for d in r["comparisons"]]

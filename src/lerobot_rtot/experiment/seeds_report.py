@@ -15,7 +15,7 @@ import numpy as np
 
 from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .report import bootstrap_ci, fmt_score
+from .report import bootstrap_ci, fmt_score, plot_expert_time
 
 logger = logging.getLogger(__name__)
 
@@ -76,6 +76,14 @@ class SeedsReport:
                 "trials": {split: {"seeds": self.first["trials"][name][split]["seeds"],
                                    "scores_by_seed": dict(zip(map(str, seeds), grid.tolist(), strict=True))}
                            for split, grid in (("paper", paper), ("extended", ext))}}
+        if all("expert_s" in p for r in self.runs.values() for p in r["scores"].values()):  # older runs lack it
+            points = [{"label": p["label"], "takeovers": name.startswith("pi_IT"), "mean": p["extended_mean"],
+                       "ci": p["extended_ci"],
+                       "expert_s": float(np.mean([r["scores"][name]["expert_s"] for r in self.runs.values()]))}
+                      for name, p in results["policies"].items()]
+            plot_expert_time(points, self.out / "expert_time.png", f"{c.task}, {c.view}: {len(seeds)} seeds "
+                             "(seconds: their mean)", self.grams)
+            lines += ["", "![](expert_time.png)"]
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
         by_seed = [{(d["policy"], d["against"]): d["diffs"] for d in r["comparisons"]} for r in self.runs.values()]
