@@ -34,7 +34,7 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
         copy.load()
 
 
-CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training"]
+CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context"]
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,9 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
                            str(missing)),
         "dataset for training": (["rtot-train", "--policy.type=diffusion", "--dataset.repo_id=local/x",
                                   f"--dataset.root={missing}", f"--output_dir={tmp / 'train'}"], str(missing)),
+        "negative context": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--teleop.type=rtot_sim_expert",
+                              "--teleop.robot_id=sim", "--context_s=-1", "--dataset.repo_id=local/x",
+                              f"--dataset.root={tmp / 'rec'}", "--dataset.single_task=t"], "--context_s=-1"),
     }
     got = run_commands(*(args for args, _ in cases.values()))
     return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}
@@ -64,4 +67,4 @@ def test_each_command_says_what_is_wrong_in_one_line(case, answers):
     lines = answer.stderr.strip().splitlines()
     assert answer.code == 1 and "Traceback" not in answer.stderr, answer.stderr[-3000:]
     assert named in lines[-1], lines[-1]
-    assert not (tmp / "eval").exists() and not (tmp / "train").exists()
+    assert not any((tmp / name).exists() for name in ("eval", "train", "rec"))

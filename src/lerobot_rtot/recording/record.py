@@ -69,6 +69,9 @@ class RtotRecordConfig:
                              "--takeover=true (a demonstration ends with → or --dataset.episode_time_s)")
         if self.ood_detector is not None and not self.takeover:
             raise ValueError("--ood_detector scores the policy's observations: it needs --takeover=true")
+        for name in ("context_s", "min_takeover_s", "handover_s"):  # before the writer starts: nothing to undo
+            if getattr(self, name) < 0:
+                raise ValueError(f"--{name}={getattr(self, name)} must be >= 0 seconds")
         if self.trigger_mode not in TRIGGER_MODES:
             raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
         if not self.dataset.repo_id:
