@@ -3,7 +3,6 @@
 import json
 import os
 import re
-import shlex
 import subprocess
 import sys
 import time
@@ -17,6 +16,7 @@ import pandas as pd
 import pytest
 from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 
+from commands import readme_command
 from lerobot_rtot.datasets import DatasetRef, subset
 from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
@@ -541,9 +541,7 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
 
 def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
     """`rtot-diagnose ... --report_only=true` from the README, in a checkout-like folder holding finished runs."""
-    line = next(ln for ln in (ROOT / "README.md").read_text().splitlines()
-                if ln.startswith("rtot-diagnose") and "--report_only=true" in ln)
-    argv = shlex.split(line.split("#")[0])
+    argv = ["rtot-diagnose", *readme_command("rtot-diagnose", containing="--report_only=true")]
     (tmp_path / "configs").symlink_to(ROOT / "configs")
     cfg = draccus.parse(DiagnosisConfig, config_path=str(ROOT / argv[1].split("=", 1)[1]), args=[])
     cfg.output_dir = tmp_path / cfg.output_dir

@@ -19,6 +19,7 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
+from commands import readme_command
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.envs.configs import RtotSimEnvConfig
@@ -216,17 +217,17 @@ def test_state_policy_runs_through_sim_eval_lerobot_eval_and_embeddings(state_po
     assert read_episode_meta(base / "eval" / "rollouts")[0]["trial"]["seed"] == 1_000_000
     x, _ = PolicyEmbedder.load(ckpt).embed_dataset("local/st_eval", base / "eval" / "rollouts")
     assert x.shape == (rollout.num_frames, 2 * (6 + 10)) and np.isfinite(x).all()  # 2 steps x (state + env)
+    # lerobot-eval as the README prints it (its policy path this one's), in a folder of its own: it writes
+    # outputs/eval/ under the working directory
     ev = base / "lerobot_eval"
-    p = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",
-                        "--env.type=rtot_sim", "--env.task=pen_in_box", "--env.camera_names=[]", "--env.state=tcp",
-                        "--env.env_state=true", "--env.episode_length=10", "--eval.n_episodes=2",
-                        "--eval.batch_size=2", "--eval.use_async_envs=false", f"--output_dir={ev}"],
-                       env=ENV, capture_output=True, text=True, timeout=600)
+    ev.mkdir()
+    p = subprocess.run([str(BIN / "lerobot-eval"), *readme_command("lerobot-eval", {"--policy.path": str(ckpt)})],
+                       cwd=ev, env=ENV, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
     info = json.loads(next(ev.rglob("eval_info.json")).read_text())
     assert info["overall"]["n_episodes"] == 2
     videos = info["per_task"][0]["metrics"]["video_paths"]  # the scene camera, rendered for viewing only
-    assert videos and all(Path(v).stat().st_size > 0 for v in videos)
+    assert videos and all((ev / v).stat().st_size > 0 for v in videos)  # under its working directory
 
 
 def test_batched_rollouts_record_each_robot_on_its_own_trial(state_policy, tmp_path):

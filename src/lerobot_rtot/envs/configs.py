@@ -59,9 +59,17 @@ class RtotSimEnvConfig(EnvConfig):
         return gym_id(self.task)
 
     @property
+    def max_episode_steps(self) -> int:
+        """--env.episode_length, or the task's horizon at --env.fps: gym.make wraps the env in the TimeLimit
+        whose `_max_episode_steps` lerobot-eval reads."""
+        from ..sim.tasks import TASKS
+
+        return self.episode_length or round(TASKS[self.task].episode_s * self.fps)
+
+    @property
     def gym_kwargs(self) -> dict:
         return {"embodiment": self.embodiment, "cameras": tuple(self.camera_names), "image_size": self.image_size,
-                "fps": self.fps, "max_episode_steps": self.episode_length, "trial_split": self.trial_split,
+                "fps": self.fps, "max_episode_steps": self.max_episode_steps, "trial_split": self.trial_split,
                 "state": self.state, "env_state": self.env_state}
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):

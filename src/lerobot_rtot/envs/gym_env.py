@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..sim import CAMERAS, SimWorld, trial_configs
+from ..sim.catalog import task_facts
 from ..sim.features import state_names
 from ..sim.world import Cameras
 
@@ -27,6 +28,9 @@ class RtotSimEnv(gym.Env):
                  trial_split: str | None = None, trial_start: int = 0, trial_stride: int = 1,
                  render_mode: str = "rgb_array", state: str = "pose", env_state: bool = False) -> None:
         self.world = SimWorld(task, embodiment, tuple(cameras), image_size, fps)
+        # what lerobot-eval asks every sub-env for (a policy's language input): an async env's worker that lacks
+        # them shuts down at the question, and the evaluation fails
+        self.task, self.task_description = task, task_facts(task).instruction
         self.state_layout, self.with_env_state = state, env_state
         self.image_size, self._viewer = image_size, None
         self.max_episode_steps = max_episode_steps or self.world.max_ticks
