@@ -34,7 +34,8 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
         copy.load()
 
 
-CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context"]
+CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context",
+         "no trials", "detector without its policy", "no image size", "round without its data"]
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +44,9 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
     ref, data = damaged
     tmp = tmp_path_factory.mktemp("cli")
     missing = tmp / "nowhere"
+    ood_yaml = tmp / "ood.yaml"
+    ood_yaml.write_text(f"models: [{{name: p, policy: {missing}, repo_id: {ref.repo_id}, root: {ref.path}}}]\n"
+                        f"rollouts: [{{repo_id: {ref.repo_id}, root: {ref.path}}}]\n")
     cases = {
         "missing dataset": (["rtot-dataset", "--repo_id=local/x", f"--root={missing}", "--operation.type=info"],
                             str(missing)),
@@ -55,6 +59,16 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
         "negative context": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--teleop.type=rtot_sim_expert",
                               "--teleop.robot_id=sim", "--context_s=-1", "--dataset.repo_id=local/x",
                               f"--dataset.root={tmp / 'rec'}", "--dataset.single_task=t"], "--context_s=-1"),
+        "no trials": (["rtot-sim-eval", f"--policy.path={missing}", "--eval.n_episodes=0",
+                       f"--output_dir={tmp / 'eval'}"], "--eval.n_episodes=0"),
+        "detector without its policy": (["rtot-ood", f"--config_path={ood_yaml}", f"--output_dir={tmp / 'ood'}"],
+                                        str(missing)),
+        "no image size": (["rtot-experiment", "--image_size=0", f"--output_dir={tmp / 'exp'}"], "--image_size=0"),
+        "round without its data": (["rtot-round", "--round_name=a", f"--policy.path={missing}",
+                                    "--base_repo_id=local/x", f"--base_root={missing}", "--num_takeovers=1",
+                                    "--robot.type=rtot_sim", "--teleop.type=rtot_sim_operator",
+                                    f"--output_dir={tmp / 'round'}", "--dataset.repo_id=local/t",
+                                    f"--dataset.root={tmp / 'rec'}"], str(missing)),
     }
     got = run_commands(*(args for args, _ in cases.values()))
     return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}
@@ -67,4 +81,4 @@ def test_each_command_says_what_is_wrong_in_one_line(case, answers):
     lines = answer.stderr.strip().splitlines()
     assert answer.code == 1 and "Traceback" not in answer.stderr, answer.stderr[-3000:]
     assert named in lines[-1], lines[-1]
-    assert not any((tmp / name).exists() for name in ("eval", "train", "rec"))
+    assert not any((tmp / name).exists() for name in ("eval", "train", "rec", "ood", "exp", "round"))

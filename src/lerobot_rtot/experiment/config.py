@@ -90,6 +90,8 @@ class ExperimentConfig:
                              "context frames' too)")
         if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
+        if self.image_size < 1:
+            raise ValueError(f"--image_size={self.image_size}: square camera images need a positive size in pixels")
         if min(self.eval_paper, self.eval_extended, self.eval_workers) < 1 or self.takeovers < 1:
             raise ValueError("--eval_paper, --eval_extended, --eval_workers and --takeovers must each be at least 1")
         modes = [m.value for m in NormalizationMode]

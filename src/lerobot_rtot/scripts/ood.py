@@ -34,6 +34,9 @@ class OodConfig:
                              "({repo_id, root}), e.g. in a YAML passed as --config_path")
         if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
+        for m in self.models:  # before anything is written
+            if not (Path(m.policy) / "config.json").is_file():
+                raise FileNotFoundError(f"model {m.name}: no policy at {m.policy}; pass its pretrained_model folder")
 
 
 @parser.wrap()

@@ -38,6 +38,11 @@ class EvalEnv(TrialEnv):
 class EvalRun(TrialRun):
     batch_size: int = 10  # robots in lockstep on one policy call per tick, as lerobot-eval's vector envs
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.batch_size < 1:
+            raise ValueError(f"--eval.batch_size={self.batch_size}: at least one robot")
+
 
 @dataclass
 class SimEvalConfig:

@@ -15,3 +15,7 @@ class TrialEnv:
 @dataclass
 class TrialRun:
     n_episodes: int = 10  # trials, from the first of the split
+
+    def __post_init__(self) -> None:
+        if self.n_episodes < 1:
+            raise ValueError(f"--eval.n_episodes={self.n_episodes}: run at least one trial")

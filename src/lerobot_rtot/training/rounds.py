@@ -37,13 +37,18 @@ class RoundConfig(RtotRecordConfig):
 
     def __post_init__(self) -> None:
         self.takeover = True
-        super().__post_init__()
         if not self.base_repo_id:
             raise ValueError("pass --base_repo_id (and --base_root): the dataset the policy was trained on")
+        self.base.info()  # a missing or damaged base names itself now, not after the takeovers are collected
+        super().__post_init__()
         if not self.round_name:
             raise ValueError("pass --round_name (a, b, ...): it names the new policy, π_IT^<round_name>")
         if self.num_takeovers <= 0:
             raise ValueError("pass --num_takeovers=N: how many takeover demonstrations this round collects")
+
+    @property
+    def base(self) -> DatasetRef:
+        return DatasetRef(self.base_repo_id, Path(self.base_root) if self.base_root else None)
 
 
 class Round:
@@ -69,8 +74,7 @@ class Round:
 
 def run_round(cfg: RoundConfig) -> dict[str, Any]:
     """Run (or go on with) the round `cfg` describes; returns the lineage."""
-    out = Path(cfg.output_dir)
-    base = DatasetRef(cfg.base_repo_id, Path(cfg.base_root) if cfg.base_root else None)
+    out, base = Path(cfg.output_dir), cfg.base
     training = {"train_config": cfg.train_config, "train_args": list(cfg.train_args)} if cfg.train else {"train": False}
     inputs = {"round": cfg.round_name, "policy": str(cfg.policy.pretrained_path), "dataset": base.repo_id,
               "dataset_root": str(base.path), "takeovers": cfg.num_takeovers, **training}
