@@ -27,6 +27,7 @@ from lerobot_rtot.experiment.protocol import Policy, Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
+from lerobot_rtot.sim.catalog import task_facts
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training import CONTEXT_MODES
@@ -156,6 +157,15 @@ def test_config_names_the_fix_for_bad_input():
         ExperimentConfig(estimators=["mincovdet"])
     with pytest.raises(ValueError, match=r"--round_from=30: .*name one of them"):
         ExperimentConfig(subsets=[10, 20], round_from=30)
+
+
+def test_the_papers_numbers_stand_beside_the_policies_it_names_when_more_pi_I_join():
+    report = object.__new__(Report)  # paper_value reads the run's config, policies and task facts alone
+    report.cfg = ExperimentConfig(name="state", state_only=True)
+    report.facts, report.grams = task_facts("pen_in_box"), False
+    labels = ["π_I^10", "π_I^20", "π_I^30", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b"]
+    report.policies = [Policy(f"p{i}", label, 0, None, Path("."), "") for i, label in enumerate(labels)]
+    assert [report.paper_value(p) for p in report.policies] == ["—", "30 %", "—", "60 %", "100 %", "60 %", "90 %"]
 
 
 def test_round_a_deploys_the_pi_I_that_round_from_names_on_its_own_data(monkeypatch):

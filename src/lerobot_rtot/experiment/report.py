@@ -110,12 +110,15 @@ class Report:
 
     def paper_value(self, policy: Policy) -> str:
         """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
-        where π_I^20 stands); "—" where the protocol's shape or the camera differs from the paper's."""
-        roles = dict(zip([p.name for p in self.policies], PAPER_ORDER, strict=False))
+        where π_I^20 stands; with more π_I^N than the paper's, the policies it names); "—" where the protocol's
+        shape or the camera differs from the paper's."""
+        labels = [p.label for p in self.policies]
+        roles = (dict(zip(labels, PAPER_ORDER, strict=True)) if len(labels) == len(PAPER_ORDER)
+                 else {label: label for label in labels if label in PAPER_ORDER})
         published = self.facts.paper if self.grams else self.facts.paper.get(self.cfg.camera, {})
-        if len(self.policies) != len(PAPER_ORDER) or self.cfg.rounds != ["a", "b"] or not published:
+        if self.cfg.rounds != ["a", "b"] or not published or policy.label not in roles:
             return "—"
-        value = published[roles[policy.name]]
+        value = published[roles[policy.label]]
         return f"{value[0]:.1f} ± {value[1]:.1f} g" if self.grams else f"{value:g} %"
 
     # numbers --------------------------------------------------------------------------------------------------

@@ -8,7 +8,10 @@ state_only: true
 state: tcp
 env_state: true
 demos: 60
-subsets: [20, 40]
+# π_I^10 and π_I^30 beside the paper's π_I^20 / 40 / 60: the curve of score against the seconds the expert drove
+# (report/expert_time.png), on which the rounds' π_IT are read; round a still starts from π_I^20
+subsets: [10, 20, 30, 40]
+round_from: 20
 rounds: [a, b]
 takeovers: 20
 takeover_rollouts: 100
