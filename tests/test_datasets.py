@@ -1,6 +1,7 @@
 """Subset, merge, local hub and info on real LeRobotDatasets: frame-exact content, origins, refusals."""
 
 import importlib
+import json
 import os
 import subprocess
 import sys
@@ -121,6 +122,27 @@ def test_bad_merges_are_refused_before_anything_is_written(sources, tmp_path):
         assert not (tmp_path / "bad").exists()
     with pytest.raises(FileExistsError, match="overwrite"):
         merge(srcs[:2], DatasetRef("local/d1", srcs[0].path))
+
+
+def test_a_merge_over_an_old_destination_killed_while_deleting_it_leaves_the_new_one_whole(sources, tmp_path,
+                                                                                            monkeypatch):
+    _, srcs = sources
+    dst = DatasetRef("local/over", tmp_path / "over")
+    merge(srcs[:2], dst)  # 5 episodes, replaced by 7
+    real = scratch.shutil.rmtree
+
+    def killed_midway(path, *args, **kwargs):  # the kill lands in the delete of the old dataset, wherever it is
+        info = Path(path) / "meta" / "info.json"
+        if info.exists() and json.loads(info.read_text())["total_episodes"] == 5:
+            next(Path(path).rglob("*.parquet")).unlink()
+            raise KeyboardInterrupt
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(scratch.shutil, "rmtree", killed_midway)
+    with pytest.raises(KeyboardInterrupt):
+        merge(srcs, dst, overwrite=True)
+    monkeypatch.undo()
+    assert LeRobotDataset(dst.repo_id, root=dst.path).num_episodes == 7
 
 
 def test_an_interrupted_merge_leaves_nothing_at_the_destination(sources, tmp_path, monkeypatch):

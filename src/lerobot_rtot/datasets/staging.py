@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,12 +80,16 @@ def unreadable_parquet(root: Path) -> list[Path]:
 
 @contextlib.contextmanager
 def staged(dst: Path, overwrite: bool = False) -> Iterator[Path]:
-    """Yield a fresh folder to build `dst` in; on success it replaces `dst`, on any error it is removed."""
+    """Yield a fresh folder to build `dst` in; on success it replaces `dst`, on any error it is removed. An old
+    `dst` leaves in one rename and the new one arrives in the next; only then is the old one deleted, from a
+    hidden sibling, so a kill while it is deleted leaves the new dataset whole (deleting it first, a kill left
+    the destination half-deleted)."""
     dst = Path(dst)
     if dst.exists() and not overwrite:
         raise FileExistsError(f"{dst} already exists; choose another destination or pass overwrite=true")
     with scratch.folder(dst.parent, f".{dst.name}.partial-", create=False) as tmp:
         yield tmp
-        if dst.exists():
-            shutil.rmtree(dst)
-        os.replace(tmp, dst)
+        with scratch.folder(dst.parent, f".{dst.name}.replaced-", create=False) as old:
+            if dst.exists():
+                os.replace(dst, old)
+            os.replace(tmp, dst)
