@@ -332,6 +332,18 @@ def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     assert ds.on_disk == [0]
 
 
+def test_a_writer_killed_while_closing_ends_the_close_with_the_repair_line(tmp_path):
+    import os
+    import signal
+    import threading
+
+    ds, _ = make_dataset(tmp_path, MockRobot())
+    os.kill(ds._proc.pid, signal.SIGSTOP)  # busy: it cannot answer the close before it is killed
+    threading.Timer(1.0, os.kill, (ds._proc.pid, signal.SIGKILL)).start()
+    with pytest.raises(RuntimeError, match=r"writer process died.*--operation\.type=repair"):
+        ds.close()  # it waited on the writer's answer for ever
+
+
 def test_a_save_acknowledged_during_a_queue_put_is_still_reported(tmp_path):
     """The writer's news is taken by whichever poll comes first: the tick's or the one in a queue put."""
     robot = MockRobot()

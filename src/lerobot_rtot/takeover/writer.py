@@ -258,7 +258,11 @@ class DatasetWriter:
             self.poll()  # raises, with what was saved
         self._jobs.put(("close", None))
         while True:
-            kind, value = self._results.get()
+            try:  # it may have a backlog to write: wait as long as it lives, not for ever
+                kind, value = self._results.get(timeout=1.0)
+            except queue.Empty:
+                self.poll()  # raises once the writer has died (killed while closing), with what was saved
+                continue
             if kind == "closed":
                 break
             self._take(kind, value)
