@@ -2,8 +2,11 @@
 
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -114,6 +117,29 @@ def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):
     cli("lerobot-dataset-viz", "--repo-id=local/takeovers", f"--root={takeovers}", "--episode-index=0", "--save=1",
         f"--output-dir={tmp_path}", "--num-workers=0", cwd=tmp_path)
     assert next(tmp_path.glob("*.rrd")).stat().st_size > 10_000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_recording_stopped_by_a_signal_keeps_every_saved_episode_and_says_so_in_one_line(sig, tmp_path):
+    """`kill -TERM` and Ctrl-C mid-recording: the same clean stop, each saved episode kept, the dataset finalized."""
+    root, log = tmp_path / "demos", tmp_path / "log"
+    with log.open("w") as err:
+        proc = subprocess.Popen([str(BIN / "rtot-record"), "--teleop.type=rtot_sim_expert", "--robot.camera_names=[]",
+                                 *sim_args(root, "local/stopped", 8)], cwd=tmp_path, env=ENV, stderr=err,
+                                stdout=subprocess.DEVNULL)
+        deadline = time.monotonic() + 300
+        while "Recording episode 4 of 8" not in log.read_text():  # three finished, most still queued
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()[-3000:]
+            time.sleep(0.2)
+        proc.send_signal(sig)
+        code = proc.wait(timeout=120)
+    text = log.read_text()
+    saved = int(re.findall(r"finalized: (\d+) episodes saved", text)[-1])
+    assert code == 128 + sig and "Traceback" not in text, text[-3000:]
+    assert text.strip().splitlines()[-1].endswith("what was saved is kept (the lines above say what)")
+    assert 3 <= saved == len(re.findall(r"episode \d+ saved", text))  # what was queued was written, too
+    assert LeRobotDataset("local/stopped", root=root).num_episodes == saved
 
 
 def test_takeover_without_a_policy_says_what_to_pass():

@@ -1,11 +1,14 @@
 """What every rtot command does around its work: LeRobot's logging, the device plugins where it needs them, a
 shipped config taken by name, and an error a user can act on said in one line (exit 1) instead of a traceback.
-`RTOT_TRACEBACK=1` shows it."""
+`kill -TERM` stops a command as Ctrl-C does (each keeps what it saved: a recording writes every finished
+episode and finalizes its dataset), with one line and the shell's exit status (143, 130). `RTOT_TRACEBACK=1`
+shows the traceback."""
 
 from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -19,9 +22,18 @@ from ..shipped import with_shipped_config
 USER_ERRORS = (ValueError, OSError, RuntimeError)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt would be, so the same clean-up runs."""
+
+
+def _terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def run_cli(cli: Callable[[], object], plugins: bool = False, configs: str | None = None) -> None:
     """Run `cli` (a `parser.wrap` function); `configs`: the kind of shipped config `--config_path` may name."""
     init_logging()
+    signal.signal(signal.SIGTERM, _terminated)
     if plugins:  # third-party robots and teleoperators (LeRobot's own CLIs do the same)
         register_third_party_plugins()
     try:
@@ -35,3 +47,10 @@ def run_cli(cli: Callable[[], object], plugins: bool = False, configs: str | Non
         logging.getLogger("lerobot_rtot").error("%s: %s  (RTOT_TRACEBACK=1 shows where)", type(cause).__name__,
                                                 cause)
         sys.exit(1)
+    except KeyboardInterrupt as e:
+        if os.environ.get("RTOT_TRACEBACK"):
+            raise
+        term = isinstance(e, Terminated)
+        logging.getLogger("lerobot_rtot").error("stopped by %s; what was saved is kept (the lines above say what)",
+                                                "SIGTERM" if term else "Ctrl-C")
+        sys.exit(128 + (signal.SIGTERM if term else signal.SIGINT))
