@@ -49,9 +49,15 @@ def test_takeovers_per_trial_caps_the_presses(default):
 
 
 def test_an_operator_that_finishes_keeps_control_until_the_task_is_done(default):
-    spans, success = takeovers(handback="finish", max_takeover_s=30.0)
+    spans, success = takeovers(handback="finish", max_takeover_s=0.0)  # no cap
     assert len(spans) == 1 and spans[0][0] == default[0][0][0] and success
     assert spans[0][1] is None or spans[0][1] - spans[0][0] > default[0][0][1] - default[0][0][0]
+
+
+def test_max_takeover_s_lets_go_whatever_the_task():
+    spans, success = takeovers(handback="finish", max_takeover_s=1.0)
+    assert len(spans) >= 2 and not success
+    assert all(abs(end - start - 1.0) < 0.11 for start, end in spans[:-1])
 
 
 def test_bad_operator_settings_name_the_fix():

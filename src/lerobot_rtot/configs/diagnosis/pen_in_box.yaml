@@ -7,11 +7,12 @@ task: pen_in_box
 seeds: [1000, 1001]
 # D_I^40 is D_I^60's first 40 demonstrations (the expert is deterministic per trial): the protocol's π_I^20 and
 # π_I^40, without π_I^60 and round b, which no row reads
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]"]
+# the operator pinned (handing back at progress, the default): the rows rerun as they ran whatever the default becomes
+flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}"]
 output_dir: outputs/diagnosis/pen_in_box
 variants:
   default:
-    tests: the protocol as it is
+    tests: the protocol as it is (the operator hands back 0.5 s after progress)
   stats_initial:
     tests: "normalization: D_I^20's statistics, not the union's"
     flags: ["--round_train_args=[--normalization_stats=initial]"]
@@ -31,10 +32,10 @@ variants:
     flags: ["--round_train_args=[--takeover_share=0.5]"]
   op_once:
     tests: "the operator: one takeover per rollout"
-    flags: ["--operator={takeovers_per_trial: 1}"]
+    flags: ["--operator={handback: progress, max_takeover_s: 12.0, takeovers_per_trial: 1}"]
   op_settle:
     tests: "the operator: hands back 2 s after progress, not 0.5 s"
-    flags: ["--operator={settle_s: 2.0}"]
+    flags: ["--operator={handback: progress, max_takeover_s: 12.0, settle_s: 2.0}"]
   share_25:
     tests: "balance: a quarter of the samples from takeovers"
     flags: ["--round_train_args=[--takeover_share=0.25]"]

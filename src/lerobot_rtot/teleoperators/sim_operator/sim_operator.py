@@ -95,7 +95,7 @@ class SimOperator(SimExpert):
         if self.recovered_at is None and p > self.press_progress:
             self.recovered_at = t
         done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s and c.handback == "progress"
-        if done or t - self.pressed_at >= c.max_takeover_s or self._expert.finished:
+        if done or 0 < c.max_takeover_s <= t - self.pressed_at or self._expert.finished:
             self.engaged, self.released_at = False, t
             self.best, self.best_at, self.against_since = max(self.best, p), t, None
             logger.info("simulated operator hands back at %.1f s", t)
