@@ -157,6 +157,8 @@ def test_config_names_the_fix_for_bad_input():
         ExperimentConfig(estimators=["mincovdet"])
     with pytest.raises(ValueError, match=r"--round_from=30: .*name one of them"):
         ExperimentConfig(subsets=[10, 20], round_from=30)
+    with pytest.raises(ValueError, match=r"--takeover_share=1.0: a share in \(0, 1\), or null"):
+        ExperimentConfig(takeover_share=1.0)
 
 
 def test_the_papers_numbers_stand_beside_the_policies_it_names_when_more_pi_I_join():
@@ -211,6 +213,12 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
     assert Protocol(state).hub_ref("D_I_60").path == Path("outputs/hub/local/rtot_cpu_rice_scoop_state_D_I_60")
     lane = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True)).robot("x")
     assert (lane.camera_names, lane.state, lane.env_state) == ([], "tcp", True)
+    # π_IT draws a quarter of its samples from takeovers unless told otherwise; π_I holds none to draw
+    assert "--takeover_share=0.25" in main.train_args("pi_IT_a") and not any(
+        a.startswith("--takeover_share") for a in main.train_args("pi_I_20", takeovers=False))
+    natural = Protocol(ExperimentConfig(name="cpu", takeover_share=None))
+    assert not any(a.startswith("--takeover_share") for a in natural.train_args("pi_IT_a"))
+    assert natural.train_inputs("pi_I_20", "k", False) == main.train_inputs("pi_I_20", "k", False)
 
 
 def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_config(tmp_path):

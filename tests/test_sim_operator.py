@@ -34,7 +34,7 @@ def takeovers(**settings) -> tuple[list[tuple[float, float]], bool]:
 
 @pytest.fixture(scope="module")
 def default():
-    return takeovers()
+    return takeovers(handback="progress", max_takeover_s=12.0)
 
 
 def test_the_operator_hands_back_after_progress_and_takes_over_again(default):
@@ -44,12 +44,12 @@ def test_the_operator_hands_back_after_progress_and_takes_over_again(default):
 
 
 def test_takeovers_per_trial_caps_the_presses(default):
-    spans, _ = takeovers(takeovers_per_trial=1)
+    spans, _ = takeovers(handback="progress", takeovers_per_trial=1)
     assert len(spans) == 1 and spans[0] == default[0][0]
 
 
 def test_an_operator_that_finishes_keeps_control_until_the_task_is_done(default):
-    spans, success = takeovers(handback="finish", max_takeover_s=0.0)  # no cap
+    spans, success = takeovers()  # the default: finish, no cap
     assert len(spans) == 1 and spans[0][0] == default[0][0][0] and success
     assert spans[0][1] is None or spans[0][1] - spans[0][0] > default[0][0][1] - default[0][0][0]
 

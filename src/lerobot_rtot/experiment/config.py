@@ -50,6 +50,10 @@ class ExperimentConfig:
     # rtot-train flags for the π_IT policies only, e.g. ['--normalization_stats=initial']: a variant of the rounds'
     # training that reuses (--reuse) a run's π_I, their evaluations and its rounds' takeovers
     round_train_args: list[str] = field(default_factory=list)
+    # the share of π_IT's samples drawn from takeover episodes (rtot-train --takeover_share; null: as recorded):
+    # the finishing operator's long takeovers, drawn as often as their frames, crowd out the demonstrations
+    # (docs/results/takeover_diagnosis/)
+    takeover_share: float | None = 0.25
     round_init: str = "scratch"  # π_IT^r from a fresh initialization, or from its round's driver's weights (driver)
     # the simulated operator's settings in the rounds (--teleop.* of rtot_sim_operator), e.g. {settle_s: 2.0}
     operator: dict[str, Any] = field(default_factory=dict)
@@ -97,6 +101,8 @@ class ExperimentConfig:
         modes = [m.value for m in NormalizationMode]
         if bad := {t: m for t, m in self.env_state_norm.items() if t not in TASK_FACTS or m not in modes}:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
+        if self.takeover_share is not None and not 0 < self.takeover_share < 1:
+            raise ValueError(f"--takeover_share={self.takeover_share}: a share in (0, 1), or null (as recorded)")
         if self.round_init not in ROUND_INITS:
             raise ValueError(f"--round_init={self.round_init!r}: choose one of {ROUND_INITS}")
         settings = operator_settings()

@@ -7,8 +7,10 @@ task: pen_in_box
 seeds: [1000, 1001]
 # D_I^40 is D_I^60's first 40 demonstrations (the expert is deterministic per trial): the protocol's π_I^20 and
 # π_I^40, without π_I^60 and round b, which no row reads
-# the operator pinned (handing back at progress, the default): the rows rerun as they ran whatever the default becomes
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}"]
+# the operator (handing back at progress) and the natural share of takeover samples pinned: the defaults when
+# these rows ran, so they rerun as they ran
+flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}",
+        "--takeover_share=null"]
 output_dir: outputs/diagnosis/pen_in_box
 variants:
   default:
@@ -39,3 +41,7 @@ variants:
   share_25:
     tests: "balance: a quarter of the samples from takeovers"
     flags: ["--round_train_args=[--takeover_share=0.25]"]
+  finish_share_25:
+    # op_finish's takeovers hold about half of π_IT^a's frames with their context; the default round's a quarter
+    tests: "the finishing operator's takeovers at a quarter of the samples, the default round's share"
+    flags: ["--operator={handback: finish, max_takeover_s: 20.0}", "--round_train_args=[--takeover_share=0.25]"]

@@ -6,8 +6,10 @@
 experiment: state
 task: trousers_fold
 seeds: [1000, 1001]
-# the operator pinned (handing back at progress, the default): the rows rerun as they ran whatever the default becomes
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}"]
+# the operator (handing back at progress) and the natural share of takeover samples pinned: the defaults when
+# these rows ran, so they rerun as they ran
+flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}",
+        "--takeover_share=null"]
 output_dir: outputs/diagnosis/trousers_fold
 variants:
   default:

@@ -17,13 +17,14 @@ class SimOperatorConfig(TeleoperatorConfig):
     patience_s: float = 6.0  # no task progress for this long: the policy is stuck
     drift_s: float = 1.5  # the tool moving against the expert's direction for this long: drifting
     drift_cos: float = -0.2  # "against": cosine between actual and expert tcp velocity below this
-    max_takeover_s: float = 12.0  # let go after this long whatever the task's state (0: no limit)
+    max_takeover_s: float = 0.0  # let go after this long whatever the task's state (0: no limit)
     settle_s: float = 0.5  # after progress, keep control this long before handing back
     cooldown_s: float = 2.0  # after a release, give the policy at least this long
-    # progress: hand back once the task has progressed past where it stood at the press (+ settle_s);
-    # finish: keep control until the task is done (RaC's operator, Diff-DAgger's expert), or max_takeover_s.
-    # Which pays depends on the task (docs/results/takeover_diagnosis/: finish +20 points on pen, -16 on trousers)
-    handback: str = "progress"
+    # finish: keep control until the task is done (RaC's operator, Diff-DAgger's expert), or max_takeover_s;
+    # progress: hand back once the task has progressed past where it stood at the press (+ settle_s). Finishing,
+    # with π_IT drawing a quarter of its samples from takeovers (rtot-experiment --takeover_share), beat handing
+    # back after progress on pen (+16 points) and trousers (+8): docs/results/takeover_diagnosis/
+    handback: str = "finish"
     takeovers_per_trial: int = 0  # take over at most this often per trial (0: no limit)
 
     def __post_init__(self) -> None:
