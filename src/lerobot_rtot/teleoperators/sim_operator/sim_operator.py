@@ -18,8 +18,8 @@ class SimOperator(SimExpert):
     Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
     for `patience_s` (stuck), or the tool moving against where the expert would move it for `drift_s`
     (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state,
-    drives until the task has progressed past where it stood at the press (plus `settle_s`; with
-    `handback="finish"`, until the task is done), or `max_takeover_s` runs out; then the trigger is released.
+    drives until the task is done (with `handback="progress"`, until it has progressed past where it stood at
+    the press, plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
     `takeovers_per_trial` caps the presses per trial.
     """
 
