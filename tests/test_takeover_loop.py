@@ -1,10 +1,13 @@
 """Takeover loop with a mock robot, teleop and policy: exact frame accounting and safe failure."""
 
+import contextlib
 import shutil
+import sys
 import time
 import wave
 from dataclasses import replace
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +16,7 @@ from lerobot.processor import ObservationProcessorStep, RobotActionProcessorStep
 from lerobot.robots.config import RobotConfig
 from lerobot.robots.robot import Robot
 from lerobot.teleoperators.utils import TeleopEvents
+from torchcodec.decoders import VideoDecoder
 
 from lerobot_rtot.datasets.commit import needs_repair, repair
 from lerobot_rtot.episode_meta import read_episode_meta
@@ -592,6 +596,55 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     writer.close()
     assert policies <= {os.SCHED_OTHER, os.SCHED_BATCH, os.SCHED_IDLE}, policies
     assert LeRobotDataset("local/rt", root=tmp_path / "ds").num_frames == 3
+
+
+def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
+    """A takeover's context reaches the writer as a burst. LeRobot's streaming encoder drops a frame its queue has
+    had no room for within 0.1 s; with its thread starved (a busy core, as beside a training run) a takeover was
+    saved with a row more than its video has frames, and the dataset failed to load at that index."""
+    import os
+    import subprocess
+
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
+             "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
+             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
+                                        "names": ["height", "width", "channels"]}}
+    root = tmp_path / "ds"
+    writer = DatasetWriter(dict(repo_id="local/starved", fps=FPS, features=feats, root=root, robot_type="mock",
+                                use_videos=True, streaming_encoding=True))
+    rng = np.random.default_rng(0)
+
+    def frame():
+        return {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
+                "observation.images.cam": rng.integers(0, 255, (64, 64, 3), np.uint8)}
+
+    writer.add_frame(frame())  # starts the episode's encoder thread
+    tasks = Path(f"/proc/{writer._proc.pid}/task")
+    deadline = time.monotonic() + 60
+    while len(list(tasks.iterdir())) < 8:
+        assert time.monotonic() < deadline, "the video encoder never started"
+        time.sleep(0.1)
+    # every thread but the one that takes the frames onto a core kept busy, at the lowest priority
+    hog_core = min(os.sched_getaffinity(0))
+    spin = f"import os; os.sched_setaffinity(0, {{{hog_core}}})\nwhile True: pass"
+    hog = subprocess.Popen([sys.executable, "-c", spin])
+    try:
+        for tid in (int(t.name) for t in tasks.iterdir() if int(t.name) != writer._proc.pid):
+            with contextlib.suppress(OSError):  # a thread may have ended
+                os.sched_setaffinity(tid, {hog_core})
+                os.setpriority(os.PRIO_PROCESS, tid, 19)
+        for _ in range(99):
+            writer.add_frame(frame())
+        time.sleep(3.0)  # the writer takes them all in while its encoder waits
+    finally:
+        hog.kill()
+        hog.wait()
+    writer.save_episode(episode_index=0)
+    writer.close()
+    ds = LeRobotDataset("local/starved", root=root)
+    video = next(root.glob("videos/*/*/*.mp4"))
+    assert ds.num_frames == 100 and VideoDecoder(str(video)).metadata.num_frames == 100
+    assert ds[99]["observation.images.cam"].shape == (3, 64, 64)  # the last row decodes
 
 
 KILLED_WRITER = """

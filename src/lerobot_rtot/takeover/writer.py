@@ -176,6 +176,11 @@ class DatasetWriter:
 
     def __init__(self, create_kwargs: dict[str, Any], start_timeout_s: float = 300.0) -> None:
         ctx = mp.get_context("spawn")  # a forked child would inherit the renderer's GL context
+        # LeRobot's streaming encoder drops a frame its queue has had no room for within 0.1 s, so that a
+        # capture loop never waits on it; the writer is no capture loop, and a dropped frame leaves a parquet row
+        # without its video frame (the dataset fails to load at that index). Unbounded here: a busy machine
+        # delays a save, it never loses a frame.
+        create_kwargs = {**create_kwargs, "encoder_queue_maxsize": 0}
         self.fps = int(create_kwargs["fps"])
         self.root = Path(create_kwargs["root"])
         self.repo_id = create_kwargs["repo_id"]
