@@ -572,26 +572,40 @@ def test_a_killed_recorders_queued_episodes_are_written_before_the_writer_finali
         repair(tmp_path / "ds")
 
 
+def video_writer(root: Path, repo_id: str) -> DatasetWriter:
+    """A writer of one 64 px camera, encoding while it records (takeover mode)."""
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
+             "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
+             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
+                                        "names": ["height", "width", "channels"]}}
+    return DatasetWriter(dict(repo_id=repo_id, fps=FPS, features=feats, root=root, robot_type="mock",
+                              use_videos=True, streaming_encoding=True))
+
+
+def video_frame(image: np.ndarray) -> dict:
+    return {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
+            "observation.images.cam": image}
+
+
+def encoder_threads(writer: DatasetWriter) -> list[int]:
+    """The writer process's thread ids, once the encoder's thread pool is up (the first frames are encoding)."""
+    tasks = Path(f"/proc/{writer._proc.pid}/task")
+    deadline = time.monotonic() + 60
+    while len(list(tasks.iterdir())) < 8:
+        assert time.monotonic() < deadline, "the video encoder never started"
+        time.sleep(0.1)
+    return [int(t.name) for t in tasks.iterdir()]
+
+
 def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     """Run as root, libsvtav1 starts its encoder threads SCHED_FIFO 99; beside the niced writer on its one core
     they starved it (minutes per episode, deaf to kill -9). The writer gives them no capability to."""
     import os
 
-    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
-             "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
-             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
-                                        "names": ["height", "width", "channels"]}}
-    writer = DatasetWriter(dict(repo_id="local/rt", fps=FPS, features=feats, root=tmp_path / "ds", robot_type="mock",
-                                use_videos=True, streaming_encoding=True))
+    writer = video_writer(tmp_path / "ds", "local/rt")
     for _ in range(3):
-        writer.add_frame({"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
-                          "observation.images.cam": np.zeros((64, 64, 3), np.uint8)})
-    tasks = f"/proc/{writer._proc.pid}/task"
-    deadline = time.monotonic() + 60
-    while len(os.listdir(tasks)) < 8:  # the encoder's thread pool is up once the first frames are encoding
-        assert time.monotonic() < deadline, "the video encoder never started"
-        time.sleep(0.1)
-    policies = {os.sched_getscheduler(int(tid)) for tid in os.listdir(tasks)}
+        writer.add_frame(video_frame(np.zeros((64, 64, 3), np.uint8)))
+    policies = {os.sched_getscheduler(tid) for tid in encoder_threads(writer)}
     writer.save_episode(episode_index=0)
     writer.close()
     assert policies <= {os.SCHED_OTHER, os.SCHED_BATCH, os.SCHED_IDLE}, policies
@@ -605,31 +619,20 @@ def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     import os
     import subprocess
 
-    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["a.pos", "b.pos"]},
-             "action": {"dtype": "float32", "shape": (2,), "names": ["a.vel", "b.vel"]},
-             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
-                                        "names": ["height", "width", "channels"]}}
     root = tmp_path / "ds"
-    writer = DatasetWriter(dict(repo_id="local/starved", fps=FPS, features=feats, root=root, robot_type="mock",
-                                use_videos=True, streaming_encoding=True))
+    writer = video_writer(root, "local/starved")
     rng = np.random.default_rng(0)
 
     def frame():
-        return {"observation.state": np.zeros(2, np.float32), "action": np.zeros(2, np.float32), "task": "t",
-                "observation.images.cam": rng.integers(0, 255, (64, 64, 3), np.uint8)}
+        return video_frame(rng.integers(0, 255, (64, 64, 3), np.uint8))
 
     writer.add_frame(frame())  # starts the episode's encoder thread
-    tasks = Path(f"/proc/{writer._proc.pid}/task")
-    deadline = time.monotonic() + 60
-    while len(list(tasks.iterdir())) < 8:
-        assert time.monotonic() < deadline, "the video encoder never started"
-        time.sleep(0.1)
     # every thread but the one that takes the frames onto a core kept busy, at the lowest priority
     hog_core = min(os.sched_getaffinity(0))
     spin = f"import os; os.sched_setaffinity(0, {{{hog_core}}})\nwhile True: pass"
     hog = subprocess.Popen([sys.executable, "-c", spin])
     try:
-        for tid in (int(t.name) for t in tasks.iterdir() if int(t.name) != writer._proc.pid):
+        for tid in (t for t in encoder_threads(writer) if t != writer._proc.pid):
             with contextlib.suppress(OSError):  # a thread may have ended
                 os.sched_setaffinity(tid, {hog_core})
                 os.setpriority(os.PRIO_PROCESS, tid, 19)

@@ -84,7 +84,7 @@ class Protocol:
         steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
         camera = [] if c.state_only else [f"--camera={c.camera}"]
         context = c.context if takeovers else "mask"
-        share = [f"--takeover_share={c.takeover_share}"] if takeovers and c.takeover_share is not None else []
+        share = [f"--takeover_share={c.takeover_share}"] if c.takeover_share is not None else []
         extra = [*share, *c.round_train_args] if takeovers else []
         return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args,
                 *extra]

@@ -99,7 +99,7 @@ def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, 
         image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
         image_writer_processes=dcfg.num_image_writer_processes,
         streaming_encoding=dcfg.streaming_encoding or (takeover and dcfg.video),
-        encoder_queue_maxsize=dcfg.encoder_queue_maxsize, encoder_threads=dcfg.encoder_threads,
+        encoder_threads=dcfg.encoder_threads,  # not encoder_queue_maxsize: the writer's queue drops no frame
         rgb_encoder=dcfg.rgb_encoder, depth_encoder=dcfg.depth_encoder))
 
 
