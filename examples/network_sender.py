@@ -2,8 +2,9 @@
 
 Holds the trigger for `--seconds` while commanding a slow horizontal circle, then releases it. With a token,
 each datagram is the HMAC-SHA256 of the JSON message under the token (hex), a space, then the message; the
-token itself is never sent. Each start is a new `session`, so the bridge hears a restarted sender at once and
-refuses a recorded datagram replayed later.
+token itself is never sent. Each message carries the sender's clock `t` (seconds since the epoch): the bridge
+orders a session's messages by it and, signed, refuses one more than a second away from its own clock, so a
+recorded datagram replayed later is never heard.
 
     python examples/network_sender.py --host 127.0.0.1 --port 5555 [--token SECRET]
 """
@@ -32,7 +33,8 @@ def main() -> None:
     while (t := time.monotonic() - start) < args.seconds + 0.5:
         held = t < args.seconds
         v = [0.05 * math.cos(t), 0.05 * math.sin(t), 0.0] if held else [0.0] * 3
-        msg = {"seq": seq, "session": session, "v": v, "w": [0.0, 0.0, 0.0], "trigger": held, "gripper": 0.0}
+        msg = {"seq": seq, "t": time.time(), "session": session, "v": v, "w": [0.0, 0.0, 0.0], "trigger": held,
+               "gripper": 0.0}
         payload = json.dumps(msg).encode()
         if args.token:
             payload = hmac.new(args.token.encode(), payload, hashlib.sha256).hexdigest().encode() + b" " + payload

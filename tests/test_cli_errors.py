@@ -35,7 +35,9 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
 
 
 CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context",
-         "no trials", "detector without its policy", "no image size", "round without its data"]
+         "no trials", "detector without its policy", "no image size", "round without its data", "token not text",
+         "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator"]
+USAGE_ERRORS = {"unknown teleoperator"}  # argparse's, exit 2
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +47,8 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
     tmp = tmp_path_factory.mktemp("cli")
     missing = tmp / "nowhere"
     ood_yaml = tmp / "ood.yaml"
+    bad_yaml = tmp / "bad.yaml"
+    bad_yaml.write_text("models: [\n  {name: p\n")  # a bracket never closed
     ood_yaml.write_text(f"models: [{{name: p, policy: {missing}, repo_id: {ref.repo_id}, root: {ref.path}}}]\n"
                         f"rollouts: [{{repo_id: {ref.repo_id}, root: {ref.path}}}]\n")
     cases = {
@@ -69,6 +73,19 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
                                     "--robot.type=rtot_sim", "--teleop.type=rtot_sim_operator",
                                     f"--output_dir={tmp / 'round'}", "--dataset.repo_id=local/t",
                                     f"--dataset.root={tmp / 'rec'}"], str(missing)),
+        "token not text": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--teleop.type=rtot_network",
+                            "--teleop.token=s\udcffcret", "--dataset.repo_id=local/x", f"--dataset.root={tmp / 'rec'}",
+                            "--dataset.single_task=t"], "--teleop.token"),  # a non-UTF-8 argument, as Python reads it
+        "damaged training data": (["rtot-train", "--policy.type=diffusion", f"--dataset.repo_id={ref.repo_id}",
+                                   f"--dataset.root={ref.path}", f"--output_dir={tmp / 'train'}"], str(data)),
+        "damaged merge source": (["rtot-dataset", "--operation.type=merge",
+                                  f"--operation.repo_ids=[{ref.repo_id}, {ref.repo_id}]",
+                                  f"--operation.roots=[{ref.path}, {ref.path}]", "--new_repo_id=local/m",
+                                  f"--new_root={tmp / 'merged'}"], str(data)),
+        "unknown teleoperator": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--teleop.type=nosuch",
+                                  "--dataset.repo_id=local/x", f"--dataset.root={tmp / 'rec'}",
+                                  "--dataset.single_task=t"], "invalid choice: 'nosuch' (choose from"),
+        "malformed config": (["rtot-ood", f"--config_path={bad_yaml}", f"--output_dir={tmp / 'ood'}"], str(bad_yaml)),
     }
     got = run_commands(*(args for args, _ in cases.values()))
     return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}
@@ -79,6 +96,7 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
 def test_each_command_says_what_is_wrong_in_one_line(case, answers):
     answer, named, tmp = answers[case]
     lines = answer.stderr.strip().splitlines()
-    assert answer.code == 1 and "Traceback" not in answer.stderr, answer.stderr[-3000:]
+    assert answer.code == (2 if case in USAGE_ERRORS else 1), answer.stderr[-3000:]
+    assert "Traceback" not in answer.stderr and "usage:" not in answer.stderr, answer.stderr[-3000:]
     assert named in lines[-1], lines[-1]
-    assert not any((tmp / name).exists() for name in ("eval", "train", "rec", "ood", "exp", "round"))
+    assert not any((tmp / name).exists() for name in ("eval", "train", "rec", "ood", "exp", "round", "merged"))

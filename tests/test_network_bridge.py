@@ -12,6 +12,7 @@ import pytest
 
 from lerobot_rtot.takeover.loop import intervening
 from lerobot_rtot.teleoperators.network import NetworkBridge, NetworkBridgeConfig, parse_message, sign
+from lerobot_rtot.teleoperators.network.network import CLOCK, SESSIONS_KEPT
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,10 +26,15 @@ def bridge():
 
 
 def send(bridge, token: str | None = "s3cret", **msg):
-    """One datagram, signed under `token` (the fixture bridge's secret)."""
-    payload = json.dumps(msg).encode()
+    """One datagram, signed under `token` (the fixture bridge's secret) and then stamped with the sender's clock
+    unless `msg` sets `t`."""
+    payload = json.dumps({"t": time.time()} | msg if token else msg).encode()
+    send_bytes(bridge, sign(payload, token) if token else payload)
+
+
+def send_bytes(bridge, data: bytes):
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.sendto(sign(payload, token) if token else payload, bridge.address)
+    s.sendto(data, bridge.address)
     s.close()
 
 
@@ -57,11 +63,12 @@ def test_refused_messages_never_reach_the_robot(bridge):
     send(bridge, seq=2, v=[0.1, 0], w=[0, 0, 0], trigger=True)
     send(bridge, seq=3, v=[0.1, 0, 0], w=[0, 0, 0], trigger="yes")
     assert wait_for(lambda: sum(bridge.rejected.values()) == 4)
-    send(bridge, seq=10, v=[5.0, 0, 0], w=[0, 0, 9.0], trigger=True)
+    t = time.time()
+    send(bridge, seq=10, t=t, v=[5.0, 0, 0], w=[0, 0, 9.0], trigger=True)
     assert wait_for(lambda: intervening(bridge))
     a = bridge.get_action()
     assert a["ee.vx.vel"] == 0.25 and a["ee.wz.vel"] == pytest.approx(1.5)  # clamped to the limits
-    send(bridge, seq=9, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # older than the last one
+    send(bridge, seq=9, t=t, v=[0, 0, 0], w=[0, 0, 0], trigger=False)  # sent before the last one
     assert wait_for(lambda: bridge.rejected["out of order"] == 1) and intervening(bridge)
     assert bridge.rejected["bad mac"] == 2 and bridge.rejected[VECTORS] == bridge.rejected["trigger not a bool"] == 1
 
@@ -85,6 +92,7 @@ def message(**fields) -> bytes:
     (message(v="123"), VECTORS), (message(v={"1": 0, "2": 0, "3": 0}), VECTORS), (message(v=[0, 0]), VECTORS),
     (message(w=[0, 0, 0, 0]), VECTORS), (message(v=[True, 0, 0]), VECTORS), (message(v=[[0], 0, 0]), VECTORS),
     (message(trigger=1), "trigger not a bool"), (message(gripper="open"), "gripper not a finite number"),
+    (message(t="now"), "t not a time in seconds"), (message(t=-1.0), "t not a time in seconds"),
     (json.dumps({"seq": 1, "v": [0, 0, 0], "trigger": True}).encode(), "missing field"),
 ])
 def test_hostile_datagrams_are_named_and_dropped(data, why):
@@ -93,8 +101,9 @@ def test_hostile_datagrams_are_named_and_dropped(data, why):
 
 def test_only_a_datagram_signed_under_the_secret_is_heard():
     """The token never travels: the MAC of the exact bytes does; any change to them, or another key, is refused."""
-    good = sign(message(), "s3cret")
+    good = sign(message(t=1.0), "s3cret")
     assert parse_message(good, "s3cret")[0] is not None and b"s3cret" not in good
+    assert parse_message(sign(message(), "s3cret"), "s3cret") == (None, "signed without its time t")
     tampered = good.replace(b'"trigger": true', b'"trigger": false')
     for data in (sign(message(), "wrong"), sign(message(), "sécret"), message(), message(token="s3cret"), tampered,
                  good[:64] + good[65:], good[:63] + b" " + good[64:], b"", good[:64]):
@@ -122,18 +131,48 @@ def test_no_datagram_stops_the_receiver(bridge):
     assert wait_for(lambda: intervening(bridge))
 
 
-def test_a_replayed_datagram_is_refused_and_a_restarted_sender_is_heard(bridge):
-    """Signed: order is per session, so a recording of an old stream replayed later is refused, and a restarted
-    sender (a new session id) is heard at once."""
-    send(bridge, seq=10**15, session="a", v=[0, 0, 0], w=[0, 0, 0], trigger=True)
-    assert wait_for(lambda: intervening(bridge))
-    send(bridge, seq=5, session="a", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # older: out of order
-    assert wait_for(lambda: bridge.rejected["out of order"] == 1)
-    assert wait_for(lambda: not intervening(bridge))  # stale
-    send(bridge, seq=5, session="a", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # replayed: still refused
-    assert wait_for(lambda: bridge.rejected["out of order"] == 2) and not intervening(bridge)
-    send(bridge, seq=0, session="b", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted
-    assert wait_for(lambda: intervening(bridge)) and bridge.get_action()["ee.vx.vel"] == 0.1
+def test_a_replayed_datagram_is_refused_even_by_a_restarted_bridge():
+    """Signed: a recording of the stream replayed later is refused by the bridge that heard it (out of order) and
+    by a restarted one under the same token (outside the clock window), and a restarted sender is heard at once
+    whether or not it keeps its session id."""
+    recorded = [sign(message(seq=i, t=time.time(), session="a"), "s3cret") for i in range(3)]
+    b = NetworkBridge(NetworkBridgeConfig(port=0, token="s3cret", stale_ms=100, max_age_ms=400))
+    b.connect()
+    try:
+        for data in recorded:
+            send_bytes(b, data)
+        assert wait_for(lambda: intervening(b))
+        assert wait_for(lambda: not intervening(b))  # stale
+        send_bytes(b, recorded[1])  # replayed
+        assert wait_for(lambda: b.rejected["out of order"] == 1) and not intervening(b)
+        send(b, seq=0, session="a", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)  # the sender restarted, same id
+        assert wait_for(lambda: intervening(b)) and b.get_action()["ee.vx.vel"] == 0.1
+    finally:
+        b.disconnect()
+    time.sleep(0.4)  # the recording is now older than the window
+    b = NetworkBridge(NetworkBridgeConfig(port=0, token="s3cret", stale_ms=100, max_age_ms=400))  # restarted
+    b.connect()
+    try:
+        for data in recorded:
+            send_bytes(b, data)
+        assert wait_for(lambda: b.rejected[CLOCK] == 3) and not intervening(b)
+        send(b, seq=0, session="b", v=[0.1, 0, 0], w=[0, 0, 0], trigger=True)
+        assert wait_for(lambda: intervening(b))
+    finally:
+        b.disconnect()
+
+
+def test_no_sender_grows_the_bridge():
+    """An unsigned flood of session ids: only the most recently heard sessions are remembered."""
+    b = NetworkBridge(NetworkBridgeConfig(port=0))
+    b.connect()
+    try:
+        for i in range(4 * SESSIONS_KEPT):
+            send(b, token=None, seq=0, session=f"s{i}", v=[0, 0, 0], w=[0, 0, 0], trigger=False)
+            assert wait_for(lambda i=i: b._latest is not None and b._latest["session"] == f"s{i}")
+        assert list(b._latest_of) == [f"s{i}" for i in range(3 * SESSIONS_KEPT, 4 * SESSIONS_KEPT)]
+    finally:
+        b.disconnect()
 
 
 def test_an_unsigned_stream_may_restart_once_it_went_stale():
@@ -170,10 +209,12 @@ def test_ipv6_loopback_is_a_loopback_bridge():
         b.disconnect()
 
 
-def test_binding_beyond_loopback_needs_a_token():
+def test_binding_beyond_loopback_needs_a_token_that_is_text():
     with pytest.raises(ValueError, match=r"--teleop\.token"):
         NetworkBridgeConfig(host="0.0.0.0")
     NetworkBridgeConfig(host="0.0.0.0", token="t")
+    with pytest.raises(ValueError, match=r"--teleop\.token is not valid UTF-8"):
+        NetworkBridgeConfig(host="0.0.0.0", token="s\udcffcret")  # how Python reads a non-UTF-8 argument
 
 
 def test_the_example_sender_holds_then_releases_the_trigger(bridge):

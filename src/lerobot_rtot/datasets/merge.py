@@ -39,6 +39,8 @@ def check_mergeable(sources: list[DatasetRef]) -> list[LeRobotDatasetMetadata]:
     """Raise, naming the first mismatch, if the sources cannot form one training dataset."""
     if len(sources) < 2:
         raise ValueError("merge needs at least two datasets")
+    for s in sources:
+        s.verify()
     metas = [s.meta() for s in sources]
     ref = _spaces(metas[0])
     for src, meta in zip(sources[1:], metas[1:], strict=True):

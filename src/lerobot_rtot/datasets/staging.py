@@ -60,11 +60,20 @@ class DatasetRef:
             broken, interrupted = unreadable_parquet(self.path), needs_repair(self.path)
             if not broken and not interrupted:
                 raise
-            fix = (f"rtot-dataset --repo_id={self.repo_id} --root={self.path} --operation.type=repair takes it "
-                   "back to its last saved episode" if interrupted else
-                   "restore it from a copy, or remove the episodes it holds (lerobot-edit-dataset)")
-            what = f"{broken[0]} is damaged" if broken else "its recording did not end normally"
-            raise ValueError(f"cannot read the dataset at {self.path}: {what} ({type(e).__name__}: {e}); {fix}") from e
+            raise self._unreadable(broken, interrupted, f" ({type(e).__name__}: {e})") from e
+
+    def verify(self) -> None:
+        """Name a damaged data file now: LeRobot's metadata load reads none, and the training or merge that reads
+        them later reports one as `<Buffer>`, deep in a traceback."""
+        if broken := unreadable_parquet(self.path):
+            raise self._unreadable(broken, needs_repair(self.path))
+
+    def _unreadable(self, broken: list[Path], interrupted: bool, cause: str = "") -> ValueError:
+        fix = (f"rtot-dataset --repo_id={self.repo_id} --root={self.path} --operation.type=repair takes it "
+               "back to its last saved episode" if interrupted else
+               "restore it from a copy, or remove the episodes it holds (lerobot-edit-dataset)")
+        what = f"{broken[0]} is damaged" if broken else "its recording did not end normally"
+        return ValueError(f"cannot read the dataset at {self.path}: {what}{cause}; {fix}")
 
 
 def unreadable_parquet(root: Path) -> list[Path]:

@@ -98,7 +98,9 @@ def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
 
 def rtot_train(cfg: RtotTrainConfig) -> None:
     if cfg.dataset.root or constants.HF_HUB_OFFLINE:  # a local dataset: name a missing folder or damaged file
-        meta = DatasetRef(cfg.dataset.repo_id, cfg.dataset.root).meta()  # before LeRobot looks for it on the Hub
+        ref = DatasetRef(cfg.dataset.repo_id, cfg.dataset.root)
+        ref.verify()
+        meta = ref.meta()  # before LeRobot looks for it on the Hub
         if cfg.policy is not None:
             warn_unnormalized(cfg.policy, dataset_to_policy_features(meta.features))
     if cfg.policy is not None and cfg.context == "mask" and hasattr(cfg.policy, "do_mask_loss_for_padding"):

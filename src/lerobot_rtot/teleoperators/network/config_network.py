@@ -16,6 +16,9 @@ class NetworkBridgeConfig(TeleoperatorConfig):
     port: int = 5555  # UDP port (0: any free one)
     token: str | None = None  # shared secret: every datagram carries its HMAC-SHA256 under it (network.sign)
     stale_ms: float = 200.0  # no valid message for this long: zero velocity, trigger released
+    # signed: a datagram whose t is further than this from the bridge's clock is refused (a replay, even to a
+    # restarted bridge); sender and bridge clocks must agree within it (NTP keeps them within milliseconds)
+    max_age_ms: float = 1000.0
     v_max: float = 0.25  # m/s per axis; larger commands are clamped
     w_max: float = 1.5  # rad/s
 
@@ -37,5 +40,11 @@ class NetworkBridgeConfig(TeleoperatorConfig):
                              "--teleop.token=<shared secret> (or bind to 127.0.0.1)")
         if not 0 <= self.port < 65536:  # 0: any free port
             raise ValueError(f"--teleop.port={self.port} is not a port number")
-        if self.stale_ms <= 0:
-            raise ValueError("--teleop.stale_ms must be > 0")
+        if self.stale_ms <= 0 or self.max_age_ms <= 0:
+            raise ValueError("--teleop.stale_ms and --teleop.max_age_ms must be > 0")
+        if self.token is not None:
+            try:
+                self.token.encode()
+            except UnicodeEncodeError:
+                raise ValueError("--teleop.token is not valid UTF-8 text: pass the secret as text (e.g. its hex "
+                                 "digits), as the sender signs with it") from None

@@ -8,7 +8,7 @@ import math
 import socket
 import threading
 import time
-from collections import Counter
+from collections import Counter, OrderedDict
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,8 @@ logger = logging.getLogger(__name__)
 SEQ_MAX = 2**53  # sequence numbers are JSON integers a float64 sender holds exactly
 MAC_HEX = 64  # HMAC-SHA256, hex
 SESSION_MAX = 64  # characters of a sender's session id
+CLOCK = "outside the clock window"
+SESSIONS_KEPT = 64  # senders whose order is remembered; the least recently heard is forgotten first
 
 
 def sign(payload: bytes, token: str) -> bytes:
@@ -55,7 +57,7 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
     """(message, None) for a valid datagram, else (None, why it was rejected). Never raises. With a token the
     datagram must be `sign`ed (its MAC is checked before anything is parsed); every field is checked for type
     and range before use (finite numbers, lists of three, a bool trigger, an integer `seq` in [0, 2**53), a
-    `session` string)."""
+    `session` string, the sender's time `t` in seconds, required when signed)."""
     if token is not None and (data := _verified(data, token)) is None:
         return None, "bad mac"
     try:
@@ -68,6 +70,8 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
         return None, "not an object"
     if any(k not in msg for k in ("seq", "v", "w", "trigger")):
         return None, "missing field"
+    if token is not None and "t" not in msg:
+        return None, "signed without its time t"
     seq, v, w, trigger, gripper = msg["seq"], msg["v"], msg["w"], msg["trigger"], msg.get("gripper", 0.0)
     if not (isinstance(seq, int) and not isinstance(seq, bool) and 0 <= seq < SEQ_MAX):
         return None, "seq not an integer in [0, 2**53)"
@@ -80,21 +84,26 @@ def parse_message(data: bytes, token: str | None) -> tuple[dict[str, Any] | None
     session = msg.get("session", "")
     if not (isinstance(session, str) and len(session) <= SESSION_MAX):
         return None, f"session not a string of up to {SESSION_MAX} characters"
+    t = msg.get("t", 0.0)
+    if not (_number(t) and t >= 0):
+        return None, "t not a time in seconds"
     return {"v": [float(x) for x in v], "w": [float(x) for x in w], "trigger": trigger,
-            "gripper": min(max(float(gripper), 0.0), 1.0), "seq": seq, "session": session}, None
+            "gripper": min(max(float(gripper), 0.0), 1.0), "seq": seq, "session": session, "t": float(t)}, None
 
 
 class NetworkBridge(TwistTeleoperator):
-    """Receives `{"seq", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "session"?}` JSON datagrams,
+    """Receives `{"seq", "t", "v": [3], "w": [3], "trigger": bool, "gripper": 0..1, "session"?}` JSON datagrams,
     each `sign`ed when a token is set.
 
-    A receiver thread keeps the newest valid message; malformed, unauthenticated or out-of-order messages are
-    counted and dropped, and no datagram can stop the thread. Order is per sender session: a message counts only
-    if its `seq` is above every one seen in its session. With a token, a restarted sender starts a new session
-    (any new id), so a recorded datagram replayed later is refused; without one, a stream that went stale may
-    also count from 0 again in the same session. If no message arrived within `stale_ms`, the command is zero
-    velocity with the trigger released: a dropped connection can never leave the robot moving or the operator
-    in control.
+    A receiver thread keeps the newest valid message; malformed, unauthenticated, stale or out-of-order messages
+    are counted and dropped, and no datagram can stop the thread. Order is per sender session, by the sender's
+    (t, seq): a message counts only if it is later than every one heard in its session, so a restarted sender
+    is heard whether or not it keeps its session id. Signed, a message must also be within `max_age_ms` of the
+    bridge's clock, so a recorded datagram replayed later is refused, by this bridge or a restarted one;
+    unsigned (loopback), `t` may be left out and a stream that went stale may count from 0 again. Only the
+    `SESSIONS_KEPT` most recently heard sessions are remembered, so no sender can grow the bridge. If no message
+    arrived within `stale_ms`, the command is zero velocity with the trigger released: a dropped connection can
+    never leave the robot moving or the operator in control.
     """
 
     config_class = NetworkBridgeConfig
@@ -109,7 +118,7 @@ class NetworkBridge(TwistTeleoperator):
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
         self._latest: dict[str, Any] | None = None
-        self._highest: dict[str, int] = {}  # per session, the largest seq accepted
+        self._latest_of: OrderedDict[str, tuple[float, int]] = OrderedDict()  # per session, the last (t, seq) heard
         self._received_at = -math.inf
         self._gripper = 0.0
 
@@ -142,17 +151,29 @@ class NetworkBridge(TwistTeleoperator):
             except Exception as e:  # parse_message should never raise; if it does, the datagram goes, not us
                 msg, why = None, f"unparsable ({type(e).__name__})"
             with self._lock:
-                if msg is None:
-                    self.rejected[why] += 1
-                elif not self._in_order(msg):
-                    self.rejected["out of order"] += 1
-                else:
-                    self._latest, self._received_at = msg, time.monotonic()
-                    self._highest[msg["session"]] = msg["seq"]
+                if msg is not None and (why := self._refusal(msg)) is None:
+                    self._accept(msg)
+                    continue
+                self.rejected[why] += 1
+            if why == CLOCK and self.rejected[why] == 1:
+                logger.warning("a signed datagram's t is %.1f s from this machine's clock: sync the sender's clock "
+                               "(NTP) or raise --teleop.max_age_ms", msg["t"] - time.time())
 
-    def _in_order(self, msg: dict[str, Any]) -> bool:
+    def _refusal(self, msg: dict[str, Any]) -> str | None:
+        """Why a well-formed message is not heard, or None."""
+        if self.config.token is not None and abs(time.time() - msg["t"]) > self.config.max_age_ms / 1000:
+            return CLOCK
         restart = self.config.token is None and not self._is_fresh()  # unauthenticated: a stale stream may restart
-        return restart or msg["seq"] > self._highest.get(msg["session"], -1)
+        if not restart and (msg["t"], msg["seq"]) <= self._latest_of.get(msg["session"], (-math.inf, -1)):
+            return "out of order"
+        return None
+
+    def _accept(self, msg: dict[str, Any]) -> None:
+        self._latest, self._received_at = msg, time.monotonic()
+        self._latest_of[msg["session"]] = (msg["t"], msg["seq"])
+        self._latest_of.move_to_end(msg["session"])
+        if len(self._latest_of) > SESSIONS_KEPT:
+            self._latest_of.popitem(last=False)
 
     def _is_fresh(self) -> bool:
         return self._latest is not None and time.monotonic() - self._received_at <= self.config.stale_ms / 1000
