@@ -1,11 +1,14 @@
-"""What a crash-safe save costs: our writer's save (save, finalize, commit, resume) against LeRobot's own.
+"""What a crash-safe save costs, and whether it grows with the dataset: our writer's save (save, finalize,
+commit, resume) against LeRobot's own, at the first and the last episodes of a long recording.
 
 Both write the same episodes (30 frames, one 96 px camera, streaming encoding, as `rtot-record --takeover`
 does) into a new dataset; ours is timed from queueing the save to its acknowledgement, LeRobot's is
-`save_episode` alone, in this process, without a commit. Run with nothing else on the machine: the writer
-process is niced and pinned to the cores the loop leaves (one of two).
+`save_episode` alone, in this process, without a commit. Printed per tenth of the episodes: each one's mean
+save beside LeRobot's, and each one's growth over the first tenth (1.0: a save costs the same at episode 500
+as at episode 1). Run with nothing else on the machine: the writer process is niced and pinned to the cores
+the loop leaves (one of two).
 
-    python benchmarks/writer_commit.py --episodes 40
+    python benchmarks/writer_commit.py --episodes 500
 """
 
 from __future__ import annotations
@@ -73,10 +76,14 @@ def main() -> None:
     forbid_realtime()  # LeRobot's in-process encoder must not turn this process real-time (threads.py)
     with tempfile.TemporaryDirectory() as tmp:
         a, b = ours(Path(tmp) / "ours", args.episodes), lerobots(Path(tmp) / "plain", args.episodes)
-    tail = max(1, args.episodes // 10)
-    for name, fn in (("median", np.median), (f"mean of the last {tail}", lambda x: np.mean(x[-tail:]))):
-        print(f"save, {name}: committed {fn(a):.3f} s (queue to acknowledgement), LeRobot save_episode "
-              f"{fn(b):.3f} s: {fn(a) / fn(b):.2f}x")
+    tenths = [slice(k * args.episodes // 10, (k + 1) * args.episodes // 10) for k in range(10)]
+    first_a, first_b = np.mean(a[tenths[0]]), np.mean(b[tenths[0]])
+    print("episodes     ours (queue to acknowledgement)  LeRobot save_episode  ours / LeRobot  growth: ours, LeRobot")
+    for t in tenths:
+        ma, mb = np.mean(a[t]), np.mean(b[t])
+        print(f"{t.start:4d}-{t.stop - 1:<4d}  {ma:8.3f} s{'':22s}{mb:8.3f} s{'':10s}{ma / mb:6.2f}x"
+              f"{'':8s}{ma / first_a:.2f}, {mb / first_b:.2f}")
+    print(f"median save: ours {np.median(a):.3f} s, LeRobot {np.median(b):.3f} s: {np.median(a) / np.median(b):.2f}x")
 
 
 if __name__ == "__main__":

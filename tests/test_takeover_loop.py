@@ -719,8 +719,8 @@ def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_p
 
 
 def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path, monkeypatch):
-    """Each save resumes the dataset, and a resume caches every episode's metadata again: never in the user's
-    cache (it grew as the square of the episodes there)."""
+    """Each save resumes the dataset; LeRobot's resume caches an Arrow copy of every episode's metadata, which grew
+    in the user's cache as the square of the episodes: the writer's resume leaves none."""
     home_cache = tmp_path / "hf_datasets_cache"
     monkeypatch.setenv("HF_DATASETS_CACHE", str(home_cache))  # the writer process is started with it
     robot = MockRobot()

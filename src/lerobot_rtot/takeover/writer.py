@@ -27,8 +27,8 @@ from collections import deque
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
-from .. import scratch
 from ..datasets.commit import commit, drop
 from ..episode_meta import append_episode_meta
 from ..threads import forbid_realtime, writer_cores
@@ -47,15 +47,10 @@ class _Owner:
     on the rest of that message forever)."""
 
     def __init__(self, create_kwargs: dict[str, Any], parent: int) -> None:
-        import datasets.config
+        import datasets
         from lerobot.datasets import LeRobotDataset
 
-        # Each resume reads every episode's metadata through `datasets`, which caches a new Arrow copy of them
-        # all: kept in the home cache that grew as the square of the episodes (421 MB by 400 takeovers). And its
-        # progress bar per resume is the writer's, not the user's: off.
-        self.cache = scratch.fresh(None, "rtot-writer-cache-")
-        datasets.config.HF_DATASETS_CACHE = self.cache
-        datasets.disable_progress_bars()
+        datasets.disable_progress_bars()  # a bar per save is the writer's business, not the user's
         self.ds = LeRobotDataset.create(**create_kwargs)
         takes = inspect.signature(LeRobotDataset.resume).parameters
         self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
@@ -66,14 +61,16 @@ class _Owner:
     def save(self, meta: dict[str, Any]) -> None:
         """Save the buffered episode so that a kill at any later moment keeps it: finalized, committed, and
         the dataset resumed into new files (datasets/commit.py)."""
+        from lerobot.datasets import dataset_metadata
+
         # not LeRobot's parallel encoding: a process per camera per save, each importing the recording program
         # anew (spawn): seconds each, against a fraction of a second of encoding (and the writer has one core here)
         self.ds.save_episode(parallel_encoding=False)
         append_episode_meta(self.ds.root, **meta)
         self.ds.finalize()
         commit(self.ds.root)
-        shutil.rmtree(self.cache, ignore_errors=True)  # the previous resume's copy (open maps stay readable)
-        self.ds = self.resume()
+        with mock.patch.object(dataset_metadata, "load_episodes", newest_episodes):
+            self.ds = self.resume()
 
     def recorder_alive(self) -> bool:
         return os.getppid() == self.parent
@@ -92,7 +89,6 @@ class _Owner:
             for d in sorted((p for p in images.rglob("*") if p.is_dir()), reverse=True) + [images]:
                 with contextlib.suppress(OSError):
                     d.rmdir()  # only if empty
-            shutil.rmtree(self.cache, ignore_errors=True)
             return None
 
     def watch(self) -> None:
@@ -102,6 +98,20 @@ class _Owner:
             if not self.recorder_alive() and since is not None and time.monotonic() - since > HALF_MESSAGE_S:
                 self.finalize()
                 os._exit(0)
+
+
+def newest_episodes(root: Path) -> Any:
+    """The rows of the newest `meta/episodes` file, as LeRobot's `load_episodes` gives them all. Its resume loads
+    every file, and every save here resumes into a new one, so save n read n files (the writer was still
+    draining 24 min after 1 000 takeovers); a resumed writer reads only the last episode's row (which files come
+    next, how many frames came before). Read into memory, it leaves no Arrow copy in the `datasets` cache either
+    (LeRobot's copies grew there as the square of the episodes: 421 MB by 400 takeovers)."""
+    import datasets
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(max((Path(root) / "meta" / "episodes").glob("*/*.parquet")))
+    return datasets.Dataset(datasets.table.InMemoryTable(
+        table.select([c for c in table.column_names if not c.startswith("stats/")])))
 
 
 def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
