@@ -60,6 +60,7 @@ class Ticks:
     starts: list[float] = field(default_factory=list)
     sleeps: list[float] = field(default_factory=list)
     controller: list[str] = field(default_factory=list)
+    drain_s: float = 0.0
 
     def ms(self) -> np.ndarray:
         """Each tick's cost: from one robot read to the next, less the sleep between them."""
@@ -141,6 +142,8 @@ def run_rtot(robot_cfg: RtotSimConfig, ckpt: Path, pattern: list[bool], dcfg: Da
     with recording(recorder):
         stats = run_loop(robot, teleop, recorder, features,
                          LoopOptions(fps=fps or dcfg.fps, max_ticks=len(pattern), realtime=fps > 0), policy)
+        loop_end = time.perf_counter()
+    ticks.drain_s = time.perf_counter() - loop_end  # the writer's backlog: saves still queued when the loop ended
     ticks.controller = stats.controller
     ticks.sleeps = [max(0.0, 1.0 / fps - s) for s in stats.tick_s] if fps else []
     robot.disconnect()
@@ -246,6 +249,8 @@ def main() -> None:
         ("policy commands on held ticks", f"{int(held[calls].sum())}", "0"),
         ("ticks from release to policy command", f"{min(resume)}..{max(resume)}", "1 (DAgger: 2, two key events)"),
         ("episodes saved: rtot | dagger", f"{saved} | {dagger_saved}", f"{len(releases)} takeovers"),
+        ("rtot: the writer's drain after the loop, s", f"{ours.drain_s:.1f}",
+         f"<= 10 (DAgger saves in the loop: {t2 - t1:.0f} s in all against our {t1 - t0:.0f} s)"),
         row("policy tick median, ms: rtot | dagger", ours_policy, theirs_policy, np.median, "<= 1.10"),
         row("policy tick p99, ms: rtot | dagger", ours_policy, theirs_policy, p99, "<= 1.10"),
         row("any tick median, ms: rtot | dagger", ours_ms, theirs_ms, np.median, "<= 1.10"),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import json
 import logging
+import os
 import shutil
 from pathlib import Path
 
@@ -24,17 +25,30 @@ RECORD = "meta/rtot_commit.json"
 COPIED = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/rtot_episodes.jsonl")
 
 
-def _files(root: Path) -> dict[str, int]:
-    return {p.relative_to(root).as_posix(): p.stat().st_size for p in sorted(root.rglob("*"))
-            if p.is_file() and p.relative_to(root).as_posix() != RECORD}
+def _files(root: Path, known: dict[str, int] | None = None) -> dict[str, int]:
+    """Every file under `root` but the record, with its size; a file in `known` (the last commit's) keeps its
+    size unread, as committed files are never rewritten but for the COPIED ones. Listed by `os.walk`: a pathlib
+    walk with a stat per file took 0.5 s by 500 episodes, longer than the save it commits."""
+    known = {} if known is None else known
+    out = {}
+    for folder, subfolders, names in os.walk(root):
+        subfolders.sort()
+        prefix = Path(folder).relative_to(root).as_posix() + "/"
+        for name in sorted(names):
+            rel = name if prefix == "./" else prefix + name
+            if rel != RECORD:
+                size = known.get(rel) if rel not in COPIED else None
+                out[rel] = size if size is not None else os.stat(os.path.join(folder, name)).st_size
+    return out
 
 
-def commit(root: Path) -> None:
-    """Record the dataset as it is now, in one atomic rename (a kill mid-commit leaves the previous record)."""
-    record = {"files": _files(root),
-              "copies": {rel: base64.b64encode((root / rel).read_bytes()).decode() for rel in COPIED
-                         if (root / rel).is_file()}}
-    write_json(root / RECORD, record)
+def commit(root: Path, known: dict[str, int] | None = None) -> dict[str, int]:
+    """Record the dataset as it is now, in one atomic rename (a kill mid-commit leaves the previous record);
+    returns the files recorded, for the next commit's `known`."""
+    files = _files(root, known)
+    write_json(root / RECORD, {"files": files, "copies": {
+        rel: base64.b64encode((root / rel).read_bytes()).decode() for rel in COPIED if (root / rel).is_file()}})
+    return files
 
 
 def drop(root: Path) -> None:

@@ -56,6 +56,7 @@ class _Owner:
         self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
                                         **{k: v for k, v in create_kwargs.items() if k in takes and k != "repo_id"})
         self.parent, self.lock, self.finalized = parent, threading.Lock(), False
+        self.committed: dict[str, int] = {}  # the last commit's files and sizes
         self.reading_since: float | None = None  # when the job loop's current read of the queue began
 
     def save(self, meta: dict[str, Any]) -> None:
@@ -68,7 +69,7 @@ class _Owner:
         self.ds.save_episode(parallel_encoding=False)
         append_episode_meta(self.ds.root, **meta)
         self.ds.finalize()
-        commit(self.ds.root)
+        self.committed = commit(self.ds.root, self.committed)
         with mock.patch.object(dataset_metadata, "load_episodes", newest_episodes):
             self.ds = self.resume()
 
