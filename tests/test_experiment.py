@@ -284,7 +284,7 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     # the pooled report over three planted seeds' reports: pen-like 0/1 scores on the same trials, each seed's
     # results.json where its run leaves it
     rng = np.random.default_rng(0)
-    names = [("pi_I_40", "π_I^40", 40), ("pi_IT_a", "π_IT^a", 40)]
+    names = [("pi_I_20", "π_I^20", 20), ("pi_I_40", "π_I^40", 40), ("pi_IT_a", "π_IT^a", 40)]
 
     def plant(seed: int, reused_diffs: list[float] | None = None) -> dict:
         trials = {n: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.3 + 0.4 * (n == "pi_IT_a"),
@@ -307,26 +307,31 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     text = SeedsReport(cfg, seed_results(cfg)).write().read_text()
     results = json.loads((tmp_path / "report" / "results.json").read_text())
     assert (tmp_path / "report" / "expert_time.png").stat().st_size > 10_000 and "![](expert_time.png)" in text
-    for n, label, _ in names:
+    for n, label, demos in names:
         ext = np.array([r["trials"][n]["extended"]["scores"] for r in runs.values()], float)
         got = results["policies"][n]
         assert got["trials"]["extended"]["scores_by_seed"]["2"] == ext[1].tolist()
         assert got["extended_mean"] == pytest.approx(ext.mean())
         assert got["extended_ci"][0] < ext.mean() < got["extended_ci"][1]
-        assert re.search(rf"\| {re.escape(label)} \| 40 \|.* {100 * ext.mean():.0f} % \[", text)
+        assert re.search(rf"\| {re.escape(label)} \| {demos} \|.* {100 * ext.mean():.0f} % \[", text)
     diff = np.array([r["comparisons"][0]["diffs"] for r in runs.values()])
     comp = results["comparisons"][0]
     assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^40")
     assert comp["per_seed"] == pytest.approx(diff.mean(axis=1).tolist()) and comp["ci"][0] < diff.mean()
-    assert len(results["comparisons"]) == 1
+    # and against the policy round a deployed, from the trials alone (the seeds' own reports did not pair them)
+    grid = {n: np.array([r["trials"][n]["extended"]["scores"] for r in runs.values()], float) for n, _, _ in names}
+    comp = results["comparisons"][1]
+    assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^20") and len(results["comparisons"]) == 2
+    assert comp["per_seed"] == pytest.approx((grid["pi_IT_a"] - grid["pi_I_20"]).mean(axis=1).tolist())
+    assert "| π_IT^a | π_I^20 |" in text
     # an ablation's seeds: each also compares its π_IT^a with the reused run's, on the same trials
     ablated = rng.choice([-1.0, 0.0, 1.0], (3, 40))
     runs = {seed: plant(seed, d.tolist()) for seed, d in zip(cfg.seeds, ablated, strict=True)}
     SeedsReport(cfg, seed_results(cfg)).write()
     comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
-    assert [(c["policy"], c["against"]) for c in comps] == [("π_IT^a", "π_I^40"),
+    assert [(c["policy"], c["against"]) for c in comps] == [("π_IT^a", "π_I^40"), ("π_IT^a", "π_I^20"),
                                                             ("π_IT^a", "π_IT^a of the reused run")]
-    assert comps[1]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
+    assert comps[2]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
     plant(1)  # seed 1 without the reused run's comparison
     with pytest.raises(ValueError, match="different pairs"):
         SeedsReport(cfg, seed_results(cfg)).write()
@@ -480,7 +485,7 @@ def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round
     results = json.loads((out / "ablation" / "report" / "results.json").read_text())
     comps = {(c["policy"], c["against"]): c["diff"] for c in results["comparisons"]}
     d = np.subtract(ours["eval_pi_IT_a_extended"]["scores"], theirs["eval_pi_IT_a_extended"]["scores"])
-    assert set(comps) == {("π_IT^a", "π_I^3"), ("π_IT^a", "π_IT^a of the reused run")}
+    assert set(comps) == {("π_IT^a", "π_I^3"), ("π_IT^a", "π_I^2"), ("π_IT^a", "π_IT^a of the reused run")}
     assert comps["π_IT^a", "π_IT^a of the reused run"] == pytest.approx(d.mean())
     main_results = json.loads((main / "report" / "results.json").read_text())
     assert results["demo_seconds"]["D_I^4"] == main_results["demo_seconds"]["D_I^4"]  # the masked run's D_I

@@ -147,6 +147,13 @@ class ExperimentConfig:
         return self.round_from or self.subsets[0]
 
     @property
+    def round_drivers(self) -> dict[str, str]:
+        """Each round's π_IT by name, with the policy its round deployed: π_I^<round_start>, then the round
+        before's π_IT."""
+        names = [f"pi_I_{self.round_start}", *(f"pi_IT_{r}" for r in self.rounds)]
+        return dict(zip(names[1:], names[:-1], strict=True))
+
+    @property
     def view(self) -> str:
         return "state" if self.state_only else self.camera
 

@@ -30,17 +30,26 @@ PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
 PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
 
 
-def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]],
-           reused: dict[str, dict[str, Any]]) -> list[tuple[str, str, np.ndarray]]:
-    """(policy, against, per-trial difference on the extended trials): each π_IT against the π_I trained on as
-    many demonstrations and, in a run that reuses another's stages (`reused`, the ablation), each policy it trained
-    anew against the same policy of that run, evaluated on the same trials."""
+def standard_pairs(demos: dict[str, int], drivers: dict[str, str]) -> list[tuple[str, str]]:
+    """(policy, against) by name, among the policies in `demos` (name -> demonstrations): each π_IT against the π_I
+    trained on as many demonstrations (do takeovers beat more demonstrations?), then against the policy its round
+    deployed (`drivers`: did its takeovers add to that policy?)."""
+    by_demos = {d: n for n, d in demos.items() if n.startswith("pi_I_")}
+    return [(n, ref) for n, d in demos.items() if n.startswith("pi_IT")
+            for ref in dict.fromkeys((by_demos.get(d), drivers.get(n))) if ref in demos]
+
+
+def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]], reused: dict[str, dict[str, Any]],
+           drivers: dict[str, str]) -> list[tuple[str, str, np.ndarray]]:
+    """(policy, against, per-trial difference on the extended trials): the `standard_pairs` and, in a run that
+    reuses another's stages (`reused`, the ablation), each policy it trained anew against the same policy of that
+    run, evaluated on the same trials."""
     def diff(a: dict[str, Any], b: dict[str, Any]) -> np.ndarray:
         return np.array(a["scores"], float) - np.array(b["scores"], float)
 
-    by_demos = {p.demos: p for p in policies if p.name.startswith("pi_I_")}
-    out = [(p.label, ref.label, diff(evals[p.name, "extended"], evals[ref.name, "extended"]))
-           for p in policies if p.name.startswith("pi_IT") and (ref := by_demos.get(p.demos))]
+    by_name = {p.name: p for p in policies}
+    out = [(by_name[a].label, by_name[b].label, diff(evals[a, "extended"], evals[b, "extended"]))
+           for a, b in standard_pairs({p.name: p.demos for p in policies}, drivers)]
     for p in policies:
         mine, other = evals[p.name, "extended"], reused.get(f"eval_{p.name}_extended", {})
         if "seconds" in other and other["key"] != mine["key"] and other["seeds"] == mine["seeds"]:
@@ -144,7 +153,8 @@ class Report:
     def comparisons(self) -> list[dict[str, Any]]:
         """The paired differences over the same extended trials, with their intervals."""
         return [{"policy": p, "against": ref, "diff": d.mean(), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng),
-                 "diffs": d.tolist()} for p, ref, d in paired(self.policies, self.evals, self.reused)]
+                 "diffs": d.tolist()} for p, ref, d in paired(self.policies, self.evals, self.reused,
+                                                         self.cfg.round_drivers)]
 
     @staticmethod
     def seconds(ref: DatasetRef) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .report import bootstrap_ci, fmt_score, plot_expert_time
+from .report import bootstrap_ci, fmt_score, plot_expert_time, standard_pairs
 
 logger = logging.getLogger(__name__)
 
@@ -86,12 +86,17 @@ class SeedsReport:
             lines += ["", "![](expert_time.png)"]
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
-        by_seed = [{(d["policy"], d["against"]): d["diffs"] for d in r["comparisons"]} for r in self.runs.values()]
-        if any(list(pairs) != list(by_seed[0]) for pairs in by_seed):
+        labels = {n: p["label"] for n, p in self.policies.items()}
+        pairs = {(labels[a], labels[b]): self.grid(a, "extended") - self.grid(b, "extended")  # (seeds, trials)
+                 for a, b in standard_pairs({n: p["demos"] for n, p in self.policies.items()}, c.round_drivers)}
+        # the rest (an ablation's policies against the run it reused) as each seed's own report paired them
+        by_seed = [{(d["policy"], d["against"]): d["diffs"] for d in r["comparisons"]
+                    if (d["policy"], d["against"]) not in pairs} for r in self.runs.values()]
+        if any(list(own) != list(by_seed[0]) for own in by_seed):
             raise ValueError(f"the seeds' runs compare different pairs ({[list(p) for p in by_seed]}): a seed "
                              "without the run it reuses? Run that seed of it first")
-        for label, against in by_seed[0]:
-            d = np.array([pairs[label, against] for pairs in by_seed], float)  # (seeds, trials): the same trials
+        pairs |= {pair: np.array([own[pair] for own in by_seed], float) for pair in by_seed[0]}
+        for (label, against), d in pairs.items():
             lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
             lines.append(f"| {label} | {against} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
                          f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
