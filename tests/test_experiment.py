@@ -31,6 +31,7 @@ from lerobot_rtot.sim.catalog import task_facts
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training import CONTEXT_MODES
+from lerobot_rtot.training.presets import train_policy
 from synthetic import make
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,6 +99,14 @@ def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
         Stages(tmp_path).run_all(bad, workers=2)
     log = Stages(tmp_path).log
     assert "seconds" not in log["bad"] and all("seconds" in log[f"e{k}"] for k in (0, 1, 2, 3, 5))
+
+
+def test_a_training_beside_others_that_fails_names_its_log(tmp_path):
+    log = tmp_path / "train" / "pi_I_2.log"  # where the protocol writes it when trainings run side by side
+    with pytest.raises(RuntimeError, match=f"training pi_I_2 failed; its log: {re.escape(str(log))}"):
+        train_policy(DatasetRef("local/gone", tmp_path / "gone"), tmp_path / "train" / "pi_I_2", "tiny", threads=1,
+                     log=log)
+    assert str(tmp_path / "gone") in log.read_text()  # LeRobot's own words are in the log, not lost
 
 
 def test_a_new_task_revision_collects_the_demonstrations_again(monkeypatch):
@@ -387,7 +396,14 @@ def test_smoke_preset_runs_every_stage_and_says_where_the_report_is(smoke):
     expected = ["collect", "subset_2", "subset_3", "train_pi_I_2", "train_pi_I_3", "train_pi_I_4", "round_a",
                 "train_pi_IT_a", "round_b", "train_pi_IT_b",
                 *[f"eval_{p}_{s}" for p in POLICIES for s in ("paper", "extended")], "ood"]
-    assert list(stages) == expected and all("seconds" in s for s in stages.values())
+    # two trainings at a time, one torch thread each, each into its own log; round a beside them once π_I^2 is
+    # trained (so the ledger's order is the order they started in, which varies)
+    assert sorted(stages) == sorted(expected) and all("seconds" in s for s in stages.values())
+    assert list(stages)[:3] == expected[:3] and list(stages)[-11:] == expected[-11:]
+    for p in ["pi_I_2", "pi_I_3", "pi_I_4", "pi_IT_a", "pi_IT_b"]:
+        assert "1 torch threads" in (out / "run" / "train" / f"{p}.log").read_text()
+    assert json.loads(Path(stages["round_a"]["lineage"]).read_text())["inputs"]["policy"] == stages[
+        "train_pi_I_2"]["policy"]
     assert f"The report: {out / 'run' / 'report' / 'report.md'}" in log
     # every dataset in the local hub; round b's union holds the initial demos and both rounds' takeovers
     merged = out / "hub" / "local" / "rtot_smoke_pen_in_box_ee_cam_D_IT_b"

@@ -5,6 +5,7 @@ takeover round's steps are both kept this way."""
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -21,11 +22,13 @@ class Ledger:
         self.doc: dict[str, Any] = (json.loads(self.path.read_text()) if self.path.exists()
                                     else {**fields, within: {}} if within else {})
         self.steps: dict[str, dict[str, Any]] = self.doc[within] if within else self.doc
+        self._lock = threading.Lock()  # stages that run side by side in threads mark the same file
 
     def mark(self, step: str, entry: dict[str, Any]) -> None:
         """Record `entry` for `step` now (e.g. that it started), finished or not."""
-        self.steps[step] = entry
-        write_json(self.path, self.doc, indent=2)
+        with self._lock:
+            self.steps[step] = entry
+            write_json(self.path, self.doc, indent=2)
 
     def finish(self, step: str, started: float, /, **result: Any) -> dict[str, Any]:
         """Record `step` as done: its result and the seconds since `started` (a `time.perf_counter()`)."""

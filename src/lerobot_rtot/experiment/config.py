@@ -64,6 +64,9 @@ class ExperimentConfig:
     eval_extended: int = 50  # the extended list, for intervals
     eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
     eval_workers: int = 1  # evaluation stages side by side, a process each (each runs on one core)
+    # π_I trainings side by side, one torch thread each, the rounds starting beside them once their driver is
+    # trained; 1: one after another at torch's default threads, then the rounds
+    train_workers: int = 1
     eval_device: str = "cpu"  # where evaluation runs the policy (cuda with the gpu preset); the sim is on the CPU
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures
     ood_alpha: float = 0.05  # the detectors' calibrated false-alarm rate on held-out training frames
@@ -96,8 +99,9 @@ class ExperimentConfig:
             raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
         if self.image_size < 1:
             raise ValueError(f"--image_size={self.image_size}: square camera images need a positive size in pixels")
-        if min(self.eval_paper, self.eval_extended, self.eval_workers) < 1 or self.takeovers < 1:
-            raise ValueError("--eval_paper, --eval_extended, --eval_workers and --takeovers must each be at least 1")
+        if min(self.eval_paper, self.eval_extended, self.eval_workers, self.train_workers, self.takeovers) < 1:
+            raise ValueError("--eval_paper, --eval_extended, --eval_workers, --train_workers and --takeovers must "
+                             "each be at least 1")
         modes = [m.value for m in NormalizationMode]
         if bad := {t: m for t, m in self.env_state_norm.items() if t not in TASK_FACTS or m not in modes}:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")

@@ -70,7 +70,7 @@ class DiagnosisConfig:
         reuse = [] if variant == DEFAULT else [f"--reuse={self.run_dir(DEFAULT, seed)}"]
         return [str(Path(sys.executable).parent / "rtot-experiment"), f"--config_path={self.experiment}",
                 f"--task={self.task}", f"--seed={seed}", *self.flags, *self.variants[variant].flags,
-                "--eval_workers=1", f"--output_dir={self.run_dir(variant, seed)}",
+                "--eval_workers=1", "--train_workers=1", f"--output_dir={self.run_dir(variant, seed)}",
                 f"--repo_prefix=local/diag_{self.task}_s{seed}{name}", *reuse]
 
 

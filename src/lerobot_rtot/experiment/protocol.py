@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import shutil
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -144,11 +145,12 @@ class Protocol:
               init: Policy | None = None) -> Policy:
         """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply);
         `init`: start from that policy's weights (LeRobot's fine-tuning, `--policy.path`), not from scratch."""
-        out = self.cfg.output_dir / "train" / name
+        out, side_by_side = self.cfg.output_dir / "train" / name, self.cfg.train_workers > 1
         args = [*self.train_args(name, takeovers), *([f"--policy.path={init.path}"] if init else [])]
         inputs = {**self.train_inputs(name, data["key"], takeovers), **({"init": init.key} if init else {})}
-        result = self.stages.run(f"train_{name}", inputs, lambda resume: {
-            "policy": str(train_policy(dataset_ref(data), out, self.train_file, *args))})
+        result = self.stages.run(f"train_{name}", inputs, lambda resume: {"policy": str(train_policy(
+            dataset_ref(data), out, self.train_file, *args, threads=1 if side_by_side else None,
+            log=out.with_name(f"{name}.log") if side_by_side else None))})
         return Policy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
 
     def takeover_round(self, index: int, r: str, driver: Policy, base: dict[str, Any]) -> tuple[Policy, dict]:
@@ -258,12 +260,20 @@ def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tu
     proto = Protocol(cfg)
     full = proto.collect()
     initial = proto.initial_data(full)
-    pis = [proto.train(f"pi_I_{n}", f"π_I^{n}", n, initial[n]) for n in sorted(initial)]
-    rounds, base = [], initial[cfg.round_start]
-    driver = next(p for p in pis if p.demos == cfg.round_start)
-    for i, r in enumerate(cfg.rounds):  # each round deploys the last policy and adds to its training data
-        driver, base = proto.takeover_round(i, r, driver, base)
-        rounds.append(driver)
+    pool = ThreadPoolExecutor(cfg.train_workers)  # each training is a process of its own
+    try:
+        # the policy round a deploys first: its round collects beside the other trainings
+        trained = {n: pool.submit(proto.train, f"pi_I_{n}", f"π_I^{n}", n, initial[n])
+                   for n in sorted(initial, key=lambda n: (n != cfg.round_start, n))}
+        if cfg.train_workers == 1:
+            wait(trained.values())
+        rounds, base, driver = [], initial[cfg.round_start], trained[cfg.round_start].result()
+        for i, r in enumerate(cfg.rounds):  # each round deploys the last policy and adds to its training data
+            driver, base = proto.takeover_round(i, r, driver, base)
+            rounds.append(driver)
+        pis = [trained[n].result() for n in sorted(initial)]
+    finally:  # a failure or Ctrl-C starts no training still waiting
+        pool.shutdown(cancel_futures=True)
     policies = sorted(pis + rounds, key=lambda p: (p.demos, p.name.startswith("pi_IT")))
     evals = proto.evaluate(proto.eval_jobs(policies))
     ood = proto.ood(policies, evals)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from unittest import mock
 
 import lerobot.scripts.lerobot_train as lerobot_train
+import torch
 from huggingface_hub import constants
 from lerobot.configs import PreTrainedConfig, parser
 from lerobot.configs.train import TrainPipelineConfig
@@ -107,10 +108,10 @@ def rtot_train(cfg: RtotTrainConfig) -> None:
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:
         select_camera(cfg)
-    logger.info("training with context frames' actions %s%s, normalization statistics of %s episodes",
-                "masked" if cfg.context == "mask" else "imitated",
+    logger.info("training with context frames' actions %s%s, normalization statistics of %s episodes, %d torch "
+                "threads", "masked" if cfg.context == "mask" else "imitated",
                 f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "",
-                cfg.normalization_stats)
+                cfg.normalization_stats, torch.get_num_threads())
     with takeover_view(cfg):
         lerobot_train.train.__wrapped__(cfg)  # LeRobot's loop itself (its wrapper would re-parse the CLI)
 

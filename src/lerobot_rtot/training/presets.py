@@ -4,6 +4,7 @@ CLI in a subprocess (a training run owns its process: accelerate, dataloader wor
 from __future__ import annotations
 
 import logging
+import os
 import shutil
 import subprocess
 import sys
@@ -18,15 +19,23 @@ logger = logging.getLogger(__name__)
 
 
 def train_policy(dataset: DatasetRef, out: Path, config: str | Path = "tiny", *args: str,
-                 tool: str = "rtot-train") -> Path:
+                 tool: str = "rtot-train", threads: int | None = None, log: Path | None = None) -> Path:
     """Train with `tool` (`rtot-train` or `lerobot-train`) from a preset name or config file into a fresh `out`;
-    returns the last checkpoint's `pretrained_model`."""
+    returns the last checkpoint's `pretrained_model`. `threads`: torch's threads in the training (OpenMP's, which
+    spin-wait: a two-thread training beside another busy process stalls); `log`: its output there, not here."""
     config = config_file(config, "train")
     shutil.rmtree(out, ignore_errors=True)
     cmd = [str(Path(sys.executable).parent / tool), f"--config_path={config}", f"--dataset.repo_id={dataset.repo_id}",
            f"--dataset.root={dataset.path}", f"--output_dir={out}", *args]
-    logger.info("training: %s", " ".join(cmd))
-    subprocess.run(cmd, check=True)
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads)} if threads else None
+    logger.info("training: %s%s", " ".join(cmd), f" (log: {log})" if log else "")
+    if log is None:
+        subprocess.run(cmd, check=True, env=env)
+    else:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with log.open("w") as sink:
+            if subprocess.run(cmd, env=env, stdout=sink, stderr=subprocess.STDOUT).returncode:
+                raise RuntimeError(f"training {out.name} failed; its log: {log}")
     return out / "checkpoints" / "last" / "pretrained_model"
 
 

@@ -14,5 +14,6 @@ train_steps: 4
 eval_paper: 1
 eval_extended: 2
 eval_workers: 2  # as the state lane evaluates: two stages at once, a worker process each
+train_workers: 2  # and trains: two trainings at once, one torch thread each, round a beside them
 estimators: [mcd, oas]
 bootstrap: 500

@@ -24,4 +24,7 @@ eval_paper: 10
 eval_extended: 40
 eval_batch_size: 10
 eval_workers: 2  # two evaluations at once: each is single-threaded, so both cores work
+# two trainings at once, one torch thread each (two threads stall beside any other busy process), and round a
+# beside them once π_I^20 is trained
+train_workers: 2
 estimators: [mcd, oas]
