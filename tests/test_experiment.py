@@ -86,6 +86,7 @@ def _side_job(k: int, folder: Path, peers: tuple[int, ...] = (), fail: bool = Fa
     return {"k": k, "pid": os.getpid()}
 
 
+@pytest.mark.slow
 def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
     jobs = [(f"e{k}", {"k": k}, partial(_side_job, k, tmp_path, peers)) for k, peers in ((0, (1,)), (1, (0,)), (2, ()))]
     out = Stages(tmp_path).run_all(jobs, workers=2)
@@ -101,6 +102,7 @@ def test_independent_stages_run_side_by_side_in_their_own_processes(tmp_path):
     assert "seconds" not in log["bad"] and all("seconds" in log[f"e{k}"] for k in (0, 1, 2, 3, 5))
 
 
+@pytest.mark.slow
 def test_a_training_beside_others_that_fails_names_its_log(tmp_path):
     log = tmp_path / "train" / "pi_I_2.log"  # where the protocol writes it when trainings run side by side
     with pytest.raises(RuntimeError, match=f"training pi_I_2 failed; its log: {re.escape(str(log))}"):
@@ -355,6 +357,7 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
         ExperimentConfig(seeds=[1], report_only=True)
 
 
+@pytest.mark.slow
 def test_report_only_pools_the_seeds_reports_without_running_anything(tmp_path):
     """The CLI with --report_only=true: seeds run elsewhere (their report/ folders copied in) pool into one report;
     nothing is trained, collected or evaluated, so no stage cache appears."""
@@ -578,6 +581,7 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert labels["reopens_gripper"] is None  # the synthetic episodes have no gripper
 
 
+@pytest.mark.slow
 def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
     """`rtot-diagnose ... --report_only=true` from the README, in a checkout-like folder holding finished runs."""
     argv = ["rtot-diagnose", *readme_command("rtot-diagnose", containing="--report_only=true")]

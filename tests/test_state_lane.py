@@ -158,6 +158,7 @@ def test_expert_demos_send_no_rate_jitter(state_policy):
     assert ds.meta.stats["observation.environment_state"]["max"].shape == (10,)
 
 
+@pytest.mark.slow
 def test_state_preset_normalizes_the_environment_state(state_policy, tmp_path):
     """LeRobot's diffusion defaults normalize no `ENV` feature: under them (the tiny preset) the policy sees the
     environment state raw; the state preset maps it to [-1, 1] as it does the robot's state (raw, rice's grams

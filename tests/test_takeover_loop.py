@@ -183,6 +183,7 @@ class Shift(ObservationProcessorStep):
         return features
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("where", ["teleop action", "robot action", "observation"])
 def test_actions_and_observations_go_through_lerobots_processors(tmp_path, where):
     """As lerobot-record: the teleop's action through the teleop action processor (recorded processed), every
