@@ -9,9 +9,8 @@ again (must be 1), tick time median and p99 of each loop on its policy ticks and
 within 10 % of DAgger), and the worst tick that flushed the context buffer into the dataset beside the
 median (budget 1.5x) and beside the worst of as many operator ticks that flush nothing (what the flush itself
 adds). `--full-context` lets the policy drive long enough between takeovers to fill the buffer, so each press
-flushes all of it. A tick is timed from reading the robot to the next read, less any pacing sleep. Every save
-finalizes and resumes the dataset, whose cost grows with its episodes: the writer needs minutes at the end of a
-run with hundreds of takeovers.
+flushes all of it. A tick is timed from reading the robot to the next read, less any pacing sleep. Last, the
+writer's drain after the loop (budget 10 s): how far its saves fell behind the operator's hand-backs.
 
     MUJOCO_GL=egl python benchmarks/takeover_latency.py [--switches 200] [--full-context] [--image-size 64] [--fps 0]
 """
