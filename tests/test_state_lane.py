@@ -159,13 +159,16 @@ def test_expert_demos_send_no_rate_jitter(state_policy):
 
 
 @pytest.mark.slow
-def test_state_preset_normalizes_the_environment_state(state_policy, tmp_path):
+def test_state_preset_normalizes_the_environment_state(state_policy, tmp_path, monkeypatch):
     """LeRobot's diffusion defaults normalize no `ENV` feature: under them (the tiny preset) the policy sees the
     environment state raw; the state preset maps it to [-1, 1] as it does the robot's state (raw, rice's grams
-    of 0-100 drowned every other input)."""
+    of 0-100 drowned every other input). Without a camera it trains on one torch thread unless told otherwise."""
     base, tiny = state_policy
     demos = DatasetRef("local/pen_state", base / "demos")
-    state = train_policy(demos, tmp_path / "train", "state", "--steps=1", "--save_freq=1", "--num_workers=0")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    log = tmp_path / "train.log"
+    state = train_policy(demos, tmp_path / "train", "state", "--steps=1", "--save_freq=1", "--num_workers=0", log=log)
+    assert "normalization statistics of all episodes, 1 torch threads" in log.read_text()
     frames = LeRobotDataset(demos.repo_id, root=demos.path).hf_dataset.with_format("numpy")
     batch = {k: torch.from_numpy(np.stack(frames[k])) for k in ("observation.state", "observation.environment_state")}
     raw = batch["observation.environment_state"]

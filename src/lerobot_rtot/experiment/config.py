@@ -65,7 +65,7 @@ class ExperimentConfig:
     eval_batch_size: int = 10  # evaluation robots in lockstep on one policy call per tick
     eval_workers: int = 1  # evaluation stages side by side, a process each (each runs on one core)
     # π_I trainings side by side, one torch thread each, the rounds starting beside them once their driver is
-    # trained; 1: one after another at torch's default threads, then the rounds
+    # trained; 1: one after another, each on rtot-train's own threads, then the rounds
     train_workers: int = 1
     eval_device: str = "cpu"  # where evaluation runs the policy (cuda with the gpu preset); the sim is on the CPU
     estimators: list[str] = field(default_factory=lambda: ["mcd", "oas"])  # the first draws the figures

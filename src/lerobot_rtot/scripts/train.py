@@ -15,6 +15,7 @@ the dataset); added flags:
 
 import contextlib
 import logging
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from unittest import mock
@@ -97,6 +98,14 @@ def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
         yield
 
 
+def one_thread_without_cameras(camera_keys: list[str]) -> None:
+    """A policy that sees no camera trains on one torch thread unless OMP_NUM_THREADS says otherwise: on two cores
+    a second thread buys the state preset 7 % alone (12.0 against 11.2 steps/s) and stalls it beside any other
+    busy process (OpenMP's threads spin-wait). With cameras torch's default stands."""
+    if not camera_keys and "OMP_NUM_THREADS" not in os.environ:
+        torch.set_num_threads(1)
+
+
 def rtot_train(cfg: RtotTrainConfig) -> None:
     if cfg.dataset.root or constants.HF_HUB_OFFLINE:  # a local dataset: name a missing folder or damaged file
         ref = DatasetRef(cfg.dataset.repo_id, cfg.dataset.root)
@@ -104,6 +113,7 @@ def rtot_train(cfg: RtotTrainConfig) -> None:
         meta = ref.meta()  # before LeRobot looks for it on the Hub
         if cfg.policy is not None:
             warn_unnormalized(cfg.policy, dataset_to_policy_features(meta.features))
+        one_thread_without_cameras(meta.camera_keys)
     if cfg.policy is not None and cfg.context == "mask" and hasattr(cfg.policy, "do_mask_loss_for_padding"):
         cfg.policy.do_mask_loss_for_padding = True  # diffusion applies action_is_pad only with this on
     if cfg.camera and cfg.policy is not None:
