@@ -158,6 +158,7 @@ def test_an_interrupted_merge_leaves_nothing_at_the_destination(sources, tmp_pat
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_merge_killed_midway_leaves_scratch_the_next_merge_removes(sources, tmp_path):
     """kill -9 skips every cleanup: the partial destination and scratch copies stay, until the next merge
     beside them sees their process gone."""

@@ -302,6 +302,7 @@ def test_teleop_failure_mid_takeover_keeps_saved_episodes(tmp_path):
     assert loaded.num_episodes == 1 and loaded.num_frames == 10 + 4 and rec.stats.dropped == 1
 
 
+@pytest.mark.slow
 def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     robot = MockRobot(fail_at=30)
     ds, features = make_dataset(tmp_path, robot)
@@ -314,6 +315,7 @@ def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     assert loaded[0][INTERVENTION].item() is False  # the first frame is context
 
 
+@pytest.mark.slow
 def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     import os
     import signal
@@ -337,6 +339,7 @@ def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     assert ds.on_disk == [0]
 
 
+@pytest.mark.slow
 def test_a_writer_killed_while_closing_ends_the_close_with_the_repair_line(tmp_path):
     import os
     import signal
@@ -535,6 +538,7 @@ def _wait_for_episodes(root, n: int, timeout_s: float = 120.0) -> LeRobotDataset
         time.sleep(0.5)
 
 
+@pytest.mark.slow
 def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path):
     import signal
 
@@ -547,6 +551,7 @@ def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path
     assert ds.num_frames == 8 and ds[7]["observation.images.cam"].shape == (3, 160, 160)
 
 
+@pytest.mark.slow
 def test_a_killed_recorders_queued_episodes_are_written_before_the_writer_finalizes(tmp_path):
     """The writer runs behind the recorder (niced, one core); what was handed to it is still written."""
     import os
@@ -598,6 +603,7 @@ def encoder_threads(writer: DatasetWriter) -> list[int]:
     return [int(t.name) for t in tasks.iterdir()]
 
 
+@pytest.mark.slow
 def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     """Run as root, libsvtav1 starts its encoder threads SCHED_FIFO 99; beside the niced writer on its one core
     they starved it (minutes per episode, deaf to kill -9). The writer gives them no capability to."""
@@ -613,6 +619,7 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     assert LeRobotDataset("local/rt", root=tmp_path / "ds").num_frames == 3
 
 
+@pytest.mark.slow
 def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     """A takeover's context reaches the writer as a burst. LeRobot's streaming encoder drops a frame its queue has
     had no room for within 0.1 s; with its thread starved (a busy core, as beside a training run) a takeover was

@@ -104,6 +104,7 @@ def test_trousers_expert_resumes_after_the_first_leg(worlds, paper_trial):
     assert w.evaluate().score == 1.0
 
 
+@pytest.mark.slow
 def test_rice_expert_scoops_tens_of_grams(worlds, paper_trial):
     r = run_episode(worlds("rice_scoop"), paper_trial("rice_scoop"))
     d = r.score.details
