@@ -104,6 +104,25 @@ def test_trousers_expert_resumes_after_the_first_leg(worlds, paper_trial):
     assert w.evaluate().score == 1.0
 
 
+def test_trousers_expert_refolds_a_dropped_leg_without_dragging_the_garment(worlds, paper_trial):
+    """A leg let go half way over lies bunched; the hem picked up again from there pulls the whole garment, and an
+    expert that chased the waist it drags ran the tool into the workspace's edge for the rest of the trial."""
+    w = worlds("trousers_fold")
+    w.reset(paper_trial("trousers_fold", 0))
+    expert = w.expert()
+    while not (expert.phase == "carry" and expert.k >= 15):
+        w.step(expert.act())
+    for _ in range(10):  # the policy lets go
+        w.step(np.zeros(7))
+    operator, reach = w.expert(), []  # as the simulated operator takes over: a fresh expert from this state
+    while w.tick < w.max_ticks and not operator.finished:
+        w.step(operator.act())
+        reach.append(w.robot.tcp_pos()[1])
+    edge = w.task.limits().workspace[1][1]
+    assert max(reach) < edge - 0.05, f"the tool reached y={max(reach):.3f}, the workspace ends at {edge}"
+    assert w.evaluate().score == 1.0, w.evaluate().details
+
+
 @pytest.mark.slow
 def test_rice_expert_scoops_tens_of_grams(worlds, paper_trial):
     r = run_episode(worlds("rice_scoop"), paper_trial("rice_scoop"))

@@ -28,6 +28,10 @@ PLACE_TOL = 0.06  # hem centroid within this of the waist centroid (xy): placed
 PLACE_ZONE = 0.10  # a pick counts once the held hem gets this close to the waist
 HOME = np.array([0.0, -0.1, 0.25])
 RADIUS = 0.004
+# a carry's goal follows the waist this far from where it lay at the pick: laying a leg over shifts the waist a
+# centimetre or two (under 2 cm in every demonstration), which the expert follows; a leg picked up bunched drags
+# the whole garment, and chasing that waist ran the tool into the workspace's edge for the rest of the trial
+FOLLOW_M = 0.03
 
 
 def trousers_mesh() -> tuple[np.ndarray, np.ndarray, dict[tuple[int, int], int]]:
@@ -55,6 +59,8 @@ class TrousersFold(Task):
     option = ('<option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"'
               ' tolerance="1e-6"/>')
     size = 'memory="64M"'
+    # 1: a carry's goal follows the waist at most FOLLOW_M (the demonstrations are unchanged, frame for frame)
+    recovery_revision = 1
     # per leg: the hem's centre (xyz), the knee row's centre (xyz) and the waist's centre above it (xy)
     env_state_names = tuple(f"{leg}.{part}.{c}.pos" for leg in ("left", "right")
                             for part, axes in (("hem", "xyz"), ("knee", "xyz"), ("waist", "xy")) for c in axes)
@@ -191,6 +197,7 @@ class FoldExpert(Expert):
         self.task = task
         self.q = geo.yaw_down(np.pi / 2)  # fingers close along world x, across the leg
         self.phase, self.k, self.start, self.current = "above", 0, None, None
+        self.waist_at_pick: np.ndarray | None = None
         self.laid: set[int] = set()  # legs released over the waist: cloth relaxes a little, no second try
 
     def _leg(self) -> int | None:
@@ -208,6 +215,18 @@ class FoldExpert(Expert):
     def finished(self) -> bool:
         return self._leg() is None and self.world.robot.tcp_pos()[2] > 0.1
 
+    def _carry_from(self, tcp: np.ndarray, leg: int) -> None:
+        self.phase, self.k, self.start = "carry", 0, tcp.copy()
+        self.waist_at_pick = self.task.vpos(self.world, self.task.waists[leg]).mean(0)
+
+    def _goal(self, leg: int) -> np.ndarray:
+        """Where the hem is carried: a little past the waist (the cloth springs back by a centimetre or two once
+        released), the waist followed at most `FOLLOW_M` from where it lay at the pick."""
+        waist = self.task.vpos(self.world, self.task.waists[leg]).mean(0)
+        if self.phase in ("carry", "settle", "release") and self.waist_at_pick is not None:
+            waist = self.waist_at_pick + np.clip(waist - self.waist_at_pick, -FOLLOW_M, FOLLOW_M)
+        return waist + [0, 0.015, 0.02]
+
     def act(self) -> np.ndarray:
         w, t = self.world, self.task
         tcp = w.robot.tcp_pos()
@@ -220,10 +239,9 @@ class FoldExpert(Expert):
             return self.servo(np.r_[tcp[:2], 0.12] if tcp[2] < 0.1 else HOME, self.q, 0.0)
         self.current = leg
         hem = t.vpos(w, t.hems[leg]).mean(0)
-        # a little past the waist line: the cloth springs back by a centimetre or two once released
-        goal = t.vpos(w, t.waists[leg]).mean(0) + [0, 0.015, 0.02]
         if t.held_leg() == leg and self.phase not in ("carry", "settle", "release"):
-            self.phase, self.k, self.start = "carry", 0, tcp.copy()  # picked up mid-fold: carry on from here
+            self._carry_from(tcp, leg)  # picked up mid-fold: carry on from here
+        goal = self._goal(leg)
         if self.phase == "above":
             target = hem + [0, 0.01, 0.06]
             if np.linalg.norm(target - tcp) < 0.01:
@@ -236,7 +254,7 @@ class FoldExpert(Expert):
             return self.servo(target, self.q, 0.0, kp=5.0)
         if self.phase == "grasp":
             if self.k > 3:
-                self.phase, self.k, self.start = "carry", 0, tcp.copy()
+                self._carry_from(tcp, leg)
             return self.servo(tcp, self.q, 1.0, kp=5.0)
         if self.phase == "carry":
             if t.held_leg() != leg:  # lost it: start over
