@@ -597,16 +597,19 @@ def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
 
 
 def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
-    """Two takeovers begin with the gripper closed: the operator opens it in one; a third begins open."""
+    """Three takeovers begin with the gripper closed: the operator opens it at once in one, keeps it closed in one,
+    and carries for a second before it lets go in one (an operator who finishes: not undone); a fourth begins
+    open."""
     feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["x.pos", "gripper.pos"]},
              "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
              "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
     ds = LeRobotDataset.create("local/grip", fps=10, features=feats, root=tmp_path / "grip", use_videos=False)
-    for state, commands in ((1.0, [1.0, 0.0, 0.0]), (1.0, [1.0, 1.0, 1.0]), (0.0, [0.0, 0.0, 1.0])):
+    for state, commands in ((1.0, [1.0, 0.0, 0.0]), (1.0, [1.0, 1.0, 1.0]), (1.0, [1.0] * 10 + [0.0]),
+                            (0.0, [0.0, 0.0, 1.0])):
         for i, command in enumerate([None, *commands]):  # a context frame, then the operator's
             ds.add_frame({"observation.state": np.array([i, state], np.float32), "task": "t",
                           "action": np.array([command if command is not None else state], np.float32),
                           "intervention": np.array([command is not None])})
         ds.save_episode()
     ds.finalize()
-    assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 3)
+    assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 4)

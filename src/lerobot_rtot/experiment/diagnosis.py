@@ -214,7 +214,7 @@ class Diagnosis:
         reopened = [res["label_consistency"][s]["reopens_gripper"] for s in self.cfg.seeds]
         if any(r is not None for r in reopened):
             shares = each([None if r is None else 100 * r for r in reopened], "{:.0f} %")
-            lines += ["", "Takeovers that begin with the gripper closed and open it (a grasp undone; the "
-                      f"demonstrations open only to let go): {shares}."]
+            lines += ["", "Takeovers that begin with the gripper closed and open it within 0.5 s (a grasp undone "
+                      f"at once; the demonstrations open only to let go): {shares}."]
         write_text(out / "table.md", "\n".join(lines) + "\n")
         return out / "table.md"

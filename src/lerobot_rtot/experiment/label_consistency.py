@@ -64,9 +64,10 @@ def label_consistency(demos: LeRobotDataset, takeovers: LeRobotDataset, new_demo
     return out
 
 
-def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos") -> float | None:
-    """The share of all takeovers that begin with the gripper closed and in which the operator opens it: a grasp
-    the operator undoes, where the demonstrations open only to let go. None without a gripper."""
+def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos", within_s: float = 0.5) -> float | None:
+    """The share of all takeovers that begin with the gripper closed and in which the operator opens it within
+    `within_s`: a grasp undone at once, where a demonstration opens only to let go of what it carried (an operator
+    who finishes the trial also lets go, later: that is not counted). None without a gripper."""
     state_names, action_names = takeovers.features["observation.state"]["names"], takeovers.features["action"]["names"]
     if gripper not in state_names or gripper not in action_names:
         return None
@@ -75,6 +76,7 @@ def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos") -> 
     closed = np.stack(cols["observation.state"]).reshape(n, -1)[:, state_names.index(gripper)] > 0.5
     opens = np.stack(cols["action"]).reshape(n, -1)[:, action_names.index(gripper)] < 0.5
     operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
+    first = max(1, round(within_s * takeovers.fps))
     starts = [np.flatnonzero(operator & (episode == e)) for e in np.unique(episode)]
-    undone = [closed[rows[0]] and opens[rows].any() for rows in starts if len(rows)]
+    undone = [closed[rows[0]] and opens[rows[:first]].any() for rows in starts if len(rows)]
     return float(np.mean(undone)) if undone else None
