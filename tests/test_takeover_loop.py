@@ -726,6 +726,42 @@ def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_p
     assert read_episode_meta(root).keys() == set(range(ds.num_episodes))
 
 
+def test_saves_queued_behind_one_another_share_a_durable_step_and_are_all_acknowledged(tmp_path):
+    """A backlog (the writer held back while the loop ends 20 episodes) is written with fewer finalize-commit-resume
+    steps than episodes, each resumed into new files, and every episode is acknowledged only once it is durable."""
+    import os
+    import signal
+
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]}}
+    root = tmp_path / "ds"
+    writer = DatasetWriter(dict(repo_id="local/backlog", fps=FPS, features=feats, root=root, robot_type="mock",
+                                use_videos=False))
+    os.kill(writer._proc.pid, signal.SIGSTOP)
+    try:
+        for e in range(20):
+            for i in range(4):
+                writer.add_frame({"observation.state": np.array([e, i], np.float32), "task": "t",
+                                  "action": np.zeros(1, np.float32)})
+            writer.save_episode(episode_index=e)
+        time.sleep(0.5)  # the queue's feeder thread hands everything to the pipe
+    finally:
+        os.kill(writer._proc.pid, signal.SIGCONT)
+    deadline = time.monotonic() + 120
+    while len(writer.on_disk) < 20:
+        assert time.monotonic() < deadline, f"acknowledged {writer.on_disk} of 20"
+        writer.poll()
+        time.sleep(0.05)
+    assert writer.on_disk == list(range(20))
+    durable_steps = len(list((root / "data").rglob("*.parquet")))  # each resumes into a new file
+    assert 1 <= durable_steps < 20
+    assert needs_repair(root)  # committed while recording: a kill now would keep all twenty
+    writer.close()
+    ds = LeRobotDataset("local/backlog", root=root)
+    state = np.asarray(ds.hf_dataset.with_format("numpy")["observation.state"]).astype(int)
+    assert [tuple(s) for s in state] == [(e, i) for e in range(20) for i in range(4)]
+
+
 def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path, monkeypatch):
     """Each save resumes the dataset; LeRobot's resume caches an Arrow copy of every episode's metadata, which grew
     in the user's cache as the square of the episodes: the writer's resume leaves none."""

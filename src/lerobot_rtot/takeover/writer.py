@@ -1,7 +1,8 @@
 """A process that owns the dataset while recording, so writes never stall the control loop.
 
 The loop sends frames and episode boundaries through a queue; the writer process creates the LeRobotDataset,
-applies them in order, acknowledges each saved episode, and finalizes the dataset at `close`. In a thread the same
+applies them in order, acknowledges each saved episode once it is durable (saves queued behind one another share
+one durable step), and finalizes the dataset at `close`. In a thread the same
 work (episode statistics, parquet, video) contends for the GIL and, on a 2-core machine, stretched the tick that
 saved an episode to ~150 ms; in its own process the release that saves the episode costs the control tick a queue
 put. The writer also holds the pre-takeover context (context_buffer.py): policy frames arrive one per tick, and the
@@ -36,6 +37,10 @@ from ..threads import forbid_realtime, writer_cores
 # A read of the job queue that has not returned after this long, with the recorder gone, is stuck on half a
 # message (the job loop's reads otherwise time out every READ_S).
 READ_S, HALF_MESSAGE_S = 0.5, 2.0
+# Saves queued behind one another (a backlog: the loop ends episodes faster than a durable save takes) share one
+# durable step (finalize, commit, resume: most of a save's cost) for at most this long; at any human pace each
+# save has its own.
+BATCH_S = 0.5
 # The control loop comes first: the writer (and the video encoders it starts, which inherit both) runs niced,
 # on the cores the loop's thread pools leave (threads.py), so it never preempts the loop.
 WRITER_NICENESS = 10
@@ -60,14 +65,17 @@ class _Owner:
         self.reading_since: float | None = None  # when the job loop's current read of the queue began
 
     def save(self, meta: dict[str, Any]) -> None:
-        """Save the buffered episode so that a kill at any later moment keeps it: finalized, committed, and
-        the dataset resumed into new files (datasets/commit.py)."""
-        from lerobot.datasets import dataset_metadata
-
+        """Save the buffered episode into the dataset's open files; `make_durable` makes it survive a kill."""
         # not LeRobot's parallel encoding: a process per camera per save, each importing the recording program
         # anew (spawn): seconds each, against a fraction of a second of encoding (and the writer has one core here)
         self.ds.save_episode(parallel_encoding=False)
         append_episode_meta(self.ds.root, **meta)
+
+    def make_durable(self) -> None:
+        """Make every episode saved so far survive a kill at any later moment: finalized, committed, and the
+        dataset resumed into new files (datasets/commit.py)."""
+        from lerobot.datasets import dataset_metadata
+
         self.ds.finalize()
         self.committed = commit(self.ds.root, self.committed)
         with mock.patch.object(dataset_metadata, "load_episodes", newest_episodes):
@@ -128,22 +136,34 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
     threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
     error, context = None, deque(maxlen=0)  # the last policy frames, the next takeover's context
+    ahead: deque = deque()  # jobs already read from the queue, in order
+    unsynced: list[int] = []  # episodes saved but not yet durable, so not yet acknowledged
+    first_unsynced = 0.0
     while True:
-        owner.reading_since = time.monotonic()
-        try:
-            kind, payload = jobs.get(timeout=READ_S)
-        except queue.Empty:
-            if owner.recorder_alive():
-                continue
-            owner.finalize()  # the recorder is gone and everything it sent is written
-            return
-        finally:
-            owner.reading_since = None
+        if ahead:
+            kind, payload = ahead.popleft()
+        else:
+            owner.reading_since = time.monotonic()
+            try:
+                kind, payload = jobs.get(timeout=READ_S)
+            except queue.Empty:
+                if owner.recorder_alive():
+                    continue
+                owner.finalize()  # the recorder is gone and everything it sent is written
+                return
+            finally:
+                owner.reading_since = None
         if kind == "close":
-            results.put(("closed", owner.finalize() or error))
+            failed = owner.finalize()
+            if not failed:  # finalized: what was saved is on disk
+                for episode in unsynced:
+                    results.put(("saved", episode))
+            results.put(("closed", failed or error))
             return
         if error is not None:
             continue  # after a failure nothing more is written; saved episodes stay as they are
+        if kind == "save":
+            ahead.extend(_queued(jobs, owner))  # outside the lock: the watchdog may need it, if a read hangs
         with owner.lock:
             try:
                 if kind == "add":
@@ -159,12 +179,32 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
                     context.clear()
                 elif kind == "save":
                     owner.save(payload)
-                    results.put(("saved", payload["episode_index"]))
+                    if not unsynced:
+                        first_unsynced = time.monotonic()
+                    unsynced.append(payload["episode_index"])
+                    if time.monotonic() - first_unsynced >= BATCH_S or not any(k == "save" for k, _ in ahead):
+                        owner.make_durable()
+                        for episode in unsynced:
+                            results.put(("saved", episode))
+                        unsynced.clear()
                 elif kind == "clear":
                     owner.ds.clear_episode_buffer()
             except BaseException as e:
                 error = f"{kind} failed: {e!r}"
                 results.put(("error", error))
+
+
+def _queued(jobs: mp.Queue, owner: _Owner) -> list[tuple[str, Any]]:
+    """The jobs already in the queue, without waiting for more (each read watched, as the job loop's are)."""
+    out = []
+    while True:
+        owner.reading_since = time.monotonic()
+        try:
+            out.append(jobs.get_nowait())
+        except queue.Empty:
+            return out
+        finally:
+            owner.reading_since = None
 
 
 @contextlib.contextmanager
