@@ -104,6 +104,26 @@ def test_trousers_expert_resumes_after_the_first_leg(worlds, paper_trial):
     assert w.evaluate().score == 1.0
 
 
+@pytest.mark.parametrize("embodiment", ["floating", "panda"])
+def test_a_gripper_holding_cloth_reads_less_closed_than_an_empty_one(worlds, paper_trial, embodiment):
+    w = worlds("trousers_fold", embodiment)
+    w.reset(paper_trial("trousers_fold"))
+    for _ in range(10):  # closed in the air, over nothing
+        w.step(np.r_[np.zeros(6), 1.0])
+    empty = w.robot.gripper_closure()
+    w.reset(paper_trial("trousers_fold"))
+    expert = w.expert()
+    while not (expert.phase == "carry" and expert.k >= 10):
+        w.step(expert.act())
+        assert w.tick < 100
+    assert w.task.held_leg() == 0
+    full = w.robot.gripper_closure()
+    assert empty > 0.98 and 0.85 < full < 0.95, (empty, full)
+    for _ in range(5):  # let go: the fingers close fully again when next closed on nothing
+        w.step(np.zeros(7))
+    assert w.task.held_leg() is None and w.robot.finger_stop == 0.0
+
+
 def test_trousers_expert_refolds_a_dropped_leg_without_dragging_the_garment(worlds, paper_trial):
     """A leg let go half way over lies bunched; the hem picked up again from there pulls the whole garment, and an
     expert that chased the waist it drags ran the tool into the workspace's edge for the rest of the trial."""

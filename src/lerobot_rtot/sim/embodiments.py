@@ -46,6 +46,9 @@ class Embodiment(abc.ABC):
     def __init__(self, tool: str = GRIPPER, limits: MotionLimits | None = None) -> None:
         self.tool = tool
         self.limits = limits or MotionLimits()
+        # the gap, metres, the fingers close no narrower than: what they hold where the physics does not stop them
+        # (cloth bound to the hand, which the fingers pass through), so the closure reads as a real gripper's would
+        self.finger_stop = 0.0
 
     @abc.abstractmethod
     def fragment(self) -> Fragment: ...
@@ -185,7 +188,7 @@ class FloatingGripper(Embodiment):
 
     def _set_grip(self, grip: float) -> None:
         if self.act_id is not None:
-            self.data.ctrl[self.act_id] = (1.0 - grip) * self.FINGER_OPEN
+            self.data.ctrl[self.act_id] = max((1.0 - grip) * self.FINGER_OPEN, self.finger_stop / 2)
 
     def gripper_closure(self) -> float:
         if self.finger_qadr is None:
@@ -318,7 +321,7 @@ class Panda(Embodiment):
     def _set_grip(self, grip: float) -> None:
         if self.tool != GRIPPER:
             grip = 1.0  # the hand keeps the spoon clamped
-        self.data.ctrl[self.finger_act] = (1.0 - grip) * self.FINGER_OPEN
+        self.data.ctrl[self.finger_act] = max((1.0 - grip) * self.FINGER_OPEN, self.finger_stop / 2)
 
     def gripper_closure(self) -> float:
         return float(1.0 - self.data.qpos[self.finger_qadr] / self.FINGER_OPEN)

@@ -3,7 +3,10 @@
 The trousers are a MuJoCo flex (a triangulated sheet: waist band plus two legs with a crotch gap). A closing
 gripper binds the cloth vertices between its fingers through pre-declared connect equalities (a friction
 pinch of a sheet lying flat is unreliable in MuJoCo); opening releases them. The cloth collides with the table
-only: fingers closing on bound vertices would otherwise trap them and drag the hem back up on release.
+only: fingers closing on bound vertices would otherwise trap them and drag the hem back up on release. The
+fingers still stop one cloth layer apart while they hold it, so the gripper's closure tells a full grasp from an
+empty one, as a real gripper's position does (with both reading fully closed, the operator's corrections of empty
+grasps, opening and going back, taught the policy to let go of legs it carried).
 
 Score (paper IV-A), per leg: 0.25 for a pick (the leg's hem held without interruption until it reaches the
 place zone over the waist) and 0.25 for a place (the hem lies on the waist after release); maximum 1.0.
@@ -59,6 +62,9 @@ class TrousersFold(Task):
     option = ('<option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"'
               ' tolerance="1e-6"/>')
     size = 'memory="64M"'
+    # 1: the fingers stop on the cloth they hold (Embodiment.finger_stop): a full grasp reads less closed than an
+    # empty one, as on a real gripper
+    revision = 1
     # 1: a carry's goal follows the waist at most FOLLOW_M (the demonstrations are unchanged, frame for frame)
     recovery_revision = 1
     # per leg: the hem's centre (xyz), the knee row's centre (xyz) and the waist's centre above it (xy)
@@ -109,6 +115,7 @@ class TrousersFold(Task):
         moved = (self.rest[:, :2] - c) @ rot.T + c + [config["dx"], config["dy"]]
         d.qpos[self.slide_x] = moved[:, 0] - self.rest[:, 0]
         d.qpos[self.slide_x + 1] = moved[:, 1] - self.rest[:, 1]
+        world.robot.finger_stop = 0.0
         world.robot.place(HOME, geo.yaw_down(np.pi / 2), grip=0.0)
         world.robot.step(np.zeros(6), 0.0, world.control_dt)
         world.robot.step(np.zeros(6), 0.0, world.control_dt)
@@ -142,6 +149,8 @@ class TrousersFold(Task):
         elif grip <= 0.5 and self.attached:
             world.data.eq_active[self.eq] = 0
             self.attached = []
+        # the fingers pass through the cloth (it collides with the table only) but stop on it, one layer thick
+        world.robot.finger_stop = 2 * RADIUS if self.attached else 0.0
 
     def _attach(self, world) -> None:
         m, d = world.model, world.data
