@@ -22,6 +22,7 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
+from lerobot_rtot.experiment.grasps import grasp_outcomes
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Policy, Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
@@ -613,3 +614,31 @@ def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
         ds.save_episode()
     ds.finalize()
     assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 4)
+
+
+def test_a_trousers_policys_grasps_are_told_apart_as_empty_dropped_and_carried(tmp_path):
+    """One rollout, three grasps: closed over the flat cloth; the left hem lifted and let go far from its waist;
+    the right hem lifted and let go over its waist."""
+    names = list(TASKS["trousers_fold"].env_state_names)
+    feats = {"observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]}}
+    ds = LeRobotDataset.create("local/grasps", fps=10, features=feats, root=tmp_path / "g", use_videos=False)
+    flat = {n: 0.004 if n.endswith("z.pos") else 0.0 for n in names}
+    flat.update({"left.waist.y.pos": 0.2, "right.waist.y.pos": 0.2})
+    frames = [(1.0, {})] * 5 + [(0.0, {})]  # empty: nothing rises
+    frames += [(1.0, {"left.hem.z.pos": 0.1})] * 5 + [(0.0, {"left.hem.z.pos": 0.05})]  # let go 0.2 m short
+    frames += [(1.0, {"right.hem.z.pos": 0.1})] * 5 + [(0.0, {"right.hem.y.pos": 0.18})]  # let go over the waist
+    for grip, changes in frames:
+        env = {**flat, **changes}
+        ds.add_frame({"observation.environment_state": np.array([env[n] for n in names], np.float32),
+                      "action": np.array([grip], np.float32), "task": "t"})
+    ds.save_episode()
+    ds.finalize()
+    assert grasp_outcomes(LeRobotDataset("local/grasps", root=tmp_path / "g")) == {
+        "empty": 1.0, "dropped": 1.0, "carried": 1.0}
+
+
+def test_grasp_outcomes_of_a_dataset_without_the_trousers_landmarks_say_what_they_need(tmp_path):
+    ref = make(tmp_path / "s", 0, [5], camera=False)
+    with pytest.raises(ValueError, match=re.escape("--robot.env_state=true")):
+        grasp_outcomes(LeRobotDataset(ref.repo_id, root=ref.root))
