@@ -22,7 +22,7 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
-from lerobot_rtot.experiment.grasps import grasp_outcomes
+from lerobot_rtot.experiment.grasps import grasp_outcomes, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Policy, Protocol
 from lerobot_rtot.experiment.report import bootstrap_ci
@@ -642,3 +642,23 @@ def test_grasp_outcomes_of_a_dataset_without_the_trousers_landmarks_say_what_the
     ref = make(tmp_path / "s", 0, [5], camera=False)
     with pytest.raises(ValueError, match=re.escape("--robot.env_state=true")):
         grasp_outcomes(LeRobotDataset(ref.repo_id, root=ref.root))
+
+
+def test_grasps_the_operator_undid_are_told_apart_as_of_nothing_and_of_a_held_hem(tmp_path):
+    """Three takeovers: the operator opens a gripper closed on nothing, one holding the left hem up, and keeps one."""
+    names = list(TASKS["trousers_fold"].env_state_names)
+    feats = {"observation.state": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    ds = LeRobotDataset.create("local/undone", fps=10, features=feats, root=tmp_path / "u", use_videos=False)
+    for hem_z, command in ((0.004, 0.0), (0.1, 0.0), (0.1, 1.0)):
+        env = np.array([hem_z if n == "left.hem.z.pos" else 0.0 for n in names], np.float32)
+        for operator in (False, True, True):
+            ds.add_frame({"observation.state": np.ones(1, np.float32), "observation.environment_state": env,
+                          "action": np.array([command if operator else 1.0], np.float32),
+                          "intervention": np.array([operator]), "task": "t"})
+        ds.save_episode()
+    ds.finalize()
+    assert undone_grasps(LeRobotDataset("local/undone", root=tmp_path / "u")) == {
+        "takeovers": 3, "undone": 2, "empty": 1, "held": 1}

@@ -68,6 +68,14 @@ def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos", wit
     """The share of all takeovers that begin with the gripper closed and in which the operator opens it within
     `within_s`: a grasp undone at once, where a demonstration opens only to let go of what it carried (an operator
     who finishes the trial also lets go, later: that is not counted). None without a gripper."""
+    starts = takeover_starts(takeovers, gripper, within_s)
+    return None if starts is None or not starts else float(np.mean([undone for _, undone in starts]))
+
+
+def takeover_starts(takeovers: LeRobotDataset, gripper: str = "gripper.pos",
+                    within_s: float = 0.5) -> list[tuple[int, bool]] | None:
+    """Per takeover, its first operator frame's row and whether the operator undid a grasp there at once (see
+    `reopened_grasps`). None without a gripper."""
     state_names, action_names = takeovers.features["observation.state"]["names"], takeovers.features["action"]["names"]
     if gripper not in state_names or gripper not in action_names:
         return None
@@ -78,5 +86,4 @@ def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos", wit
     operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
     first = max(1, round(within_s * takeovers.fps))
     starts = [np.flatnonzero(operator & (episode == e)) for e in np.unique(episode)]
-    undone = [closed[rows[0]] and opens[rows[:first]].any() for rows in starts if len(rows)]
-    return float(np.mean(undone)) if undone else None
+    return [(int(rows[0]), bool(closed[rows[0]] and opens[rows[:first]].any())) for rows in starts if len(rows)]
