@@ -695,6 +695,69 @@ except RuntimeError as e:
 """
 
 
+PACED_TAKEOVERS = """
+import sys, time
+from pathlib import Path
+import numpy as np
+from lerobot_rtot.takeover.writer import DatasetWriter
+
+root = Path(sys.argv[1])
+feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
+         "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]},
+         "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+writer = DatasetWriter(dict(repo_id="local/paced", fps=10, features=feats, root=root, robot_type="mock",
+                            use_videos=True, streaming_encoding=True))
+print(writer._proc.pid, flush=True)
+try:
+    for e in range(1000):  # takeovers of 0.5 s, 0.5 s of policy between: faster than a person presses
+        for i in range(5):
+            writer.add_frame({"observation.state": np.array([e, i], np.float32), "task": "t",
+                              "action": np.zeros(1, np.float32),
+                              "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)})
+            time.sleep(0.1)
+        writer.save_episode(episode_index=e)
+        print("handback", e, flush=True)
+        for _ in range(5):
+            writer.poll()
+            time.sleep(0.1)
+except RuntimeError as e:
+    print(e, file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("killed", ["writer", "recorder"])
+def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_process_is_killed(tmp_path, killed):
+    """Twelve takeovers a second apart, then kill -9 of the writer or of the recorder right after a hand-back:
+    every takeover handed back before that one is in the dataset (repaired, if the writer died)."""
+    import os
+    import signal
+    import subprocess
+
+    root = tmp_path / "ds"
+    proc = subprocess.Popen([sys.executable, "-c", PACED_TAKEOVERS, str(root)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    writer_pid = int(proc.stdout.readline())
+    for e in range(12):
+        assert proc.stdout.readline().split() == ["handback", str(e)]
+    os.kill(writer_pid if killed == "writer" else proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=120)
+    if killed == "writer":
+        repaired = subprocess.run([str(Path(sys.executable).parent / "rtot-dataset"), "--repo_id=local/paced",
+                                   f"--root={root}", "--operation.type=repair"], capture_output=True, text=True,
+                                  timeout=300, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+        assert repaired.returncode == 0, repaired.stderr[-3000:]
+    deadline = time.monotonic() + 120
+    while needs_repair(root):  # a killed recorder's writer writes what reached it, then finalizes
+        assert time.monotonic() < deadline, "the writer of the killed recorder never finalized"
+        time.sleep(0.2)
+    ds = LeRobotDataset("local/paced", root=root)
+    assert ds.num_episodes in (11, 12)
+    state = np.asarray(ds.hf_dataset.with_format("numpy")["observation.state"]).astype(int)
+    assert [tuple(s) for s in state] == [(e, i) for e in range(ds.num_episodes) for i in range(5)]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("k", "mode"), [(2, "saving"), (1, "mid"), (12, "mid")],
                          ids=["at a save", "mid-episode", "after many saves"])
