@@ -124,6 +124,31 @@ def test_a_gripper_holding_cloth_reads_less_closed_than_an_empty_one(worlds, pap
     assert w.task.held_leg() is None and w.robot.finger_stop == 0.0
 
 
+def test_trousers_expert_carries_a_leg_held_above_its_hem_over_instead_of_letting_it_go(worlds, paper_trial):
+    """A policy's grasp 5 cm above the hem lifts the leg without holding its hem row (no pick, as scored). The expert
+    a takeover starts from there keeps the grasp and folds the leg over, as a person would; letting go of it to
+    grasp the hem taught the policy to open its gripper mid-carry."""
+    w = worlds("trousers_fold")
+    w.reset(paper_trial("trousers_fold"))
+
+    def servo(target, grip: float, ticks: int) -> None:
+        for _ in range(ticks):
+            w.step(np.r_[np.clip(5 * (target - w.robot.tcp_pos()), -0.25, 0.25), np.zeros(3), grip])
+
+    above = w.task.vpos(w, w.task.hems[0]).mean(0) + [0, 0.05, 0]
+    servo(above + [0, 0, 0.06], 0.0, 40)
+    servo(above + [0, 0, 0.004], 0.0, 25)
+    servo(w.robot.tcp_pos(), 1.0, 4)
+    servo(w.robot.tcp_pos() + [0, 0, 0.05], 1.0, 10)
+    assert w.task.held_leg() is None and w.task.held_leg(hem_only=False) == 0
+    operator, grips = w.expert(), []
+    while w.tick < w.max_ticks and not operator.finished:
+        grips.append(w.step(operator.act())[6])
+    assert min(grips[:20]) > 0.5  # no letting go at once
+    d = w.evaluate().details
+    assert d["placed"] == [True, True] and d["picked"] == [False, True], d
+
+
 def test_trousers_expert_refolds_a_dropped_leg_without_dragging_the_garment(worlds, paper_trial):
     """A leg let go half way over lies bunched; the hem picked up again from there pulls the whole garment, and an
     expert that chased the waist it drags ran the tool into the workspace's edge for the rest of the trial."""

@@ -65,8 +65,9 @@ class TrousersFold(Task):
     # 1: the fingers stop on the cloth they hold (Embodiment.finger_stop): a full grasp reads less closed than an
     # empty one, as on a real gripper
     revision = 1
-    # 1: a carry's goal follows the waist at most FOLLOW_M (the demonstrations are unchanged, frame for frame)
-    recovery_revision = 1
+    # 1: a carry's goal follows the waist at most FOLLOW_M; 2: a leg held above its hem is carried over, not let go
+    # of to grasp the hem (the demonstrations, which grasp the hem, are unchanged frame for frame)
+    recovery_revision = 2
     # per leg: the hem's centre (xyz), the knee row's centre (xyz) and the waist's centre above it (xy)
     env_state_names = tuple(f"{leg}.{part}.{c}.pos" for leg in ("left", "right")
                             for part, axes in (("hem", "xyz"), ("knee", "xyz"), ("waist", "xy")) for c in axes)
@@ -136,10 +137,11 @@ class TrousersFold(Task):
         return np.concatenate([np.r_[x[self.hems[leg]].mean(0), x[self.knees[leg]].mean(0),
                                      x[self.waists[leg], :2].mean(0)] for leg in range(2)])
 
-    def held_leg(self) -> int | None:
-        """The leg whose hem the gripper holds, if any."""
-        for leg, hem in enumerate(self.hems):
-            if set(self.attached) & set(hem):
+    def held_leg(self, hem_only: bool = True) -> int | None:
+        """The leg whose hem the gripper holds, if any (what the score counts as a pick); `hem_only=False`: the leg
+        it holds anywhere below the waist band."""
+        for leg, part in enumerate(self.hems if hem_only else self.leg_vertices):
+            if set(self.attached) & set(part):
                 return leg
         return None
 
@@ -200,6 +202,7 @@ class FoldExpert(Expert):
     """Per leg: above the hem -> descend -> grasp -> arc over the fold line -> settle -> release -> up."""
 
     ARC_TICKS = 40
+    REACH_TICKS = 20  # after the arc, ticks to close in on the goal before laying the leg where it is
 
     def __init__(self, world, task: TrousersFold) -> None:
         super().__init__(world)
@@ -210,7 +213,7 @@ class FoldExpert(Expert):
         self.laid: set[int] = set()  # legs released over the waist: cloth relaxes a little, no second try
 
     def _leg(self) -> int | None:
-        held = self.task.held_leg()
+        held = self.task.held_leg(hem_only=False)
         if held is not None:
             return held
         if self.phase in ("release", "up") and self.current is not None:
@@ -248,7 +251,7 @@ class FoldExpert(Expert):
             return self.servo(np.r_[tcp[:2], 0.12] if tcp[2] < 0.1 else HOME, self.q, 0.0)
         self.current = leg
         hem = t.vpos(w, t.hems[leg]).mean(0)
-        if t.held_leg() == leg and self.phase not in ("carry", "settle", "release"):
+        if t.held_leg(hem_only=False) == leg and self.phase not in ("carry", "settle", "release"):
             self._carry_from(tcp, leg)  # picked up mid-fold: carry on from here
         goal = self._goal(leg)
         if self.phase == "above":
@@ -266,7 +269,7 @@ class FoldExpert(Expert):
                 self._carry_from(tcp, leg)
             return self.servo(tcp, self.q, 1.0, kp=5.0)
         if self.phase == "carry":
-            if t.held_leg() != leg:  # lost it: start over
+            if t.held_leg(hem_only=False) != leg:  # lost it: start over
                 self.phase, self.k = "up", 0
                 return self.servo(np.r_[tcp[:2], 0.12], self.q, 0.0, kp=5.0)
             s = min(1.0, self.k / self.ARC_TICKS)
@@ -274,7 +277,8 @@ class FoldExpert(Expert):
             radius = 0.5 * np.linalg.norm(goal[:2] - self.start[:2])
             target = (1 - s) * self.start + s * goal
             target[2] = mid[2] + max(0.02, 0.9 * radius * np.sin(np.pi * s))
-            if s >= 1.0 and np.linalg.norm(goal - tcp) < 0.02:
+            # there, or as near as the cloth lets it come (a leg held above its hem reaches less far): lay it down
+            if s >= 1.0 and (np.linalg.norm(goal - tcp) < 0.02 or self.k > self.ARC_TICKS + self.REACH_TICKS):
                 self.phase, self.k = "settle", 0
             return self.servo(target, self.q, 1.0, kp=5.0)
         if self.phase == "settle":
