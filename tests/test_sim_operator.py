@@ -7,8 +7,9 @@ from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.teleoperators.sim_operator import SimOperator, SimOperatorConfig
 
 
-def takeovers(**settings) -> tuple[list[tuple[float, float]], bool]:
-    """Spans (press, release) of the operator's control over one pen trial, and whether the task got done."""
+def takeovers(grip: float = 0.0, **settings) -> tuple[list[tuple[float, float]], bool]:
+    """Spans (press, release) of the operator's control over one pen trial, and whether the task got done; the
+    "policy" stands still with its gripper at `grip`."""
     robot = RtotSim(RtotSimConfig(id="op_test", task="pen_in_box", camera_names=[], state="tcp",
                                   trial_split="paper", first_trial=0))
     robot.connect()
@@ -23,7 +24,7 @@ def takeovers(**settings) -> tuple[list[tuple[float, float]], bool]:
                 spans.append((world.time_s, None))
             elif not engaged and spans and spans[-1][1] is None:
                 spans[-1] = (spans[-1][0], world.time_s)
-            robot.send_action(action if engaged else {k: 0.0 for k in action})  # the "policy" stands still
+            robot.send_action(action if engaged else {k: grip if k == "gripper.pos" else 0.0 for k in action})
             if world.is_done():
                 break
         return spans, world.evaluate().success
@@ -65,3 +66,12 @@ def test_bad_operator_settings_name_the_fix():
         SimOperatorConfig(handback="never")
     with pytest.raises(ValueError, match="no limit"):
         SimOperatorConfig(takeovers_per_trial=-1)
+
+
+def test_an_empty_grasp_is_taken_over_once_seen_when_watched():
+    """A policy that closes on nothing at the start: stuck (6 s) is what the operator notices unless it watches
+    grasps; then it presses once the gripper has been closed on nothing for empty_grasp_s, plus its reaction."""
+    unwatched, _ = takeovers(grip=1.0, handback="progress", max_takeover_s=12.0)
+    watched, _ = takeovers(grip=1.0, handback="progress", max_takeover_s=12.0, empty_grasp_s=0.5)
+    assert unwatched[0][0] > 6.0
+    assert 0.8 <= watched[0][0] <= 1.0

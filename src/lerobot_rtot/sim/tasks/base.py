@@ -118,5 +118,10 @@ class Task(abc.ABC):
         """The trial's outcome can no longer change (a rollout may stop early)."""
         return False
 
+    def holds(self, world: SimWorld) -> bool | None:
+        """Whether the tool holds what the task moves (None: it cannot let go of it, as a spoon): a closed gripper
+        that holds nothing is an empty grasp."""
+        return None
+
     @abc.abstractmethod
     def expert(self, world: SimWorld) -> Expert: ...

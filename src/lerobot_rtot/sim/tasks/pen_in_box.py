@@ -92,6 +92,9 @@ class PenInBox(Task):
         return bool(np.linalg.norm(self.pen_pos(world) - world.robot.tcp_pos()) < 0.025
                     and 0.3 < world.robot.gripper_closure() < 0.97)
 
+    def holds(self, world) -> bool:
+        return self.in_hand(world)
+
     def in_box(self, world) -> bool:
         """Inside, or lying on top of, the box: within its outer footprint and at most a pen's width above the rim."""
         p = self.pen_pos(world)

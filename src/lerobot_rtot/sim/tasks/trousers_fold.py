@@ -145,6 +145,9 @@ class TrousersFold(Task):
                 return leg
         return None
 
+    def holds(self, world) -> bool:
+        return self.held_leg(hem_only=False) is not None
+
     def before_step(self, world, grip: float) -> None:
         if grip > 0.5 and not self.attached:
             self._attach(world)

@@ -17,6 +17,9 @@ class SimOperatorConfig(TeleoperatorConfig):
     patience_s: float = 6.0  # no task progress for this long: the policy is stuck
     drift_s: float = 1.5  # the tool moving against the expert's direction for this long: drifting
     drift_cos: float = -0.2  # "against": cosine between actual and expert tcp velocity below this
+    # the gripper closed this long on nothing the task can hold: an empty grasp, seen as a person sees the cloth or
+    # the pen not rise (0: not watched; the tool then drifts with nothing until drift_s)
+    empty_grasp_s: float = 0.0
     max_takeover_s: float = 0.0  # let go after this long whatever the task's state (0: no limit)
     settle_s: float = 0.5  # after progress, keep control this long before handing back
     cooldown_s: float = 2.0  # after a release, give the policy at least this long
@@ -28,7 +31,8 @@ class SimOperatorConfig(TeleoperatorConfig):
     takeovers_per_trial: int = 0  # take over at most this often per trial (0: no limit)
 
     def __post_init__(self) -> None:
-        for name in ("reaction_s", "patience_s", "drift_s", "max_takeover_s", "settle_s", "cooldown_s"):
+        for name in ("reaction_s", "patience_s", "drift_s", "empty_grasp_s", "max_takeover_s", "settle_s",
+                     "cooldown_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")
         if self.handback not in HANDBACKS:

@@ -16,8 +16,9 @@ class SimOperator(SimExpert):
     """Watches the policy through privileged state and takes over the way a person would.
 
     Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
-    for `patience_s` (stuck), or the tool moving against where the expert would move it for `drift_s`
-    (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state,
+    for `patience_s` (stuck), the gripper closed on nothing for `empty_grasp_s` (an empty grasp, if watched), or
+    the tool moving against where the expert would move it for `drift_s` (drifting). After `reaction_s` the
+    trigger goes down and the expert, rebuilt from the current state,
     drives until the task is done (with `handback="progress"`, until it has progressed past where it stood at
     the press, plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
     `takeovers_per_trial` caps the presses per trial.
@@ -36,7 +37,7 @@ class SimOperator(SimExpert):
     def on_new_trial(self, world) -> None:
         self.engaged, self.pending_at, self.released_at = False, None, -np.inf
         self.best = self.task_progress(world)
-        self.best_at, self.against_since = 0.0, None
+        self.best_at, self.against_since, self.empty_since = 0.0, None, None
         self.prev_tcp = world.robot.tcp_pos()
         self.press_progress = self.recovered_at = self.pressed_at = None
         self.requested, self.presses = None, 0
@@ -56,6 +57,8 @@ class SimOperator(SimExpert):
         moving = np.linalg.norm(v_real) > 0.02 and np.linalg.norm(v_exp) > 0.02
         against = moving and float(v_real @ v_exp) / (np.linalg.norm(v_real) * np.linalg.norm(v_exp)) < c.drift_cos
         self.against_since = (self.against_since if self.against_since is not None else t) if against else None
+        empty = world.robot.gripper_closure() > 0.5 and world.task.holds(world) is False
+        self.empty_since = (self.empty_since if self.empty_since is not None else t) if empty else None
         if t - self.released_at < c.cooldown_s or 0 < c.takeovers_per_trial <= self.presses:
             return None
         if self.requested is not None:
@@ -65,6 +68,8 @@ class SimOperator(SimExpert):
             return "setback"
         if t - self.best_at > c.patience_s:
             return "stuck"
+        if c.empty_grasp_s and self.empty_since is not None and t - self.empty_since >= c.empty_grasp_s:
+            return "empty grasp"
         if self.against_since is not None and t - self.against_since > c.drift_s:
             return "drifting"
         return None
@@ -97,7 +102,7 @@ class SimOperator(SimExpert):
         done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s and c.handback == "progress"
         if done or 0 < c.max_takeover_s <= t - self.pressed_at or self._expert.finished:
             self.engaged, self.released_at = False, t
-            self.best, self.best_at, self.against_since = max(self.best, p), t, None
+            self.best, self.best_at, self.against_since, self.empty_since = max(self.best, p), t, None, None
             logger.info("simulated operator hands back at %.1f s", t)
         return False
 
