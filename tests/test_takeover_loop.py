@@ -658,22 +658,31 @@ def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     assert ds[99]["observation.images.cam"].shape == (3, 64, 64)  # the last row decodes
 
 
-KILLED_WRITER = """
+# What both child recorders below start from: a writer of one 64 px camera encoding while it records (as
+# rtot-record --takeover writes videos), and frame i of episode e, whose state and image say which it is.
+CHILD_WRITER = """
 import sys, time
 from pathlib import Path
 import numpy as np
 from lerobot_rtot.takeover.writer import DatasetWriter
 
+def child_writer(root, repo_id):
+    feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]},
+             "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3),
+                                        "names": ["height", "width", "channels"]}}
+    return DatasetWriter(dict(repo_id=repo_id, fps=10, features=feats, root=root, robot_type="mock",
+                              use_videos=True, streaming_encoding=True))
+
+def frame(e, i):
+    return {"observation.state": np.array([e, i], np.float32), "task": "t", "action": np.zeros(1, np.float32),
+            "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)}
+"""
+
+KILLED_WRITER = CHILD_WRITER + """
 root, k, mode = Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
-         "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]},
-         "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
-writer = DatasetWriter(dict(repo_id="local/kw", fps=10, features=feats, root=root, robot_type="mock", use_videos=True,
-                            streaming_encoding=True))  # as rtot-record --takeover writes videos
-episode = lambda e: [writer.add_frame({"observation.state": np.array([e, i], np.float32), "task": "t",
-                                       "action": np.zeros(1, np.float32),
-                                       "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)})
-                     for i in range(6)]
+writer = child_writer(root, "local/kw")
+episode = lambda e: [writer.add_frame(frame(e, i)) for i in range(6)]
 for e in range(k):
     episode(e)
     writer.save_episode(episode_index=e)
@@ -695,25 +704,14 @@ except RuntimeError as e:
 """
 
 
-PACED_TAKEOVERS = """
-import sys, time
-from pathlib import Path
-import numpy as np
-from lerobot_rtot.takeover.writer import DatasetWriter
-
+PACED_TAKEOVERS = CHILD_WRITER + """
 root = Path(sys.argv[1])
-feats = {"observation.state": {"dtype": "float32", "shape": (2,), "names": ["ep.pos", "i.pos"]},
-         "action": {"dtype": "float32", "shape": (1,), "names": ["x.vel"]},
-         "observation.images.cam": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
-writer = DatasetWriter(dict(repo_id="local/paced", fps=10, features=feats, root=root, robot_type="mock",
-                            use_videos=True, streaming_encoding=True))
+writer = child_writer(root, "local/paced")
 print(writer._proc.pid, flush=True)
 try:
     for e in range(1000):  # takeovers of 0.5 s, 0.5 s of policy between: faster than a person presses
         for i in range(5):
-            writer.add_frame({"observation.state": np.array([e, i], np.float32), "task": "t",
-                              "action": np.zeros(1, np.float32),
-                              "observation.images.cam": np.full((64, 64, 3), 20 * e % 256, np.uint8)})
+            writer.add_frame(frame(e, i))
             time.sleep(0.1)
         writer.save_episode(episode_index=e)
         print("handback", e, flush=True)

@@ -42,10 +42,10 @@ def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
     """Of a round's takeovers, how many the operator began by opening a closed gripper (`reopened_grasps`), split
     into grasps of nothing (both hems on the table) and grasps that held a hem up."""
     env, col = _landmarks(takeovers)
-    undone = [row for row, opened in takeover_starts(takeovers) or [] if opened]
+    starts = takeover_starts(takeovers) or []
+    undone = [row for row, opened in starts if opened]
     held = int(sum(max(env[row, col[f"{leg}.hem.z.pos"]] for leg in LEGS) > LIFTED_M for row in undone))
-    return {"takeovers": len(takeover_starts(takeovers) or []), "undone": len(undone), "empty": len(undone) - held,
-            "held": held}
+    return {"takeovers": len(starts), "undone": len(undone), "empty": len(undone) - held, "held": held}
 
 
 def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str, float]:

@@ -69,7 +69,7 @@ def reopened_grasps(takeovers: LeRobotDataset, gripper: str = "gripper.pos", wit
     `within_s`: a grasp undone at once, where a demonstration opens only to let go of what it carried (an operator
     who finishes the trial also lets go, later: that is not counted). None without a gripper."""
     starts = takeover_starts(takeovers, gripper, within_s)
-    return None if starts is None or not starts else float(np.mean([undone for _, undone in starts]))
+    return float(np.mean([undone for _, undone in starts])) if starts else None
 
 
 def takeover_starts(takeovers: LeRobotDataset, gripper: str = "gripper.pos",

@@ -25,7 +25,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -62,7 +62,7 @@ class _Owner:
                                         **{k: v for k, v in create_kwargs.items() if k in takes and k != "repo_id"})
         self.parent, self.lock, self.finalized = parent, threading.Lock(), False
         self.committed: dict[str, int] = {}  # the last commit's files and sizes
-        self.reading_since: float | None = None  # when the job loop's current read of the queue began
+        self.reading_since: float | None = None  # when the current read of the queue began (`read`)
 
     def save(self, meta: dict[str, Any]) -> None:
         """Save the buffered episode into the dataset's open files; `make_durable` makes it survive a kill."""
@@ -80,6 +80,14 @@ class _Owner:
         self.committed = commit(self.ds.root, self.committed)
         with mock.patch.object(dataset_metadata, "load_episodes", newest_episodes):
             self.ds = self.resume()
+
+    def read(self, get: Callable[[], tuple[str, Any]]) -> tuple[str, Any]:
+        """One job from the queue by `get`, the read watched (`watch`) while it lasts."""
+        self.reading_since = time.monotonic()
+        try:
+            return get()
+        finally:
+            self.reading_since = None
 
     def recorder_alive(self) -> bool:
         return os.getppid() == self.parent
@@ -143,16 +151,13 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
         if ahead:
             kind, payload = ahead.popleft()
         else:
-            owner.reading_since = time.monotonic()
             try:
-                kind, payload = jobs.get(timeout=READ_S)
+                kind, payload = owner.read(functools.partial(jobs.get, timeout=READ_S))
             except queue.Empty:
                 if owner.recorder_alive():
                     continue
                 owner.finalize()  # the recorder is gone and everything it sent is written
                 return
-            finally:
-                owner.reading_since = None
         if kind == "close":
             failed = owner.finalize()
             if not failed:  # finalized: what was saved is on disk
@@ -198,13 +203,10 @@ def _queued(jobs: mp.Queue, owner: _Owner) -> list[tuple[str, Any]]:
     """The jobs already in the queue, without waiting for more (each read watched, as the job loop's are)."""
     out = []
     while True:
-        owner.reading_since = time.monotonic()
         try:
-            out.append(jobs.get_nowait())
+            out.append(owner.read(jobs.get_nowait))
         except queue.Empty:
             return out
-        finally:
-            owner.reading_since = None
 
 
 @contextlib.contextmanager

@@ -18,9 +18,9 @@ class SimOperator(SimExpert):
     Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
     for `patience_s` (stuck), the gripper closed on nothing for `empty_grasp_s` (an empty grasp, if watched), or
     the tool moving against where the expert would move it for `drift_s` (drifting). After `reaction_s` the
-    trigger goes down and the expert, rebuilt from the current state,
-    drives until the task is done (with `handback="progress"`, until it has progressed past where it stood at
-    the press, plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
+    trigger goes down and the expert, rebuilt from the current state, drives until the task is done (with
+    `handback="progress"`, until it has progressed past where it stood at the press, plus `settle_s`), or
+    `max_takeover_s` runs out; then the trigger is released.
     `takeovers_per_trial` caps the presses per trial.
     """
 
@@ -57,7 +57,7 @@ class SimOperator(SimExpert):
         moving = np.linalg.norm(v_real) > 0.02 and np.linalg.norm(v_exp) > 0.02
         against = moving and float(v_real @ v_exp) / (np.linalg.norm(v_real) * np.linalg.norm(v_exp)) < c.drift_cos
         self.against_since = (self.against_since if self.against_since is not None else t) if against else None
-        empty = world.robot.gripper_closure() > 0.5 and world.task.holds(world) is False
+        empty = c.empty_grasp_s > 0 and world.robot.gripper_closure() > 0.5 and world.task.holds(world) is False
         self.empty_since = (self.empty_since if self.empty_since is not None else t) if empty else None
         if t - self.released_at < c.cooldown_s or 0 < c.takeovers_per_trial <= self.presses:
             return None
@@ -68,7 +68,7 @@ class SimOperator(SimExpert):
             return "setback"
         if t - self.best_at > c.patience_s:
             return "stuck"
-        if c.empty_grasp_s and self.empty_since is not None and t - self.empty_since >= c.empty_grasp_s:
+        if self.empty_since is not None and t - self.empty_since >= c.empty_grasp_s:
             return "empty grasp"
         if self.against_since is not None and t - self.against_since > c.drift_s:
             return "drifting"
