@@ -36,7 +36,7 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
 
 CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context",
          "no trials", "detector without its policy", "no image size", "round without its data", "token not text",
-         "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator"]
+         "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator", "unknown task"]
 USAGE_ERRORS = {"unknown teleoperator"}  # argparse's, exit 2
 
 
@@ -85,6 +85,10 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
         "unknown teleoperator": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--teleop.type=nosuch",
                                   "--dataset.repo_id=local/x", f"--dataset.root={tmp / 'rec'}",
                                   "--dataset.single_task=t"], "invalid choice: 'nosuch' (choose from"),
+        "unknown task": (["rtot-record", "--robot.type=rtot_sim", "--robot.id=sim", "--robot.task=nosuch",
+                          "--teleop.type=rtot_sim_expert", "--teleop.robot_id=sim", "--dataset.repo_id=local/x",
+                          f"--dataset.root={tmp / 'rec'}", "--dataset.single_task=t"],
+                         "--robot.task='nosuch' is not known; choose one of ['pen_in_box', 'rice_scoop'"),
         "malformed config": (["rtot-ood", f"--config_path={bad_yaml}", f"--output_dir={tmp / 'ood'}"], str(bad_yaml)),
     }
     got = run_commands(*(args for args, _ in cases.values()))

@@ -8,6 +8,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
+from ..choices import check_choice
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import ACTION_NAMES, state_names
 from .registration import NAMESPACE, gym_id, register_envs
@@ -32,9 +33,7 @@ class RtotSimEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys
 
     def __post_init__(self) -> None:
-        if self.task not in TASK_FACTS:
-            raise ValueError(f"--env.task={self.task!r} is not a task of this package; choose one of "
-                             f"{sorted(TASK_FACTS)}")
+        check_choice("--env.task", self.task, TASK_FACTS)
         self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
                          "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(state_names(self.state)),))}
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}

@@ -9,6 +9,7 @@ from typing import Any
 from lerobot.configs.types import NormalizationMode
 from lerobot.teleoperators.config import TeleoperatorConfig
 
+from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
@@ -83,10 +84,9 @@ class ExperimentConfig:
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
 
     def __post_init__(self) -> None:
-        if self.task not in TASK_FACTS:
-            raise ValueError(f"--task={self.task!r}: choose one of {sorted(TASK_FACTS)}")
-        if not self.state_only and self.camera not in CAMERAS:
-            raise ValueError(f"--camera={self.camera!r}: choose one of {list(CAMERAS)} (or --state_only=true)")
+        check_choice("--task", self.task, TASK_FACTS)
+        if not self.state_only:
+            check_choice("--camera", self.camera, CAMERAS, hint=" (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:
             raise ValueError(f"--subsets={self.subsets} must be increasing and below --demos={self.demos}")
         if self.round_from and self.round_from not in self.subsets:
@@ -95,8 +95,7 @@ class ExperimentConfig:
         if self.context not in CONTEXT_MODES:
             raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or imitate (the "
                              "context frames' too)")
-        if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
-            raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
+        check_choices("--estimators", self.estimators, ESTIMATORS, at_least_one=True)
         if self.image_size < 1:
             raise ValueError(f"--image_size={self.image_size}: square camera images need a positive size in pixels")
         if min(self.eval_paper, self.eval_extended, self.eval_workers, self.train_workers, self.takeovers) < 1:
@@ -107,11 +106,8 @@ class ExperimentConfig:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
         if self.takeover_share is not None and not 0 < self.takeover_share < 1:
             raise ValueError(f"--takeover_share={self.takeover_share}: a share in (0, 1), or null (as recorded)")
-        if self.round_init not in ROUND_INITS:
-            raise ValueError(f"--round_init={self.round_init!r}: choose one of {ROUND_INITS}")
-        settings = operator_settings()
-        if bad := sorted(set(self.operator) - set(settings)):
-            raise ValueError(f"--operator: {bad} are not the simulated operator's settings; choose from {settings}")
+        check_choice("--round_init", self.round_init, ROUND_INITS)
+        check_choices("--operator (the simulated operator's settings)", self.operator, operator_settings())
         SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")

@@ -24,6 +24,7 @@ import numpy as np
 from lerobot.datasets import LeRobotDataset
 
 from ..atomic import write_json, write_text
+from ..choices import check_choices
 from ..ledger import Ledger
 from .label_consistency import label_consistency
 from .protocol import SPLITS
@@ -56,8 +57,7 @@ class DiagnosisConfig:
     def __post_init__(self) -> None:
         if DEFAULT not in self.variants:
             raise ValueError(f"--variants needs a {DEFAULT!r} variant: the others reuse its stages")
-        if bad := sorted(set(self.only) - set(self.variants)):
-            raise ValueError(f"--only={bad}: choose from {sorted(self.variants)}")
+        check_choices("--only", self.only, self.variants)
         if not self.seeds or self.workers < 1:
             raise ValueError("--seeds needs a seed and --workers at least 1")
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 import numpy as np
 from sklearn.covariance import OAS, LedoitWolf, MinCovDet
 
+from ..choices import check_choice
 from .mcd import det_mcd
 
 Fit = Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]]
@@ -46,8 +47,7 @@ ESTIMATORS: dict[str, Fit] = {"mcd": _mcd, "sklearn_mcd": _sklearn_mcd, "empiric
 
 
 def fit_location_covariance(x: np.ndarray, estimator: str, ridge: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    if estimator not in ESTIMATORS:
-        raise ValueError(f"unknown estimator {estimator!r}: choose one of {sorted(ESTIMATORS)}")
+    check_choice("estimator", estimator, ESTIMATORS)
     x = np.asarray(x, np.float64)
     if x.ndim != 2 or len(x) < 2:
         raise ValueError(f"fit on a 2-D array of at least 2 embeddings, got shape {x.shape}")

@@ -14,6 +14,7 @@ from lerobot.teleoperators import Teleoperator, TeleoperatorConfig, make_teleope
 from lerobot.utils.constants import HF_LEROBOT_HOME
 from lerobot.utils.keyboard_input import init_keyboard_listener
 
+from ..choices import check_choice
 from ..datasets import DatasetRef
 from ..ood.detector import MahalanobisDetector
 from ..policy.checkpoint import policy_from_cli
@@ -72,8 +73,7 @@ class RtotRecordConfig:
         for name in ("context_s", "min_takeover_s", "handover_s"):  # before the writer starts: nothing to undo
             if getattr(self, name) < 0:
                 raise ValueError(f"--{name}={getattr(self, name)} must be >= 0 seconds")
-        if self.trigger_mode not in TRIGGER_MODES:
-            raise ValueError(f"--trigger_mode={self.trigger_mode!r}: choose one of {TRIGGER_MODES}")
+        check_choice("--trigger_mode", self.trigger_mode, TRIGGER_MODES)
         if not self.dataset.repo_id:
             raise ValueError("pass --dataset.repo_id (and --dataset.root for a local folder)")
         if self.dataset.fps <= 0 or self.dataset.episode_time_s <= 0:

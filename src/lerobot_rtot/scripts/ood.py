@@ -11,6 +11,7 @@ from pathlib import Path
 
 from lerobot.configs import parser
 
+from ..choices import check_choices
 from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from ..ood.estimators import ESTIMATORS
 from .entry import run_cli
@@ -32,8 +33,7 @@ class OodConfig:
         if not self.models or not self.rollouts:
             raise ValueError("give at least one model ({name, policy, repo_id, root}) and one rollout dataset "
                              "({repo_id, root}), e.g. in a YAML passed as --config_path")
-        if bad := [e for e in self.estimators if e not in ESTIMATORS] or not self.estimators:
-            raise ValueError(f"--estimators: {bad or 'none given'}; choose from {sorted(ESTIMATORS)}")
+        check_choices("--estimators", self.estimators, ESTIMATORS, at_least_one=True)
         for m in self.models:  # before anything is written
             if not (Path(m.policy) / "config.json").is_file():
                 raise FileNotFoundError(f"model {m.name}: no policy at {m.policy}; pass its pretrained_model folder")

@@ -28,6 +28,7 @@ from lerobot.configs.train import TrainPipelineConfig
 from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.utils.feature_utils import dataset_to_policy_features
 
+from ..choices import check_choice
 from ..datasets import DatasetRef
 from ..training import CONTEXT_MODES, STATS_SOURCES, TakeoverTrainingData
 from .entry import run_cli
@@ -46,10 +47,8 @@ class RtotTrainConfig(TrainPipelineConfig):
 
     def validate(self) -> None:
         super().validate()
-        if self.context not in CONTEXT_MODES:
-            raise ValueError(f"--context={self.context!r}: choose one of {CONTEXT_MODES}")
-        if self.normalization_stats not in STATS_SOURCES:
-            raise ValueError(f"--normalization_stats={self.normalization_stats!r}: choose one of {STATS_SOURCES}")
+        check_choice("--context", self.context, CONTEXT_MODES)
+        check_choice("--normalization_stats", self.normalization_stats, STATS_SOURCES)
 
 
 def select_camera(cfg: RtotTrainConfig) -> None:

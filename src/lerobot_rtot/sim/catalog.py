@@ -7,6 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from ..choices import pick
+
 
 @dataclass(frozen=True)
 class TaskFacts:
@@ -32,7 +34,4 @@ TASK_FACTS: dict[str, TaskFacts] = {f.name: f for f in (
 
 
 def task_facts(name: str) -> TaskFacts:
-    try:
-        return TASK_FACTS[name]
-    except KeyError:
-        raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASK_FACTS)}") from None
+    return pick("task", name, TASK_FACTS)

@@ -18,6 +18,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+from ..choices import pick
 from . import geometry as geo
 from .mjcf import Fragment
 from .tools import GRIPPER, tool_xml
@@ -344,7 +345,4 @@ EMBODIMENTS: dict[str, type[Embodiment]] = {cls.name: cls for cls in (FloatingGr
 
 
 def make_embodiment(name: str, tool: str, limits: MotionLimits | None = None) -> Embodiment:
-    try:
-        return EMBODIMENTS[name](tool=tool, limits=limits)
-    except KeyError:
-        raise ValueError(f"unknown embodiment {name!r}; choose one of {sorted(EMBODIMENTS)}") from None
+    return pick("embodiment", name, EMBODIMENTS)(tool=tool, limits=limits)

@@ -12,6 +12,8 @@ angle its open side is tipped down) and gripper. `tcp` cannot see that tilt (the
 tilt below vertical), and the spoon's heading is jitter.
 """
 
+from ..choices import pick
+
 POSE_NAMES: tuple[str, ...] = (*(f"ee.m{r}{c}.pos" for r in range(4) for c in range(4)), "gripper.pos")
 TCP_NAMES: tuple[str, ...] = ("ee.x.pos", "ee.y.pos", "ee.z.pos", "ee.heading_x.pos", "ee.heading_y.pos",
                               "gripper.pos")
@@ -25,7 +27,4 @@ ACTION_NAMES: tuple[str, ...] = ("ee.vx.vel", "ee.vy.vel", "ee.vz.vel", "ee.wx.v
 
 
 def state_names(layout: str) -> tuple[str, ...]:
-    try:
-        return STATE_LAYOUTS[layout]
-    except KeyError:
-        raise ValueError(f"state layout {layout!r} is not known; choose one of {sorted(STATE_LAYOUTS)}") from None
+    return pick("state layout", layout, STATE_LAYOUTS)

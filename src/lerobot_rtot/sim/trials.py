@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..choices import pick
 from .tasks import TrialConfig, make_task
 
 SPLITS = {"train": (0, 100_000), "paper": (1_000_000, 10), "extended": (2_000_000, 50)}
@@ -15,10 +16,7 @@ SPLITS = {"train": (0, 100_000), "paper": (1_000_000, 10), "extended": (2_000_00
 
 def trial_configs(task: str, split: str = "paper", n: int | None = None) -> list[TrialConfig]:
     """The first `n` (default: all) configurations of `split`, each with the seed that made it."""
-    try:
-        base, size = SPLITS[split]
-    except KeyError:
-        raise ValueError(f"unknown trial split {split!r}; choose one of {sorted(SPLITS)}") from None
+    base, size = pick("trial split", split, SPLITS)
     n = size if n is None else n
     if not 0 < n <= size:
         raise ValueError(f"split {split!r} has {size} trials; asked for {n}")

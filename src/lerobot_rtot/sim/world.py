@@ -13,7 +13,7 @@ import numpy as np
 
 from . import geometry as geo
 from .embodiments import MotionLimits, make_embodiment
-from .features import CAMERAS, STATE_LAYOUTS
+from .features import CAMERAS, state_names
 from .mjcf import TABLE, compose
 from .tasks import Task, TaskScore, TrialConfig, make_task
 
@@ -144,7 +144,8 @@ class SimWorld:
             return np.r_[self.robot.tcp_pos(), heading, grip].astype(np.float32)
         if layout == "tilt":
             return np.r_[self.robot.tcp_pos(), geo.tilt(mat), grip].astype(np.float32)
-        raise ValueError(f"state layout {layout!r} is not known; choose one of {sorted(STATE_LAYOUTS)}")
+        state_names(layout)  # an unknown layout: the registry's error
+        raise NotImplementedError(f"state layout {layout!r} has no reading in World.state")
 
     def env_state(self) -> np.ndarray:
         """`observation.environment_state`: the task's privileged object state (its `env_state_names`)."""

@@ -22,6 +22,7 @@ import numpy as np
 from lerobot.utils.utils import log_say
 
 from .. import scratch
+from ..choices import check_choice
 
 logger = logging.getLogger(__name__)
 SOUNDS = ("tone", "bell", "off")
@@ -54,8 +55,7 @@ def announcer(play_sounds: bool) -> Callable[[str], None]:
 
 class AlertSound:
     def __init__(self, mode: str = "bell") -> None:
-        if mode not in SOUNDS:
-            raise ValueError(f"--ood_sound={mode!r}: choose one of {SOUNDS}")
+        check_choice("--ood_sound", mode, SOUNDS)
         self.mode, self.command, self.playing = mode, None, None
         if mode == "tone":
             player = next((p for p in PLAYERS if shutil.which(p[0])), None)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
+from ..choices import check_choice
+
 
 class Edge(StrEnum):
     PRESS = "press"
@@ -21,8 +23,7 @@ class Trigger:
     _raw: bool = False
 
     def __post_init__(self) -> None:
-        if self.mode not in TRIGGER_MODES:
-            raise ValueError(f"trigger mode {self.mode!r} is not known; choose one of {TRIGGER_MODES}")
+        check_choice("trigger mode", self.mode, TRIGGER_MODES)
 
     def update(self, pressed: bool) -> Edge | None:
         """Feed this tick's raw button state; returns the engagement edge it causes, if any."""

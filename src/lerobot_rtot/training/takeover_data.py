@@ -20,6 +20,7 @@ import torch
 from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
+from ..choices import check_choice
 from ..datasets.episode_stats import episodes_stats, where_constant
 from ..datasets.frame_table import FrameTable
 from ..episode_meta import read_episode_meta
@@ -43,8 +44,7 @@ class TakeoverTrainingData(Dataset):
     def __init__(self, base: LeRobotDataset, action_deltas: list[int] | None, mask_context: bool = True,
                  takeover_share: float | None = None, drop_n_last_frames: int = 0, seed: int = 0,
                  stats_from: str = "all") -> None:
-        if stats_from not in STATS_SOURCES:
-            raise ValueError(f"normalization statistics from {stats_from!r}: choose one of {STATS_SOURCES}")
+        check_choice("normalization statistics from", stats_from, STATS_SOURCES)
         self._base = base
         self._frames = FrameTable(base) if FrameTable.fits(base) else base
         cols = base.hf_dataset.select_columns(["index", "episode_index"]).with_format("numpy")

@@ -4,6 +4,7 @@ from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
+from ...choices import check_choice, check_choices
 from ...sim.catalog import TASK_FACTS
 from ...sim.features import CAMERAS, STATE_LAYOUTS
 
@@ -35,10 +36,8 @@ class RtotSimConfig(RobotConfig):
         checks = [("task", self.task, TASK_FACTS), ("embodiment", self.embodiment, EMBODIMENTS),
                   ("trial_split", self.trial_split, SPLITS), ("state", self.state, STATE_LAYOUTS)]
         for name, value, allowed in checks:
-            if value not in allowed:
-                raise ValueError(f"--robot.{name}={value!r} is not known; choose one of {sorted(allowed)}")
-        if bad := sorted(set(self.camera_names) - set(CAMERAS)):
-            raise ValueError(f"--robot.camera_names has unknown cameras {bad}; choose from {list(CAMERAS)}")
+            check_choice(f"--robot.{name}", value, allowed)
+        check_choices("--robot.camera_names", self.camera_names, CAMERAS)
 
     @classmethod
     def for_policy(cls, policy, **kw) -> RtotSimConfig:

@@ -1,5 +1,6 @@
 """The three tasks of the paper, by name."""
 
+from ...choices import pick
 from .base import Expert, Task, TaskScore, TrialConfig
 from .pen_in_box import PenInBox
 from .rice_scoop import RiceScoop
@@ -9,10 +10,7 @@ TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PenInBox, TrousersFold
 
 
 def make_task(name: str) -> Task:
-    try:
-        return TASKS[name]()
-    except KeyError:
-        raise ValueError(f"unknown task {name!r}; choose one of {sorted(TASKS)}") from None
+    return pick("task", name, TASKS)()
 
 
 __all__ = ["TASKS", "Expert", "Task", "TaskScore", "TrialConfig", "make_task"]

@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
+from ...choices import check_choice
+
 HANDBACKS = ("progress", "finish")
 
 
@@ -35,7 +37,6 @@ class SimOperatorConfig(TeleoperatorConfig):
                      "cooldown_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")
-        if self.handback not in HANDBACKS:
-            raise ValueError(f"--teleop.handback={self.handback!r}: choose one of {HANDBACKS}")
+        check_choice("--teleop.handback", self.handback, HANDBACKS)
         if self.takeovers_per_trial < 0:
             raise ValueError(f"--teleop.takeovers_per_trial={self.takeovers_per_trial} must be >= 0 (0: no limit)")
