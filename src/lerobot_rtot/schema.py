@@ -37,15 +37,22 @@ def rtot_features(action_names: list[str]) -> dict[str, dict]:
     }
 
 
+def rtot_columns(intervention: np.ndarray, context: np.ndarray, policy_action: np.ndarray,
+                 ood_distance: np.ndarray) -> dict[str, np.ndarray]:
+    """The RTOT columns of a frame or of many (each flag and distance with a last axis of one, the policy action
+    with one of its length): one definition for the recorder and for the merge that fills in what a source lacks.
+    A distance that is not a finite number (no detector) is 0 with `takeover.ood_measured` false."""
+    measured = np.isfinite(ood_distance)
+    return {INTERVENTION: np.asarray(intervention, bool), CONTEXT: np.asarray(context, bool),
+            POLICY_ACTION: np.asarray(policy_action, np.float32),
+            OOD_DISTANCE: np.where(measured, ood_distance, 0.0).astype(np.float32), OOD_MEASURED: measured}
+
+
 def rtot_frame(n_actions: int, *, intervention: bool, context: bool = False,
                policy_action: np.ndarray | None = None, ood_distance: float = math.nan) -> dict[str, np.ndarray]:
-    """The RTOT columns of one frame. No policy action (the operator drove) is zeros; a distance that is not a
-    finite number (no detector) is 0 with `takeover.ood_measured` false."""
-    pa = np.zeros(n_actions, np.float32) if policy_action is None else np.asarray(policy_action, np.float32)
-    measured = math.isfinite(ood_distance)
-    return {INTERVENTION: np.array([intervention]), CONTEXT: np.array([context]), POLICY_ACTION: pa,
-            OOD_DISTANCE: np.array([ood_distance if measured else 0.0], np.float32),
-            OOD_MEASURED: np.array([measured])}
+    """The RTOT columns of one frame; no policy action (the operator drove) is zeros."""
+    pa = np.zeros(n_actions, np.float32) if policy_action is None else policy_action
+    return rtot_columns(np.array([intervention]), np.array([context]), pa, np.array([ood_distance], np.float64))
 
 
 def context_flags(ds: LeRobotDataset) -> np.ndarray:

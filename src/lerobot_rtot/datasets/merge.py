@@ -20,7 +20,7 @@ from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_dat
 
 from .. import scratch
 from ..episode_meta import read_episode_meta, write_episode_meta
-from ..schema import CONTEXT, INTERVENTION, OOD_DISTANCE, OOD_MEASURED, POLICY_ACTION, context_flags, rtot_features
+from ..schema import INTERVENTION, context_flags, rtot_columns, rtot_features
 from .staging import DatasetRef, staged
 
 logger = logging.getLogger(__name__)
@@ -65,9 +65,8 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, copies: Pa
     action = np.asarray(cols["action"], np.float32).reshape(n, -1)
     operator = (np.asarray(cols[INTERVENTION]).reshape(n, 1).astype(bool) if INTERVENTION in meta.features
                 else np.ones((n, 1), bool))
-    values = {INTERVENTION: operator, CONTEXT: context_flags(ds).reshape(n, 1),
-              POLICY_ACTION: np.where(operator, np.float32(0.0), action),
-              OOD_DISTANCE: np.zeros((n, 1), np.float32), OOD_MEASURED: np.zeros((n, 1), bool)}
+    values = rtot_columns(operator, context_flags(ds).reshape(n, 1), np.where(operator, np.float32(0.0), action),
+                          np.full((n, 1), np.nan))
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))
     out = DatasetRef(src.repo_id, copies / f"{len(list(copies.iterdir()))}")
     add_features(ds, {k: (values[k], ft) for k, ft in missing.items()}, output_dir=out.path, repo_id=src.repo_id)
