@@ -24,7 +24,7 @@ from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
 from lerobot_rtot.experiment.grasps import grasp_outcomes, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
-from lerobot_rtot.experiment.protocol import Policy, Protocol
+from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
 from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
@@ -178,7 +178,7 @@ def test_the_papers_numbers_stand_beside_the_policies_it_names_when_more_pi_I_jo
     report.cfg = ExperimentConfig(name="state", state_only=True)
     report.facts, report.grams = task_facts("pen_in_box"), False
     labels = ["π_I^10", "π_I^20", "π_I^30", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b"]
-    report.policies = [Policy(f"p{i}", label, 0, None, Path("."), "") for i, label in enumerate(labels)]
+    report.policies = [TrainedPolicy(f"p{i}", label, 0, None, Path("."), "") for i, label in enumerate(labels)]
     assert [report.paper_value(p) for p in report.policies] == ["—", "30 %", "—", "60 %", "100 %", "60 %", "90 %"]
 
 
@@ -188,11 +188,11 @@ def test_round_a_deploys_the_pi_I_that_round_from_names_on_its_own_data(monkeypa
     rounds = []
 
     def train(self, name, label, demos, data, **kw):
-        return Policy(name, label, demos, None, Path(name), name)
+        return TrainedPolicy(name, label, demos, None, Path(name), name)
 
     def takeover_round(self, index, r, driver, base):
         rounds.append((driver.name, base))
-        return Policy(f"pi_IT_{r}", f"π_IT^{r}", driver.demos + 20, None, Path(r), r), base
+        return TrainedPolicy(f"pi_IT_{r}", f"π_IT^{r}", driver.demos + 20, None, Path(r), r), base
 
     monkeypatch.setattr(Protocol, "collect", lambda self: "D_I_60")
     monkeypatch.setattr(Protocol, "initial_data", lambda self, full: {n: f"D_I_{n}" for n in (10, 20, 30, 60)})

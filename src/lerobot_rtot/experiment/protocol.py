@@ -41,7 +41,7 @@ Evals = dict[tuple[str, str], dict[str, Any]]  # evaluation stage results by (po
 
 
 @dataclass
-class Policy:
+class TrainedPolicy:
     name: str  # pi_I_20, pi_IT_a: folder and stage names
     label: str  # π_I^20, π_IT^a: tables
     demos: int  # demonstrations it was trained on (initial + takeover)
@@ -142,7 +142,7 @@ class Protocol:
         return out
 
     def train(self, name: str, label: str, demos: int, data: dict[str, Any], takeovers: bool = False,
-              init: Policy | None = None) -> Policy:
+              init: TrainedPolicy | None = None) -> TrainedPolicy:
         """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply);
         `init`: start from that policy's weights (LeRobot's fine-tuning, `--policy.path`), not from scratch."""
         out, side_by_side = self.cfg.output_dir / "train" / name, self.cfg.train_workers > 1
@@ -151,9 +151,10 @@ class Protocol:
         result = self.stages.run(f"train_{name}", inputs, lambda resume: {"policy": str(train_policy(
             dataset_ref(data), out, self.train_file, *args, threads=1 if side_by_side else None,
             log=out.with_name(f"{name}.log") if side_by_side else None))})
-        return Policy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
+        return TrainedPolicy(name, label, demos, dataset_ref(data), Path(result["policy"]), result["key"])
 
-    def takeover_round(self, index: int, r: str, driver: Policy, base: dict[str, Any]) -> tuple[Policy, dict]:
+    def takeover_round(self, index: int, r: str, driver: TrainedPolicy,
+                       base: dict[str, Any]) -> tuple[TrainedPolicy, dict]:
         """Deploy `driver` with the simulated operator, merge its takeovers into `base` (one stage), train π_IT^r on
         the union (another: a variant that changes only the training reuses the round's takeovers)."""
         c, name = self.cfg, f"pi_IT_{r}"
@@ -187,12 +188,12 @@ class Protocol:
         init = driver if c.round_init == "driver" else None
         return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True, init=init), result
 
-    def eval_jobs(self, policies: list[Policy]) -> list[tuple[Policy, str, int]]:
+    def eval_jobs(self, policies: list[TrainedPolicy]) -> list[tuple[TrainedPolicy, str, int]]:
         """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""
         sizes = (self.cfg.eval_paper, self.cfg.eval_extended)
         return [(p, split, n) for p in policies for split, n in zip(SPLITS, sizes, strict=True)]
 
-    def evaluate(self, jobs: list[tuple[Policy, str, int]]) -> Evals:
+    def evaluate(self, jobs: list[tuple[TrainedPolicy, str, int]]) -> Evals:
         """Each (policy, split, n): the policy on the split's first n trials, `eval_workers` stages at a time."""
         c = self.cfg
         stages = [(f"eval_{p.name}_{split}", {"policy": p.key, "split": split, "n": n, "noise_seed": c.seed,
@@ -203,7 +204,7 @@ class Protocol:
         results = self.stages.run_all(stages, c.eval_workers)
         return {(p.name, split): r for (p, split, _), r in zip(jobs, results, strict=True)}
 
-    def ood(self, policies: list[Policy], evals: dict[tuple[str, str], dict[str, Any]]) -> dict[str, Any]:
+    def ood(self, policies: list[TrainedPolicy], evals: dict[tuple[str, str], dict[str, Any]]) -> dict[str, Any]:
         c = self.cfg
         out = c.output_dir / "ood"
         models = [ModelSpec(p.name, str(p.path), p.dataset.repo_id, str(p.dataset.path)) for p in policies]
@@ -230,7 +231,7 @@ def record_evaluation(policy: Path, robot: RtotSimConfig, ref: DatasetRef, n: in
             "frames": [e.frames for e in eps]}
 
 
-def eval_rollouts(policies: list[Policy], evals: Evals, split: str) -> list[RolloutSpec]:
+def eval_rollouts(policies: list[TrainedPolicy], evals: Evals, split: str) -> list[RolloutSpec]:
     """Each policy's evaluation rollouts on `split`, named for Algorithm 1 and tied to the policy that drove them."""
     return [RolloutSpec(evals[p.name, split]["repo_id"], evals[p.name, split]["root"], f"{p.name}_{split}", p.name)
             for p in policies]
@@ -253,7 +254,7 @@ def run_scale_check(cfg: ExperimentConfig) -> dict[str, Any]:
     return result
 
 
-def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[Policy], dict[tuple[str, str], dict[str, Any]],
+def run_protocol(cfg: ExperimentConfig) -> tuple[Protocol, list[TrainedPolicy], dict[tuple[str, str], dict[str, Any]],
                                                   dict[str, Any]]:
     """Every stage, in order (finished ones skipped); returns the policies in the paper's table order, their
     evaluations by (policy, split), and the OOD stage."""

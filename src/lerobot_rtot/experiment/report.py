@@ -22,7 +22,7 @@ from ..ood.failure_prediction import own_rollout_prediction
 from ..schema import INTERVENTION
 from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .protocol import SPLITS, Policy, Protocol, dataset_ref, eval_rollouts
+from .protocol import SPLITS, Protocol, TrainedPolicy, dataset_ref, eval_rollouts
 
 logger = logging.getLogger(__name__)
 
@@ -104,7 +104,7 @@ def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float
 
 
 class Report:
-    def __init__(self, proto: Protocol, policies: list[Policy], evals: dict[tuple[str, str], dict[str, Any]],
+    def __init__(self, proto: Protocol, policies: list[TrainedPolicy], evals: dict[tuple[str, str], dict[str, Any]],
                  ood: dict[str, Any]) -> None:
         self.cfg: ExperimentConfig = proto.cfg
         self.proto, self.policies, self.evals, self.ood_dir = proto, policies, evals, Path(ood["dir"])
@@ -117,7 +117,7 @@ class Report:
     def fmt(self, mean: float, std: float | None = None) -> str:
         return fmt_score(mean, std, self.grams)
 
-    def paper_value(self, policy: Policy) -> str:
+    def paper_value(self, policy: TrainedPolicy) -> str:
         """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
         where π_I^20 stands; with more π_I^N than the paper's, the policies it names); "—" where the protocol's
         shape or the camera differs from the paper's."""
