@@ -29,6 +29,7 @@ from lerobot_rtot.experiment.report import bootstrap_ci
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
 from lerobot_rtot.sim.catalog import task_facts
+from lerobot_rtot.sim.features import TCP_NAMES
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training import CONTEXT_MODES
@@ -616,21 +617,30 @@ def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
     assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 4)
 
 
-def test_a_trousers_policys_grasps_are_told_apart_as_empty_dropped_and_carried(tmp_path):
+@pytest.mark.parametrize("tool_z", [0.2, None])
+def test_a_trousers_policys_grasps_are_told_apart_as_empty_dropped_and_carried(tmp_path, tool_z):
     """One rollout, three grasps: closed over the flat cloth; the left hem lifted and let go far from its waist;
-    the right hem lifted and let go over its waist."""
+    the right hem lifted and let go over its waist. The landmarks seen from a tool 0.2 m up (the task's layout
+    since its revision 2), or as they lie (`tool_z` None: datasets recorded before)."""
     names = list(TASKS["trousers_fold"].env_state_names)
-    feats = {"observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+    if tool_z is None:
+        names = [n.replace(".dx.", ".x.").replace(".dy.", ".y.").replace(".dz.", ".z.") for n in names]
+    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
+             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
              "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]}}
     ds = LeRobotDataset.create("local/grasps", fps=10, features=feats, root=tmp_path / "g", use_videos=False)
-    flat = {n: 0.004 if n.endswith("z.pos") else 0.0 for n in names}
-    flat.update({"left.waist.y.pos": 0.2, "right.waist.y.pos": 0.2})
+    tool = np.array([0.0, 0.0, tool_z or 0.0])
+    at = {f"{leg}.{part}.{c}": 0.004 if c == "z" else 0.0 for leg in ("left", "right") for part in ("hem", "knee")
+          for c in "xyz"} | {f"{leg}.waist.{c}": 0.2 if c == "y" else 0.0 for leg in ("left", "right") for c in "xy"}
     frames = [(1.0, {})] * 5 + [(0.0, {})]  # empty: nothing rises
-    frames += [(1.0, {"left.hem.z.pos": 0.1})] * 5 + [(0.0, {"left.hem.z.pos": 0.05})]  # let go 0.2 m short
-    frames += [(1.0, {"right.hem.z.pos": 0.1})] * 5 + [(0.0, {"right.hem.y.pos": 0.18})]  # let go over the waist
+    frames += [(1.0, {"left.hem.z": 0.1})] * 5 + [(0.0, {"left.hem.z": 0.05})]  # let go 0.2 m short
+    frames += [(1.0, {"right.hem.z": 0.1})] * 5 + [(0.0, {"right.hem.y": 0.18})]  # let go over the waist
     for grip, changes in frames:
-        env = {**flat, **changes}
-        ds.add_frame({"observation.environment_state": np.array([env[n] for n in names], np.float32),
+        env = {**at, **changes}
+        seen = [env[n.removesuffix(".pos").replace(".d", ".")] - (tool["xyz".index(n[-5])] if tool_z else 0.0)
+                for n in names]
+        ds.add_frame({"observation.state": np.r_[tool, grip].astype(np.float32),
+                      "observation.environment_state": np.array(seen, np.float32),
                       "action": np.array([grip], np.float32), "task": "t"})
     ds.save_episode()
     ds.finalize()
@@ -647,15 +657,18 @@ def test_grasp_outcomes_of_a_dataset_without_the_trousers_landmarks_say_what_the
 def test_grasps_the_operator_undid_are_told_apart_as_of_nothing_and_of_a_held_hem(tmp_path):
     """Three takeovers: the operator opens a gripper closed on nothing, one holding the left hem up, and keeps one."""
     names = list(TASKS["trousers_fold"].env_state_names)
-    feats = {"observation.state": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
              "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
              "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
              "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
     ds = LeRobotDataset.create("local/undone", fps=10, features=feats, root=tmp_path / "u", use_videos=False)
+    tool_z = 0.2
     for hem_z, command in ((0.004, 0.0), (0.1, 0.0), (0.1, 1.0)):
-        env = np.array([hem_z if n == "left.hem.z.pos" else 0.0 for n in names], np.float32)
+        env = np.array([((hem_z if n == "left.hem.dz.pos" else 0.004) - tool_z) if n.endswith("dz.pos") else 0.0
+                        for n in names], np.float32)
         for operator in (False, True, True):
-            ds.add_frame({"observation.state": np.ones(1, np.float32), "observation.environment_state": env,
+            ds.add_frame({"observation.state": np.array([0.0, 0.0, tool_z, 1.0], np.float32),
+                          "observation.environment_state": env,
                           "action": np.array([command if operator else 1.0], np.float32),
                           "intervention": np.array([operator]), "task": "t"})
         ds.save_episode()

@@ -96,8 +96,21 @@ def test_trousers_landmarks_move_with_the_garment(worlds):
     w.reset({"dx": 0.02, "dy": -0.01, "yaw": 0.0})
     shift = w.env_state() - still
     for name, d in zip(names, shift, strict=True):
-        axis = name.split(".")[-2]
+        axis = name.split(".")[-2][-1]  # "dx": less the tool's position, which a reset puts in the same place
         assert d == pytest.approx({"x": 0.02, "y": -0.01, "z": 0.0}[axis], abs=2e-3), name
+
+
+def test_trousers_landmarks_are_seen_from_the_tool(worlds):
+    """As a wrist camera sees them: moving the tool over a still garment moves every landmark the other way."""
+    w = worlds("trousers_fold")
+    names = TASKS["trousers_fold"].env_state_names
+    w.reset({"dx": 0.0, "dy": 0.0, "yaw": 0.0})
+    before, tool = w.env_state(), w.robot.tcp_pos()
+    w.robot.place(tool + [0.05, 0.03, -0.1], w.robot.tcp_quat())
+    moved = w.robot.tcp_pos() - tool
+    assert moved == pytest.approx([0.05, 0.03, -0.1], abs=1e-3)
+    for name, d in zip(names, w.env_state() - before, strict=True):
+        assert d == pytest.approx(-moved["xyz".index(name.split(".")[-2][-1])], abs=1e-4), name
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

@@ -26,37 +26,45 @@ def _closed_runs(closed: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2], strict=True))
 
 
-def _landmarks(ds: LeRobotDataset) -> tuple[np.ndarray, dict[str, int]]:
-    """Every frame's environment state and the column of each landmark; a clear error without them."""
-    names = ds.features.get("observation.environment_state", {}).get("names") or []
-    missing = [f"{leg}.{part}.pos" for leg in LEGS for part in ("hem.x", "hem.y", "hem.z", "waist.x", "waist.y")
-               if f"{leg}.{part}.pos" not in names]
-    if missing:
-        raise ValueError(f"{ds.root} has no trousers landmarks {missing} in observation.environment_state: grasps "
-                         "are read from trousers_fold episodes recorded with --robot.env_state=true")
-    env = np.stack(ds.hf_dataset.with_format("numpy")["observation.environment_state"]).reshape(ds.num_frames, -1)
-    return env, {n: i for i, n in enumerate(names)}
+def _landmarks(ds: LeRobotDataset) -> dict[str, np.ndarray]:
+    """Every frame's hem and waist coordinates on the table, by name ("left.hem.z"); a clear error without them.
+    Since trousers_fold's revision 2 the environment state holds them less the tool's position (in
+    `observation.state`); datasets recorded before hold them as they are."""
+    env_names = ds.features.get("observation.environment_state", {}).get("names") or []
+    state_names = ds.features.get("observation.state", {}).get("names") or []
+    wanted = [f"{leg}.{part}.{c}" for leg in LEGS for part, axes in (("hem", "xyz"), ("waist", "xy")) for c in axes]
+    seen_from_tool = all(f"{w[:-1]}d{w[-1]}.pos" in env_names and f"ee.{w[-1]}.pos" in state_names for w in wanted)
+    if not seen_from_tool and not all(f"{w}.pos" in env_names for w in wanted):
+        raise ValueError(f"{ds.root} has no trousers landmarks in observation.environment_state: grasps are read "
+                         "from trousers_fold episodes recorded with --robot.state=tcp --robot.env_state=true")
+    cols = ds.hf_dataset.with_format("numpy")
+    env = np.stack(cols["observation.environment_state"]).reshape(ds.num_frames, -1)
+    if not seen_from_tool:
+        return {w: env[:, env_names.index(f"{w}.pos")] for w in wanted}
+    state = np.stack(cols["observation.state"]).reshape(ds.num_frames, -1)
+    return {w: env[:, env_names.index(f"{w[:-1]}d{w[-1]}.pos")] + state[:, state_names.index(f"ee.{w[-1]}.pos")]
+            for w in wanted}
 
 
 def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
     """Of a round's takeovers, how many the operator began by opening a closed gripper (`reopened_grasps`), split
     into grasps of nothing (both hems on the table) and grasps that held a hem up."""
-    env, col = _landmarks(takeovers)
+    at = _landmarks(takeovers)
     starts = takeover_starts(takeovers) or []
     undone = [row for row, opened in starts if opened]
-    held = int(sum(max(env[row, col[f"{leg}.hem.z.pos"]] for leg in LEGS) > LIFTED_M for row in undone))
+    held = int(sum(max(at[f"{leg}.hem.z"][row] for leg in LEGS) > LIFTED_M for row in undone))
     return {"takeovers": len(starts), "undone": len(undone), "empty": len(undone) - held, "held": held}
 
 
 def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str, float]:
     """Grasps per episode by outcome (`OUTCOMES`), over every episode of `ds`."""
-    env, col = _landmarks(ds)
+    at = _landmarks(ds)
     cols = ds.hf_dataset.with_format("numpy")
     action = np.stack(cols["action"]).reshape(ds.num_frames, -1)
     closed = action[:, ds.features["action"]["names"].index(gripper)] > 0.5
-    hem_z = np.stack([env[:, col[f"{leg}.hem.z.pos"]] for leg in LEGS], axis=1)
-    gap = np.stack([np.hypot(env[:, col[f"{leg}.hem.x.pos"]] - env[:, col[f"{leg}.waist.x.pos"]],
-                             env[:, col[f"{leg}.hem.y.pos"]] - env[:, col[f"{leg}.waist.y.pos"]]) for leg in LEGS], 1)
+    hem_z = np.stack([at[f"{leg}.hem.z"] for leg in LEGS], axis=1)
+    gap = np.stack([np.hypot(at[f"{leg}.hem.x"] - at[f"{leg}.waist.x"], at[f"{leg}.hem.y"] - at[f"{leg}.waist.y"])
+                    for leg in LEGS], axis=1)
     episode = np.asarray(cols["episode_index"])
     counts = dict.fromkeys(OUTCOMES, 0)
     for e in np.unique(episode):

@@ -63,13 +63,14 @@ class TrousersFold(Task):
               ' tolerance="1e-6"/>')
     size = 'memory="64M"'
     # 1: the fingers stop on the cloth they hold (Embodiment.finger_stop): a full grasp reads less closed than an
-    # empty one, as on a real gripper
-    revision = 1
+    # empty one, as on a real gripper; 2: the landmarks are observed from the tool (`env_state`)
+    revision = 2
     # 1: a carry's goal follows the waist at most FOLLOW_M; 2: a leg held above its hem is carried over, not let go
     # of to grasp the hem (the demonstrations, which grasp the hem, are unchanged frame for frame)
     recovery_revision = 2
-    # per leg: the hem's centre (xyz), the knee row's centre (xyz) and the waist's centre above it (xy)
-    env_state_names = tuple(f"{leg}.{part}.{c}.pos" for leg in ("left", "right")
+    # per leg, each less the tool's position (`env_state`): the hem's centre (xyz), the knee row's centre (xyz) and
+    # the waist's centre above it (xy)
+    env_state_names = tuple(f"{leg}.{part}.d{c}.pos" for leg in ("left", "right")
                             for part, axes in (("hem", "xyz"), ("knee", "xyz"), ("waist", "xy")) for c in axes)
 
     def __init__(self) -> None:
@@ -133,9 +134,14 @@ class TrousersFold(Task):
         return float(np.linalg.norm(h[:, :2].mean(0) - w[:, :2].mean(0)))
 
     def env_state(self, world) -> np.ndarray:
-        x = self.vpos(world)
-        return np.concatenate([np.r_[x[self.hems[leg]].mean(0), x[self.knees[leg]].mean(0),
-                                     x[self.waists[leg], :2].mean(0)] for leg in range(2)])
+        """The landmarks as the tool sees them, as a wrist camera would: a hem in the fingers is near zero whether
+        it lies on the table or is carried, and a grasp that closed above it reads the hem's depth below the tool.
+        Seen from the table instead, a carried leg and an empty grasp at the top of its arc differed only in a
+        hem's height, which the policy told apart too weakly: it learned the operators' "open and go back" at empty
+        grasps and let go of legs it carried."""
+        x, tcp = self.vpos(world), world.robot.tcp_pos()
+        return np.concatenate([np.r_[x[self.hems[leg]].mean(0) - tcp, x[self.knees[leg]].mean(0) - tcp,
+                                     x[self.waists[leg], :2].mean(0) - tcp[:2]] for leg in range(2)])
 
     def held_leg(self, hem_only: bool = True) -> int | None:
         """The leg whose hem the gripper holds, if any (what the score counts as a pick); `hem_only=False`: the leg
