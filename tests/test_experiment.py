@@ -235,13 +235,13 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
 
 
 def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_config(tmp_path):
-    """The state lane keeps the trousers' landmarks raw (its scale check): their run writes the preset with that
-    one mapping changed and keys its trainings on it; pen's run trains on the preset itself, its keys as before."""
+    """A task's landmarks fed raw (`--env_state_norm`): its run writes the preset with that one mapping changed and
+    keys its trainings on it; pen's run trains on the preset itself, its keys as before."""
     def lane(task: str, *flags: str) -> Protocol:
         return Protocol(draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/state.yaml"),
                                       args=[f"--task={task}", f"--output_dir={tmp_path / task}", *flags]))
 
-    pen, trousers = lane("pen_in_box"), lane("trousers_fold")
+    pen, trousers = lane("pen_in_box"), lane("trousers_fold", "--env_state_norm={trousers_fold: IDENTITY}")
     preset = ROOT / "configs/train/state.yaml"
     assert pen.train_file.samefile(preset) and not (tmp_path / "pen_in_box").exists()
     assert pen.train_inputs("pi_I_60", "k", False)["config"] == preset.read_text()
@@ -251,7 +251,7 @@ def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_co
     assert {k: v.value for k, v in parsed.policy.normalization_mapping.items()} == {
         "VISUAL": "MEAN_STD", "STATE": "MIN_MAX", "ENV": "IDENTITY", "ACTION": "MIN_MAX"}
     assert (parsed.steps, parsed.policy.down_dims) == (6000, (32, 64, 128))  # the rest is the preset's
-    normalized = lane("trousers_fold", "--env_state_norm={trousers_fold: MIN_MAX}")  # the preset says so
+    normalized = lane("trousers_fold")  # the state lane's own: the preset's min-max
     assert normalized.train_file.samefile(preset)
     assert trousers.train_inputs("pi_I_60", "k", False) != normalized.train_inputs("pi_I_60", "k", False)
     with pytest.raises(ValueError, match="modes of"):

@@ -17,9 +17,9 @@ takeovers: 20
 takeover_rollouts: 100
 train_config: state
 train_steps: 3000  # the scale check's pick on pen-in-box (6 000: 94 %, above the band; 1 500: 14 %); docs/results/README.md
-# the trousers' landmarks raw: min-max normalized, π_I^60 scored 0.495 at 3 000 steps (raw 0.565, 0.55 on a second seed);
-# docs/results/trousers_fold_state/README.md
-env_state_norm: {trousers_fold: IDENTITY}
+# every task's environment state min-max normalized, as the preset does: the trousers' landmarks seen from the tool
+# since its revision 2 sweep as widely as the tool does (seen from the table and min-max scaled, π_I lost 16 points,
+# so they were fed raw until then; docs/results/takeover_diagnosis/trousers_grasps/README.md)
 eval_paper: 10
 eval_extended: 40
 eval_batch_size: 10
