@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
-from ..sim.tasks.trousers_fold import PLACE_ZONE
+from ..sim.tasks.trousers_fold import PLACE_ZONE, TrousersFold
 from .label_consistency import takeover_starts
 
 LIFTED_M = 0.02  # a hem this high off the table is held up
@@ -29,11 +29,13 @@ def _closed_runs(closed: np.ndarray) -> list[tuple[int, int]]:
 def _landmarks(ds: LeRobotDataset) -> dict[str, np.ndarray]:
     """Every frame's hem and waist coordinates on the table, by name ("left.hem.z"); a clear error without them.
     Since trousers_fold's revision 2 the environment state holds them less the tool's position (in
-    `observation.state`); datasets recorded before hold them as they are."""
+    `observation.state`, "left.hem.dz.pos"); datasets recorded before hold them as they are ("left.hem.z.pos")."""
     env_names = ds.features.get("observation.environment_state", {}).get("names") or []
     state_names = ds.features.get("observation.state", {}).get("names") or []
-    wanted = [f"{leg}.{part}.{c}" for leg in LEGS for part, axes in (("hem", "xyz"), ("waist", "xy")) for c in axes]
-    seen_from_tool = all(f"{w[:-1]}d{w[-1]}.pos" in env_names and f"ee.{w[-1]}.pos" in state_names for w in wanted)
+    # each landmark's name, its offset column and the tool's coordinate that offset is taken from
+    wanted = {n.removesuffix(".pos").replace(".d", "."): (n, f"ee.{n[-5]}.pos")
+              for n in TrousersFold.env_state_names if ".knee." not in n}
+    seen_from_tool = all(o in env_names and t in state_names for o, t in wanted.values())
     if not seen_from_tool and not all(f"{w}.pos" in env_names for w in wanted):
         raise ValueError(f"{ds.root} has no trousers landmarks in observation.environment_state: grasps are read "
                          "from trousers_fold episodes recorded with --robot.state=tcp --robot.env_state=true")
@@ -42,8 +44,7 @@ def _landmarks(ds: LeRobotDataset) -> dict[str, np.ndarray]:
     if not seen_from_tool:
         return {w: env[:, env_names.index(f"{w}.pos")] for w in wanted}
     state = np.stack(cols["observation.state"]).reshape(ds.num_frames, -1)
-    return {w: env[:, env_names.index(f"{w[:-1]}d{w[-1]}.pos")] + state[:, state_names.index(f"ee.{w[-1]}.pos")]
-            for w in wanted}
+    return {w: env[:, env_names.index(o)] + state[:, state_names.index(t)] for w, (o, t) in wanted.items()}
 
 
 def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
