@@ -149,6 +149,29 @@ def test_trousers_expert_carries_a_leg_held_above_its_hem_over_instead_of_lettin
     assert d["placed"] == [True, True] and d["picked"] == [False, True], d
 
 
+def test_trousers_expert_lets_go_of_a_folded_leg_it_did_not_grasp(worlds, paper_trial):
+    """Late in a trial the policies grasp a leg they already laid over, at its knee, where the garment lies beneath
+    and is bound with it. The expert a takeover starts from there opens and leaves the fold as it lies; carrying
+    that leg over again dragged the garment and undid the fold."""
+    w = worlds("trousers_fold")
+    w.reset(paper_trial("trousers_fold"))
+    run_expert_for(w, w.max_ticks // 2)
+    assert w.evaluate().details["placed"] == [True, True]
+    lying = [w.task.hem_to_waist(w, leg) for leg in range(2)]
+    knee = w.task.vpos(w, w.task.knees[1]).mean(0)
+    for target, grip, ticks in ((knee + [0, 0, 0.06], 0.0, 30), (knee + [0, 0, 0.004], 0.0, 25), (None, 1.0, 4)):
+        for _ in range(ticks):
+            aim = w.robot.tcp_pos() if target is None else target
+            w.step(np.r_[np.clip(5 * (aim - w.robot.tcp_pos()), -0.25, 0.25), np.zeros(3), grip])
+    assert w.task.held_leg() is None and w.task.held_leg(hem_only=False) == 1
+    operator, grips = w.expert(), []
+    while w.tick < w.max_ticks and not operator.finished:
+        grips.append(w.step(operator.act())[6])
+    assert max(grips) < 0.5 and len(grips) <= 15  # let go at once, then up and done
+    assert w.evaluate().score == 1.0, w.evaluate().details
+    assert all(abs(w.task.hem_to_waist(w, leg) - lying[leg]) < 0.005 for leg in range(2))
+
+
 def test_trousers_expert_refolds_a_dropped_leg_without_dragging_the_garment(worlds, paper_trial):
     """A leg let go half way over lies bunched; the hem picked up again from there pulls the whole garment, and an
     expert that chased the waist it drags ran the tool into the workspace's edge for the rest of the trial."""

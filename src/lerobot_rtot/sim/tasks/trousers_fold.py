@@ -66,8 +66,9 @@ class TrousersFold(Task):
     # empty one, as on a real gripper; 2: the landmarks are observed from the tool (`env_state`)
     revision = 2
     # 1: a carry's goal follows the waist at most FOLLOW_M; 2: a leg held above its hem is carried over, not let go
-    # of to grasp the hem (the demonstrations, which grasp the hem, are unchanged frame for frame)
-    recovery_revision = 2
+    # of to grasp the hem; 3: a leg that lies placed, held away from its hem, is let go of, not carried over again
+    # (the demonstrations, which grasp the hem of a flat leg, are unchanged frame for frame)
+    recovery_revision = 3
     # per leg, each less the tool's position (`env_state`): the hem's centre (xyz), the knee row's centre (xyz) and
     # the waist's centre above it (xy)
     env_state_names = tuple(f"{leg}.{part}.d{c}.pos" for leg in ("left", "right")
@@ -261,7 +262,12 @@ class FoldExpert(Expert):
         self.current = leg
         hem = t.vpos(w, t.hems[leg]).mean(0)
         if t.held_leg(hem_only=False) == leg and self.phase not in ("carry", "settle", "release"):
-            self._carry_from(tcp, leg)  # picked up mid-fold: carry on from here
+            if self.phase != "grasp" and t.held_leg() != leg and t.hem_to_waist(w, leg) < PLACE_TOL:
+                # a grasp it did not make, away from the hem of a leg that lies placed (a policy's, late in a trial,
+                # the garment beneath bound with it): carried over again, that leg dragged the garment off its fold
+                self.phase, self.k = "release", 0
+            else:
+                self._carry_from(tcp, leg)  # its own grasp, or a leg picked up mid-fold: carry on from here
         goal = self._goal(leg)
         if self.phase == "above":
             target = hem + [0, 0.01, 0.06]
