@@ -22,7 +22,7 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
-from lerobot_rtot.experiment.grasps import grasp_outcomes, undone_grasps
+from lerobot_rtot.experiment.grasps import grasp_outcomes, takeover_folds, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
 from lerobot_rtot.experiment.report import bootstrap_ci
@@ -675,3 +675,29 @@ def test_grasps_the_operator_undid_are_told_apart_as_of_nothing_and_of_a_held_he
     ds.finalize()
     assert undone_grasps(LeRobotDataset("local/undone", root=tmp_path / "u")) == {
         "takeovers": 3, "undone": 2, "empty": 1, "held": 1}
+
+
+def test_takeovers_that_leave_the_legs_folded_and_folds_the_operator_undid_are_counted(tmp_path):
+    """Two takeovers, the left leg folded at the press in both: the operator folds the right one in the first, and in
+    the second drags the right leg's waist away from a hem that lay on it, while the left stays."""
+    names = list(TASKS["trousers_fold"].env_state_names)
+    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
+             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    ds = LeRobotDataset.create("local/folds", fps=10, features=feats, root=tmp_path / "f", use_videos=False)
+    tool = np.array([0.1, 0.1, 0.05])
+    lying = {f"{leg}.{part}.{c}": 0.0 for leg in ("left", "right") for part in ("hem", "knee") for c in "xyz"} | {
+        f"{leg}.waist.{c}": 0.2 if c == "y" else 0.0 for leg in ("left", "right") for c in "xy"} | {"left.hem.y": 0.19}
+    for right_at_press, right_at_end in (({"right.hem.y": -0.2}, {"right.hem.y": 0.21}),
+                                         ({"right.hem.y": 0.2}, {"right.hem.y": 0.2, "right.waist.y": 0.3})):
+        for operator, changes in ((False, right_at_press), (True, right_at_press), (True, right_at_end)):
+            at = lying | changes
+            seen = [at[n.removesuffix(".pos").replace(".d", ".")] - tool["xyz".index(n[-5])] for n in names]
+            ds.add_frame({"observation.state": np.r_[tool, 1.0].astype(np.float32),
+                          "observation.environment_state": np.array(seen, np.float32),
+                          "action": np.array([1.0], np.float32), "intervention": np.array([operator]), "task": "t"})
+        ds.save_episode()
+    ds.finalize()
+    assert takeover_folds(LeRobotDataset("local/folds", root=tmp_path / "f")) == {
+        "takeovers": 2, "folded": 1, "unfolded": 1}

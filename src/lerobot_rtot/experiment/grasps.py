@@ -1,5 +1,5 @@
 """How a trousers policy's grasps end, read from its rollouts: on nothing, dropped on the way, or carried over;
-and which grasps a round's operator undid.
+which grasps a round's operator undid, and whether its takeovers leave the legs folded.
 
 Each run of closed gripper commands in an episode is one grasp. It is *empty* if no hem rose off the table while
 it lasted, *dropped* if the gripper opened while the lifted hem was still farther from its waist than the place
@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
-from ..sim.tasks.trousers_fold import PLACE_ZONE, TrousersFold
+from ..schema import INTERVENTION
+from ..sim.tasks.trousers_fold import PLACE_TOL, PLACE_ZONE, TrousersFold
 from .label_consistency import takeover_starts
 
 LIFTED_M = 0.02  # a hem this high off the table is held up
@@ -47,6 +48,12 @@ def _landmarks(ds: LeRobotDataset) -> dict[str, np.ndarray]:
     return {w: env[:, env_names.index(o)] + state[:, state_names.index(t)] for w, (o, t) in wanted.items()}
 
 
+def _hem_to_waist(at: dict[str, np.ndarray]) -> np.ndarray:
+    """Frames × legs: how far each leg's hem lies from its waist on the table (xy), as the task scores a place."""
+    return np.stack([np.hypot(at[f"{leg}.hem.x"] - at[f"{leg}.waist.x"], at[f"{leg}.hem.y"] - at[f"{leg}.waist.y"])
+                     for leg in LEGS], axis=1)
+
+
 def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
     """Of a round's takeovers, how many the operator began by opening a closed gripper (`reopened_grasps`), split
     into grasps of nothing (both hems on the table) and grasps that held a hem up."""
@@ -64,8 +71,7 @@ def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str
     action = np.stack(cols["action"]).reshape(ds.num_frames, -1)
     closed = action[:, ds.features["action"]["names"].index(gripper)] > 0.5
     hem_z = np.stack([at[f"{leg}.hem.z"] for leg in LEGS], axis=1)
-    gap = np.stack([np.hypot(at[f"{leg}.hem.x"] - at[f"{leg}.waist.x"], at[f"{leg}.hem.y"] - at[f"{leg}.waist.y"])
-                    for leg in LEGS], axis=1)
+    gap = _hem_to_waist(at)
     episode = np.asarray(cols["episode_index"])
     counts = dict.fromkeys(OUTCOMES, 0)
     for e in np.unique(episode):
@@ -80,3 +86,22 @@ def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str
                 counts["carried"] += 1
     n = len(np.unique(episode))
     return {k: v / n for k, v in counts.items()}
+
+
+def takeover_folds(takeovers: LeRobotDataset) -> dict[str, int]:
+    """Of a round's takeovers, how many end with both legs lying on their waists (`folded`), and how many legs that
+    lay there when the operator took over lie off them at the end (`unfolded`: the operator undid a fold). A takeover
+    is a demonstration; one that ends unfolded teaches a policy to leave the trousers so."""
+    on_waist = _hem_to_waist(_landmarks(takeovers)) < PLACE_TOL
+    cols = takeovers.hf_dataset.with_format("numpy")
+    operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
+    counts = {"takeovers": 0, "folded": 0, "unfolded": 0}
+    for e in np.unique(episode):
+        rows = np.flatnonzero(episode == e)
+        if not operator[rows].any():
+            continue
+        press, end = rows[np.argmax(operator[rows])], rows[-1]
+        counts["takeovers"] += 1
+        counts["folded"] += int(on_waist[end].all())
+        counts["unfolded"] += int((on_waist[press] & ~on_waist[end]).sum())
+    return counts
