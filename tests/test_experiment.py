@@ -18,11 +18,11 @@ from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 
 from commands import readme_command
 from lerobot_rtot.datasets import DatasetRef, subset
-from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.episode_meta import append_episode_meta, read_episode_meta
 from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
-from lerobot_rtot.experiment.grasps import grasp_outcomes, takeover_folds, undone_grasps
+from lerobot_rtot.experiment.grasps import grasp_outcomes, missing_parts, takeover_folds, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
 from lerobot_rtot.experiment.report import bootstrap_ci
@@ -677,27 +677,50 @@ def test_grasps_the_operator_undid_are_told_apart_as_of_nothing_and_of_a_held_he
         "takeovers": 3, "undone": 2, "empty": 1, "held": 1}
 
 
-def test_takeovers_that_leave_the_legs_folded_and_folds_the_operator_undid_are_counted(tmp_path):
-    """Two takeovers, the left leg folded at the press in both: the operator folds the right one in the first, and in
-    the second drags the right leg's waist away from a hem that lay on it, while the left stays."""
+def trousers_frames(root: Path, episodes: list[list[tuple[dict[str, float], float, bool]]],
+                    tool=(0.1, 0.1, 0.05)) -> LeRobotDataset:
+    """Trousers frames in the task's layout, seen from a tool at `tool`: per episode, per frame, the landmarks
+    changed from the left hem lying on its waist and the right leg flat (hem at y = -0.2), the gripper, and whether
+    the operator drives."""
     names = list(TASKS["trousers_fold"].env_state_names)
     feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
              "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
              "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
              "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
-    ds = LeRobotDataset.create("local/folds", fps=10, features=feats, root=tmp_path / "f", use_videos=False)
-    tool = np.array([0.1, 0.1, 0.05])
+    ds = LeRobotDataset.create("local/trousers", fps=10, features=feats, root=root, use_videos=False)
     lying = {f"{leg}.{part}.{c}": 0.0 for leg in ("left", "right") for part in ("hem", "knee") for c in "xyz"} | {
-        f"{leg}.waist.{c}": 0.2 if c == "y" else 0.0 for leg in ("left", "right") for c in "xy"} | {"left.hem.y": 0.19}
-    for right_at_press, right_at_end in (({"right.hem.y": -0.2}, {"right.hem.y": 0.21}),
-                                         ({"right.hem.y": 0.2}, {"right.hem.y": 0.2, "right.waist.y": 0.3})):
-        for operator, changes in ((False, right_at_press), (True, right_at_press), (True, right_at_end)):
+        f"{leg}.waist.{c}": 0.2 if c == "y" else 0.0 for leg in ("left", "right") for c in "xy"} | {
+        "left.hem.y": 0.19, "right.hem.y": -0.2}
+    for frames in episodes:
+        for changes, grip, operator in frames:
             at = lying | changes
             seen = [at[n.removesuffix(".pos").replace(".d", ".")] - tool["xyz".index(n[-5])] for n in names]
-            ds.add_frame({"observation.state": np.r_[tool, 1.0].astype(np.float32),
+            ds.add_frame({"observation.state": np.r_[tool, grip].astype(np.float32),
                           "observation.environment_state": np.array(seen, np.float32),
-                          "action": np.array([1.0], np.float32), "intervention": np.array([operator]), "task": "t"})
+                          "action": np.array([grip], np.float32), "intervention": np.array([operator]), "task": "t"})
         ds.save_episode()
     ds.finalize()
-    assert takeover_folds(LeRobotDataset("local/folds", root=tmp_path / "f")) == {
-        "takeovers": 2, "folded": 1, "unfolded": 1}
+    return LeRobotDataset("local/trousers", root=root)
+
+
+def test_takeovers_that_leave_the_legs_folded_and_folds_the_operator_undid_are_counted(tmp_path):
+    """Two takeovers, the left leg folded at the press in both: the operator folds the right one in the first, and in
+    the second drags the right leg's waist away from a hem that lay on it, while the left stays."""
+    episodes = [[(press, 1.0, False), (press, 1.0, True), (end, 1.0, True)]
+                for press, end in (({}, {"right.hem.y": 0.21}),
+                                   ({"right.hem.y": 0.2}, {"right.hem.y": 0.2, "right.waist.y": 0.3}))]
+    assert takeover_folds(trousers_frames(tmp_path / "f", episodes)) == {"takeovers": 2, "folded": 1, "unfolded": 1}
+
+
+def test_the_picks_and_places_a_trousers_rollout_ends_without_are_counted(tmp_path):
+    """Three rollouts, the left leg picked and placed in each: the right one placed too (score 1.0), laid 8 cm short
+    of its waist without its hem held (0.5: neither its pick nor its place), and on its waist but still in the
+    fingers of a tool at its hem (0.75: picked, not placed)."""
+    ends = [({"right.hem.y": 0.2}, 0.0), ({"right.hem.y": 0.12}, 0.0),
+            ({"right.hem.x": 0.1, "right.hem.y": 0.1, "right.hem.z": 0.05, "right.waist.x": 0.1,
+              "right.waist.y": 0.12}, 1.0)]
+    ds = trousers_frames(tmp_path / "r", [[({}, 0.0, False), (end, grip, False)] for end, grip in ends])
+    for e, score in enumerate((1.0, 0.5, 0.75)):
+        append_episode_meta(ds.root, e, score=score)
+    assert missing_parts(LeRobotDataset("local/trousers", root=ds.root)) == pytest.approx(
+        {"places": 2 / 3, "short": 1 / 3, "picks": 1 / 3})

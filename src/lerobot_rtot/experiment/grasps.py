@@ -1,5 +1,6 @@
 """How a trousers policy's grasps end, read from its rollouts: on nothing, dropped on the way, or carried over;
-which grasps a round's operator undid, and whether its takeovers leave the legs folded.
+which grasps a round's operator undid, whether its takeovers leave the legs folded, and which of the score's
+picks and places a policy's rollouts end without.
 
 Each run of closed gripper commands in an episode is one grasp. It is *empty* if no hem rose off the table while
 it lasted, *dropped* if the gripper opened while the lifted hem was still farther from its waist than the place
@@ -12,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
+from ..episode_meta import read_episode_meta
 from ..schema import INTERVENTION
-from ..sim.tasks.trousers_fold import PLACE_TOL, PLACE_ZONE, TrousersFold
+from ..sim.tasks.trousers_fold import GRASP_R, PLACE_TOL, PLACE_ZONE, TrousersFold
 from .label_consistency import takeover_starts
 
 LIFTED_M = 0.02  # a hem this high off the table is held up
@@ -105,3 +107,29 @@ def takeover_folds(takeovers: LeRobotDataset) -> dict[str, int]:
         counts["folded"] += int(on_waist[end].all())
         counts["unfolded"] += int((on_waist[press] & ~on_waist[end]).sum())
     return counts
+
+
+def missing_parts(rollouts: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str, float]:
+    """Per rollout, the places its last frame lacks (a hem off its waist, or still in the fingers), those of them
+    short by less than the place zone (`short`: laid, not far enough), and the picks the score lacks besides (a leg
+    laid over without its hem held all the way: grasped above it, or pushed). The score is read from each
+    episode's record (`score`), so this takes an evaluation's rollouts."""
+    at = _landmarks(rollouts)
+    gap = _hem_to_waist(at)
+    cols = rollouts.hf_dataset.with_format("numpy")
+    names = rollouts.features["observation.state"]["names"]
+    state = np.stack(cols["observation.state"]).reshape(rollouts.num_frames, -1)
+    closed = state[:, names.index(gripper)] > 0.5
+    tool = state[:, [names.index(f"ee.{c}.pos") for c in "xyz"]]
+    in_fingers = np.stack([np.linalg.norm(np.stack([at[f"{leg}.hem.{c}"] for c in "xyz"], axis=1) - tool, axis=1)
+                           for leg in LEGS], axis=1) < GRASP_R
+    held = closed[:, None] & in_fingers
+    placed = (gap < PLACE_TOL) & ~held
+    episode, scores = np.asarray(cols["episode_index"]), read_episode_meta(rollouts.root)
+    counts = {"places": 0, "short": 0, "picks": 0}
+    for e in np.unique(episode):
+        last = np.flatnonzero(episode == e)[-1]
+        counts["places"] += int(2 - placed[last].sum())
+        counts["short"] += int((~placed[last] & ~held[last] & (gap[last] < PLACE_ZONE)).sum())
+        counts["picks"] += int(2 - (round(scores[int(e)]["score"] / 0.25) - placed[last].sum()))
+    return {k: v / len(np.unique(episode)) for k, v in counts.items()}
