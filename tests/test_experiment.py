@@ -513,6 +513,19 @@ def test_the_context_ablation_reuses_the_masked_runs_pi_I_and_compares_its_round
     assert "| train_pi_I_4 (reused) |" in (out / "ablation" / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow
+def test_without_rounds_the_initial_policies_run_alone_and_are_reported(smoke):
+    """--rounds='[]': the π_I stages alone, as a confirmation runs them before its rounds so that nothing of their
+    takeovers is seen first; the report lists the π_I and sets no union against D_I (it crashed there)."""
+    out, args, _ = smoke
+    config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),
+                           args=[*args[1:], "--rounds=[]", f"--output_dir={out / 'initial'}", f"--reuse={out / 'run'}"])
+    parts = run_protocol(config)
+    assert not any(name.startswith(("round_", "train_pi_IT", "eval_pi_IT")) for name in parts[0].stages.log)
+    text = Report(*parts).write().read_text()
+    assert "π_IT" not in text and re.search(r"\| D_I\^4 \| 4 \|", text)
+
+
 def plant_diagnosis(cfg: DiagnosisConfig, data: Path) -> dict[tuple[str, int], dict]:
     """Each variant's runs as their reports and stages leave them, with planted per-trial scores (π_I's the same
     in every variant: reused), and small datasets for the default round's label check."""

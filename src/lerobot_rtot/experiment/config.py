@@ -37,7 +37,7 @@ class ExperimentConfig:
     image_size: int = 64  # square camera images, pixels
     demos: int = 60  # D_I^60, by the scripted expert
     subsets: list[int] = field(default_factory=lambda: [20, 40])  # D_I^20, D_I^40: the first N of D_I^60
-    rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<round_from>, then b, ...
+    rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<round_from>, then b; []: π_I only
     # the π_I^N round a deploys (0: the first of --subsets); e.g. --subsets='[10, 20, 30, 40]' --round_from=20
     # puts π_I^10 and π_I^30 on the curve of score against the seconds the expert drove, beside the rounds
     round_from: int = 0

@@ -280,12 +280,13 @@ class Report:
         lines += [f"| {d['policy']} | {d['against']} | {self.fmt(d['diff'])} | [{self.fmt(d['ci'][0])}, "
                   f"{self.fmt(d['ci'][1])}] |" for d in r["comparisons"]]
         total = {n: v.sum() for n, v in sets.items()}
-        last_it, full = f"D_IT^{c.rounds[-1]}", f"D_I^{c.demos}"
-        lines += ["", "## Demonstration time", "", "![](demo_time.png)", "",
-                  f"{last_it}: {total[last_it]:.1f} s vs {full}: {total[full]:.1f} s "
-                  f"({abs(100 * (1 - total[last_it] / total[full])):.0f} % "
-                  f"{'shorter' if total[last_it] <= total[full] else 'longer'}); {PAPER_DEMO_TIME}.", "",
-                  "| dataset | demos | total [s] | mean [s] | operator [s] |", "|---|---|---|---|---|"]
+        lines += ["", "## Demonstration time", "", "![](demo_time.png)", ""]
+        if c.rounds:  # without rounds (--rounds='[]': the π_I alone) there is no union to set against D_I
+            last_it, full = f"D_IT^{c.rounds[-1]}", f"D_I^{c.demos}"
+            lines += [f"{last_it}: {total[last_it]:.1f} s vs {full}: {total[full]:.1f} s "
+                      f"({abs(100 * (1 - total[last_it] / total[full])):.0f} % "
+                      f"{'shorter' if total[last_it] <= total[full] else 'longer'}); {PAPER_DEMO_TIME}.", ""]
+        lines += ["| dataset | demos | total [s] | mean [s] | operator [s] |", "|---|---|---|---|---|"]
         lines += [f"| {n} | {len(v)} | {v.sum():.1f} | {v.mean():.2f} | {r['operator_seconds'][n]:.1f} |"
                   for n, v in sets.items()]
         lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
