@@ -19,6 +19,21 @@ def run_expert_for(world, ticks: int, expert=None):
     return expert
 
 
+def servo(world, target, grip: float, ticks: int) -> None:
+    """Drive the tool towards `target` as a policy might, the gripper commanded to `grip`."""
+    for _ in range(ticks):
+        world.step(np.r_[np.clip(5 * (target - world.robot.tcp_pos()), -0.25, 0.25), np.zeros(3), grip])
+
+
+def take_over(world) -> list[float]:
+    """A fresh expert drives from this state, as the simulated operator's takeover starts one, until it is done or
+    the trial ends: its gripper commands."""
+    operator, grips = world.expert(), []
+    while world.tick < world.max_ticks and not operator.finished:
+        grips.append(world.step(operator.act())[6])
+    return grips
+
+
 def test_every_scene_has_its_facts_and_a_gym_env():
     register_envs()
     assert set(TASKS) == set(TASK_FACTS)
@@ -130,20 +145,13 @@ def test_trousers_expert_carries_a_leg_held_above_its_hem_over_instead_of_lettin
     grasp the hem taught the policy to open its gripper mid-carry."""
     w = worlds("trousers_fold")
     w.reset(paper_trial("trousers_fold"))
-
-    def servo(target, grip: float, ticks: int) -> None:
-        for _ in range(ticks):
-            w.step(np.r_[np.clip(5 * (target - w.robot.tcp_pos()), -0.25, 0.25), np.zeros(3), grip])
-
     above = w.task.vpos(w, w.task.hems[0]).mean(0) + [0, 0.05, 0]
-    servo(above + [0, 0, 0.06], 0.0, 40)
-    servo(above + [0, 0, 0.004], 0.0, 25)
-    servo(w.robot.tcp_pos(), 1.0, 4)
-    servo(w.robot.tcp_pos() + [0, 0, 0.05], 1.0, 10)
+    servo(w, above + [0, 0, 0.06], 0.0, 40)
+    servo(w, above + [0, 0, 0.004], 0.0, 25)
+    servo(w, w.robot.tcp_pos(), 1.0, 4)
+    servo(w, w.robot.tcp_pos() + [0, 0, 0.05], 1.0, 10)
     assert w.task.held_leg() is None and w.task.held_leg(hem_only=False) == 0
-    operator, grips = w.expert(), []
-    while w.tick < w.max_ticks and not operator.finished:
-        grips.append(w.step(operator.act())[6])
+    grips = take_over(w)
     assert min(grips[:20]) > 0.5  # no letting go at once
     d = w.evaluate().details
     assert d["placed"] == [True, True] and d["picked"] == [False, True], d
@@ -159,14 +167,11 @@ def test_trousers_expert_lets_go_of_a_folded_leg_it_did_not_grasp(worlds, paper_
     assert w.evaluate().details["placed"] == [True, True]
     lying = [w.task.hem_to_waist(w, leg) for leg in range(2)]
     knee = w.task.vpos(w, w.task.knees[1]).mean(0)
-    for target, grip, ticks in ((knee + [0, 0, 0.06], 0.0, 30), (knee + [0, 0, 0.004], 0.0, 25), (None, 1.0, 4)):
-        for _ in range(ticks):
-            aim = w.robot.tcp_pos() if target is None else target
-            w.step(np.r_[np.clip(5 * (aim - w.robot.tcp_pos()), -0.25, 0.25), np.zeros(3), grip])
+    servo(w, knee + [0, 0, 0.06], 0.0, 30)
+    servo(w, knee + [0, 0, 0.004], 0.0, 25)
+    servo(w, w.robot.tcp_pos(), 1.0, 4)
     assert w.task.held_leg() is None and w.task.held_leg(hem_only=False) == 1
-    operator, grips = w.expert(), []
-    while w.tick < w.max_ticks and not operator.finished:
-        grips.append(w.step(operator.act())[6])
+    grips = take_over(w)
     assert max(grips) < 0.5 and len(grips) <= 15  # let go at once, then up and done
     assert w.evaluate().score == 1.0, w.evaluate().details
     assert all(abs(w.task.hem_to_waist(w, leg) - lying[leg]) < 0.005 for leg in range(2))
