@@ -177,11 +177,21 @@ def test_config_names_the_fix_for_bad_input():
 def test_the_papers_numbers_stand_beside_the_policies_it_names_when_more_pi_I_join():
     report = object.__new__(Report)  # paper_value reads the run's config, policies and task facts alone
     report.cfg = ExperimentConfig(name="state", state_only=True)
-    report.facts, report.grams = task_facts("pen_in_box"), False
+    report.facts = task_facts("pen_in_box")
+    report.unit = report.facts.score
     labels = ["π_I^10", "π_I^20", "π_I^30", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b"]
     report.policies = [TrainedPolicy(f"p{i}", label, 0, None, Path("."), "") for i, label in enumerate(labels)]
     assert [report.paper_value(p) for p in report.policies] == ["—", "30 %", "—", "60 %", "100 %", "60 %", "90 %"]
 
+
+
+def test_a_score_reads_in_its_tasks_unit_and_the_papers_numbers_as_printed():
+    success, grams = task_facts("trousers_fold").score, task_facts("rice_scoop").score
+    assert success.fmt(0.856) == "86 %" and success.fmt(0.856, 0.1) == "86 %"  # a rate is written without spread
+    assert grams.fmt(16.23, 4.06) == "16.2 ± 4.1 g" and grams.fmt(-0.04) == "-0.0 g"
+    assert success.number(-0.183, signed=True) == "-18" and grams.number(6.94, signed=True) == "+6.9"
+    assert success.fmt(*task_facts("trousers_fold").paper["ee_cam"]["π_I^40"], exact=True) == "57.5 %"
+    assert grams.fmt(*task_facts("rice_scoop").paper["ee_cam"]["π_IT^a"], exact=True) == "35.4 ± 11 g"
 
 def test_round_a_deploys_the_pi_I_that_round_from_names_on_its_own_data(monkeypatch):
     """--subsets='[10, 20, 30]' --round_from=20: π_I^10 and π_I^30 join the table; round a starts from π_I^20."""

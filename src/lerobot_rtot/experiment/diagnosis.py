@@ -26,9 +26,10 @@ from lerobot.datasets import LeRobotDataset
 from ..atomic import write_json, write_text
 from ..choices import check_choices
 from ..ledger import Ledger
+from ..sim.catalog import task_facts
 from .label_consistency import label_consistency
 from .protocol import SPLITS
-from .report import bootstrap_ci, fmt_score
+from .report import bootstrap_ci
 
 logger = logging.getLogger(__name__)
 DEFAULT = "default"
@@ -174,11 +175,12 @@ class Diagnosis:
         out = self.cfg.output_dir / "report"
         res = self.results()
         write_json(out / "results.json", res, indent=2)
-        fmt = fmt_score
+        unit = task_facts(self.cfg.task).score
+        fmt = unit.fmt
         n = len(res["rows"][0]["scores"][0])
 
         def ci(d: dict[str, Any]) -> str:
-            return f"{100 * d['diff']:+.0f} [{100 * d['ci'][0]:+.0f}, {100 * d['ci'][1]:+.0f}]"
+            return f"{unit.number(d['diff'], signed=True)} [{', '.join(unit.number(x, signed=True) for x in d['ci'])}]"
 
         def each(xs: list, f: str = "{}") -> str:
             return " / ".join("—" if x is None else f.format(x) for x in xs)
@@ -188,7 +190,7 @@ class Diagnosis:
         lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.cfg.seeds))}", "",
                  f"Each row one training (per seed) evaluated on the same {n} trials (the paper's and the extended "
                  f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
-                 f"then trials, in points. Per seed: {pis}.", "",
+                 f"then trials, in {unit.difference}. Per seed: {pis}.", "",
                  "| variant | tests | policy | score (per seed) | − π_I^20 | − π_I^40 | − default π_IT^a | operator s "
                  "| kept / discarded presses | rollouts |",
                  "|---|---|---|---|---|---|---|---|---|---|"]

@@ -20,7 +20,7 @@ import pandas as pd
 from ..datasets import DatasetRef
 from ..ood.failure_prediction import own_rollout_prediction
 from ..schema import INTERVENTION
-from ..sim.catalog import task_facts
+from ..sim.catalog import ScoreUnit, task_facts
 from .config import ExperimentConfig
 from .protocol import SPLITS, Protocol, TrainedPolicy, dataset_ref, eval_rollouts
 
@@ -57,7 +57,7 @@ def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]], reused:
     return out
 
 
-def plot_expert_time(points: list[dict[str, Any]], path: Path, title: str, grams: bool) -> Path:
+def plot_expert_time(points: list[dict[str, Any]], path: Path, title: str, unit: ScoreUnit) -> Path:
     """Score against the seconds the expert drove in each policy's training data (a takeover's operator frames;
     its context frames are the policy's): π_I^N a line, what more demonstrations buy; π_IT^r points, what
     takeovers buy for the same seconds. `points`: label, takeovers (bool), expert_s, mean, ci."""
@@ -69,13 +69,12 @@ def plot_expert_time(points: list[dict[str, Any]], path: Path, title: str, grams
             continue
         x, y = np.array([p["expert_s"] for p in pts]), np.array([p["mean"] for p in pts])
         err = np.abs(np.array([p["ci"] for p in pts], float).T - y)
-        scale = 1.0 if grams else 100.0
-        ax.errorbar(x, scale * y, yerr=scale * err, capsize=3, label="π_IT (takeovers)" if takeovers else "π_I^N",
-                    **style)
+        ax.errorbar(x, unit.scale * y, yerr=unit.scale * err, capsize=3,
+                    label="π_IT (takeovers)" if takeovers else "π_I^N", **style)
         for p, xi, yi in zip(pts, x, y, strict=True):
-            ax.annotate(p["label"], (xi, scale * yi), textcoords="offset points", xytext=(5, -12), fontsize=8)
+            ax.annotate(p["label"], (xi, unit.scale * yi), textcoords="offset points", xytext=(5, -12), fontsize=8)
     ax.set_xlabel("seconds the expert drove in the training data")
-    ax.set_ylabel("grams, extended trials" if grams else "success, extended trials [%]")
+    ax.set_ylabel(f"{unit.axis}, extended trials [{unit.symbol}]")
     ax.set_title(title, fontsize=10)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
@@ -83,13 +82,6 @@ def plot_expert_time(points: list[dict[str, Any]], path: Path, title: str, grams
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
-
-
-def fmt_score(mean: float, std: float | None = None, grams: bool = False) -> str:
-    """A task score as the report writes it: grams of rice, or a success rate in %."""
-    if grams:
-        return f"{mean:.1f} ± {std:.1f} g" if std is not None else f"{mean:.1f} g"
-    return f"{100 * mean:.0f} %"
 
 
 def bootstrap_ci(x: np.ndarray, n: int, rng: np.random.Generator) -> tuple[float, float]:
@@ -112,10 +104,7 @@ class Report:
         self.out = self.cfg.output_dir / "report"
         self.rng = np.random.default_rng(self.cfg.seed)
         self.facts = task_facts(self.cfg.task)
-        self.grams = self.facts.grams
-
-    def fmt(self, mean: float, std: float | None = None) -> str:
-        return fmt_score(mean, std, self.grams)
+        self.unit = self.facts.score
 
     def paper_value(self, policy: TrainedPolicy) -> str:
         """The paper's number for the policy in the same place of the protocol (π_I^2 of a smoke run stands
@@ -124,11 +113,10 @@ class Report:
         labels = [p.label for p in self.policies]
         roles = (dict(zip(labels, PAPER_ORDER, strict=True)) if len(labels) == len(PAPER_ORDER)
                  else {label: label for label in labels if label in PAPER_ORDER})
-        published = self.facts.paper if self.grams else self.facts.paper.get(self.cfg.camera, {})
+        published = self.facts.paper.get(self.cfg.camera, {})
         if self.cfg.rounds != ["a", "b"] or not published or policy.label not in roles:
             return "—"
-        value = published[roles[policy.label]]
-        return f"{value[0]:.1f} ± {value[1]:.1f} g" if self.grams else f"{value:g} %"
+        return self.unit.fmt(*published[roles[policy.label]], exact=True)
 
     # numbers --------------------------------------------------------------------------------------------------
 
@@ -212,14 +200,15 @@ class Report:
         grid = np.array([self.evals[p.name, "paper"]["scores"] for p in self.policies], float)
         seeds = self.evals[self.policies[0].name, "paper"]["seeds"]
         fig, ax = plt.subplots(figsize=(1.2 + 0.7 * grid.shape[1], 0.9 + 0.5 * len(self.policies)))
-        im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=max(1.0, grid.max()) if self.grams else 1.0, aspect="auto")
+        top = self.unit.top or max(1.0, grid.max())
+        im = ax.imshow(grid, cmap="viridis", vmin=0, vmax=top, aspect="auto")
         for (i, j), v in np.ndenumerate(grid):
-            ax.text(j, i, f"{v:.0f}" if self.grams else f"{v:.2g}", ha="center", va="center", fontsize=7,
+            ax.text(j, i, format(v, self.unit.cell), ha="center", va="center", fontsize=7,
                     color="w" if v < 0.5 * (grid.max() or 1) else "k")
         ax.set_yticks(range(len(self.policies)), [p.label for p in self.policies])
         ax.set_xticks(range(len(seeds)), [str(s - seeds[0] + 1) for s in seeds])
         ax.set_xlabel("paper trial")
-        fig.colorbar(im, ax=ax, label="grams" if self.grams else "score")
+        fig.colorbar(im, ax=ax, label=self.unit.axis)
         fig.tight_layout()
         fig.savefig(path, dpi=120)
         plt.close(fig)
@@ -248,7 +237,7 @@ class Report:
         plot_expert_time([{**s, "takeovers": name.startswith("pi_IT"), "mean": s["extended_mean"],
                            "ci": s["extended_ci"]} for name, s in results["scores"].items()],
                          self.out / "expert_time.png", f"{self.cfg.task}, {self.cfg.view}: seed {self.cfg.seed}",
-                         self.grams)
+                         self.unit)
         figures = [shutil.copy2(p, self.out / p.name) for p in sorted(self.ood_dir.glob("*.png"))]
         path = self.out / "report.md"
         path.write_text(self.markdown(results, [Path(f).name for f in figures]))
@@ -266,19 +255,19 @@ class Report:
                  f"`{self.proto.train_file.name}`"
                  f"{f' at {c.train_steps} steps' if c.train_steps else ''}, context actions {context}, "
                  f"{c.takeovers} takeovers per round. Datasets in the local hub `{c.hub}`.", "",
-                 f"## Task score ({'grams of rice, mean ± std' if self.grams else 'aggregate score'})", "",
+                 f"## Task score ({self.unit.heading})", "",
                  f"| model | # demos | demo time [s] | paper trials ({c.eval_paper}) | the paper | "
                  f"extended trials ({n_ext}), 95 % CI |", "|---|---|---|---|---|---|"]
         for p, s in zip(self.policies, r["scores"].values(), strict=True):
             lo, hi = s["extended_ci"]
             lines.append(f"| {s['label']} | {s['demos']} | {s['demo_s']:.1f} | "
-                         f"{self.fmt(s['paper_mean'], s['paper_std'])} | {self.paper_value(p)} | "
-                         f"{self.fmt(s['extended_mean'])} [{self.fmt(lo)}, {self.fmt(hi)}] |")
+                         f"{self.unit.fmt(s['paper_mean'], s['paper_std'])} | {self.paper_value(p)} | "
+                         f"{self.unit.fmt(s['extended_mean'])} [{self.unit.fmt(lo)}, {self.unit.fmt(hi)}] |")
         lines += ["", "![](expert_time.png)", "",
                   "Paired differences on the extended trials (same trial configurations):", "",
                   "| policy | against | difference | 95 % CI |", "|---|---|---|---|"]
-        lines += [f"| {d['policy']} | {d['against']} | {self.fmt(d['diff'])} | [{self.fmt(d['ci'][0])}, "
-                  f"{self.fmt(d['ci'][1])}] |" for d in r["comparisons"]]
+        lines += [f"| {d['policy']} | {d['against']} | {self.unit.fmt(d['diff'])} | [{self.unit.fmt(d['ci'][0])}, "
+                  f"{self.unit.fmt(d['ci'][1])}] |" for d in r["comparisons"]]
         total = {n: v.sum() for n, v in sets.items()}
         lines += ["", "## Demonstration time", "", "![](demo_time.png)", ""]
         if c.rounds:  # without rounds (--rounds='[]': the π_I alone) there is no union to set against D_I

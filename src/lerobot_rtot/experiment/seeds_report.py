@@ -15,7 +15,7 @@ import numpy as np
 
 from ..sim.catalog import task_facts
 from .config import ExperimentConfig
-from .report import bootstrap_ci, fmt_score, plot_expert_time, standard_pairs
+from .report import bootstrap_ci, plot_expert_time, standard_pairs
 
 logger = logging.getLogger(__name__)
 
@@ -35,15 +35,12 @@ class SeedsReport:
         self.cfg, self.runs = cfg, runs
         self.out = Path(cfg.output_dir) / "report"
         self.rng = np.random.default_rng(cfg.seed)
-        self.grams = task_facts(cfg.task).grams
+        self.unit = task_facts(cfg.task).score
         self.first = next(iter(runs.values()))
         self.policies = self.first["scores"]  # name -> label, demos, ... in the report's order
         if any(list(r["scores"]) != list(self.policies) for r in runs.values()):
             raise ValueError("the seeds' runs trained different policies "
                              f"({ {s: list(r['scores']) for s, r in runs.items()} })")
-
-    def fmt(self, mean: float) -> str:
-        return fmt_score(mean, grams=self.grams)
 
     def grid(self, policy: str, split: str) -> np.ndarray:
         """(seeds, trials) scores; every seed's run evaluates the same trials, in the same order."""
@@ -53,7 +50,7 @@ class SeedsReport:
         return np.array([row["scores"] for row in rows], float)
 
     def write(self) -> Path:
-        c, fmt, seeds = self.cfg, self.fmt, list(self.runs)
+        c, fmt, seeds = self.cfg, self.unit.fmt, list(self.runs)
         self.out.mkdir(parents=True, exist_ok=True)
         lines = [f"# RTOT in simulation: {c.task}, {c.view}, {len(seeds)} seeds", "",
                  f"Every policy trained once per seed ({', '.join(map(str, seeds))}: initialization and data order; "
@@ -82,7 +79,7 @@ class SeedsReport:
                        "expert_s": float(np.mean([r["scores"][name]["expert_s"] for r in self.runs.values()]))}
                       for name, p in results["policies"].items()]
             plot_expert_time(points, self.out / "expert_time.png", f"{c.task}, {c.view}: {len(seeds)} seeds "
-                             "(seconds: their mean)", self.grams)
+                             "(seconds: their mean)", self.unit)
             lines += ["", "![](expert_time.png)"]
         lines += ["", "Paired differences over the same extended trials, seeds and trials resampled:", "",
                   "| policy | against | difference | 95 % CI | per seed |", "|---|---|---|---|---|"]
