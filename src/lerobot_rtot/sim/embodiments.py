@@ -21,7 +21,7 @@ import numpy as np
 from ..choices import pick
 from . import geometry as geo
 from .mjcf import Fragment
-from .tools import GRIPPER, tool_xml
+from .tools import GRIPPER, Tool
 
 
 @dataclass
@@ -44,7 +44,7 @@ class Embodiment(abc.ABC):
     name: ClassVar[str]
     chunks: ClassVar[int] = 5  # the tick's motion is interpolated over this many slices of physics steps
 
-    def __init__(self, tool: str = GRIPPER, limits: MotionLimits | None = None) -> None:
+    def __init__(self, tool: Tool = GRIPPER, limits: MotionLimits | None = None) -> None:
         self.tool = tool
         self.limits = limits or MotionLimits()
         # the gap, metres, the fingers close no narrower than: what they hold where the physics does not stop them
@@ -126,7 +126,7 @@ class FloatingGripper(Embodiment):
         actuator = ""
         equality = ('<weld name="ee_weld" body1="ee_target" body2="ee" relpose="0 0 0 1 0 0 0" solref="0.02 1"'
                     ' solimp="0.9 0.95 0.001"/>')
-        if self.tool == GRIPPER:
+        if self.tool.closes:
             f = ('type="box" size="0.009 0.004 0.028" rgba=".8 .8 .8 1" friction="1.5 0.01 0.001" solref="0.004 1"'
                  ' condim="4" mass="0.05"')
             fingers = f"""
@@ -148,7 +148,7 @@ class FloatingGripper(Embodiment):
       <geom name="palm" type="box" size="0.03 0.045 0.015" pos="0 0 0.015" rgba=".2 .2 .2 1" mass="0.5"/>
       <geom name="wrist" type="cylinder" size="0.03 0.02" pos="0 0 -0.02" rgba=".3 .3 .35 1" mass="0.3"/>
       {fingers}
-      <body name="tool_frame" pos="0 0 {self.TOOL_FRAME_Z}">{tool_xml(self.tool, "-0.065 0 -0.047")}</body>
+      <body name="tool_frame" pos="0 0 {self.TOOL_FRAME_Z}">{self.tool.xml("-0.065 0 -0.047")}</body>
     </body>"""
         return Fragment(worldbody=worldbody, equality=equality, actuator=actuator)
 
@@ -161,8 +161,8 @@ class FloatingGripper(Embodiment):
         self.mocap_id = model.body("ee_target").mocapid[0]
         self.ee_id = model.body("ee").id
         self.free_qadr = model.jnt_qposadr[model.joint("ee_free").id]
-        self.act_id = model.actuator("fingers").id if self.tool == GRIPPER else None
-        self.finger_qadr = model.jnt_qposadr[model.joint("finger_l").id] if self.tool == GRIPPER else None
+        self.act_id = model.actuator("fingers").id if self.tool.closes else None
+        self.finger_qadr = model.jnt_qposadr[model.joint("finger_l").id] if self.tool.closes else None
 
     def _tcp_offset(self) -> np.ndarray:
         """tcp position in the hand body frame (fixed: the tool is rigid)."""
@@ -193,7 +193,7 @@ class FloatingGripper(Embodiment):
 
     def gripper_closure(self) -> float:
         if self.finger_qadr is None:
-            return 1.0  # the spoon is held for good
+            return 1.0  # a tool the fingers do not work is held for good
         return float(1.0 - self.data.qpos[self.finger_qadr] / self.FINGER_OPEN)
 
     def _track(self, pos0, quat0, pos1, quat1, grip, n_sub) -> None:
@@ -245,7 +245,7 @@ class Panda(Embodiment):
         assets = re.sub(r"<size[^>]*/>", "", assets)
         chain = _include_body((root / "chain.xml").read_text())
         tool = (f'<body name="panda_tool" pos="0 0 0.252" euler="0 0 -0.785398">'
-                f'{tool_xml(self.tool, "-0.11 0 -0.11")}</body>')
+                f'{self.tool.xml("-0.11 0 -0.11")}</body>')
         chain = re.sub(r"<site name='end_effector'[^>]*/>", tool, chain)
         # the real arm's controller compensates gravity; without it the position servos sag
         chain = chain.replace('<body name="panda0_', '<body gravcomp="1" name="panda0_')
@@ -320,8 +320,8 @@ class Panda(Embodiment):
         self.reset_command()
 
     def _set_grip(self, grip: float) -> None:
-        if self.tool != GRIPPER:
-            grip = 1.0  # the hand keeps the spoon clamped
+        if not self.tool.closes:
+            grip = 1.0  # the hand keeps the tool clamped
         self.data.ctrl[self.finger_act] = max((1.0 - grip) * self.FINGER_OPEN, self.finger_stop / 2)
 
     def gripper_closure(self) -> float:
@@ -344,5 +344,5 @@ class Panda(Embodiment):
 EMBODIMENTS: dict[str, type[Embodiment]] = {cls.name: cls for cls in (FloatingGripper, Panda)}
 
 
-def make_embodiment(name: str, tool: str, limits: MotionLimits | None = None) -> Embodiment:
+def make_embodiment(name: str, tool: Tool, limits: MotionLimits | None = None) -> Embodiment:
     return pick("embodiment", name, EMBODIMENTS)(tool=tool, limits=limits)

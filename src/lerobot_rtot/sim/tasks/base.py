@@ -10,6 +10,7 @@ import numpy as np
 
 from ..embodiments import MotionLimits
 from ..mjcf import Fragment
+from ..tools import Tool
 
 if TYPE_CHECKING:
     from ..world import SimWorld
@@ -62,7 +63,7 @@ class Expert(abc.ABC):
 
 class Task(abc.ABC):
     name: ClassVar[str]
-    tool: ClassVar[str]
+    tool: ClassVar[Tool]
     episode_s: ClassVar[float]  # evaluation horizon
     option: ClassVar[str]  # the <option> element: integrator, solver and timestep suit the material
     size: ClassVar[str] = ""
