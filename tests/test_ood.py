@@ -221,6 +221,22 @@ def test_elapsed_time_is_the_baseline_where_failures_run_to_the_time_limit():
     assert reports["window_max"].auroc == reports["mean"].auroc == 0.5
 
 
+
+def test_at_a_fixed_time_into_the_trial_no_score_wins_by_counting_frames():
+    """Failures run to 10 s, successes stop at 3–5 s; the failures' distance is higher from 1 s on, the
+    successes' equal to it before. At the end the elapsed time ranks them perfectly; 2 s in it knows nothing,
+    while the distance does; 8 s in only failures still run: no AUROC."""
+    rows, failed = [], {}
+    for e in range(20):
+        failed[e] = e % 2 == 1
+        t = np.arange(0, 10.0 if failed[e] else 3.0 + 0.1 * e, 0.1)
+        d = 1.0 + (np.where(t >= 1.0, 1.0 + 0.01 * e, 0.0) if failed[e] else 0.002 * e)
+        rows.append(pd.DataFrame({"episode_index": e, "t": t, "distance": d}))
+    reports = {r.score: r for r in failure_prediction(pd.concat(rows), failed, window=3)}
+    assert reports["elapsed"].auroc == 1.0 and reports["elapsed"].auroc_at[2.0] == 0.5
+    assert reports["window_max"].auroc_at[2.0] == reports["mean"].auroc_at[2.0] == 1.0
+    assert all(r.auroc_at[8.0] is None for r in reports.values())
+
 def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
     """Two models on different scales: raw distances would rank one model's successes above the other's
     failures; over each model's threshold they separate."""
@@ -238,6 +254,9 @@ def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
     df = pd.concat(rows)
     window = own_rollout_prediction(df, specs, ["oas"], window=2)[0]
     assert window["auroc"] == 1.0 and (window["n_success"], window["n_failure"]) == (6, 6)
+    # the fixed-time AUROCs as columns of their own; no episode runs 2 s, so none is defined
+    assert {k: v for k, v in window.items() if k.startswith("auroc_at")} == dict.fromkeys(
+        ("auroc_at_2s", "auroc_at_4s", "auroc_at_8s"))
     # two estimators: each its distance scores, the elapsed time once (all episodes last 0.4 s: it tells nothing)
     both = own_rollout_prediction(pd.concat([df, df.assign(estimator="mcd")]), specs, ["oas", "mcd"], window=2)
     assert [(r["estimator"], r["score"]) for r in both] == [

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from ..datasets import DatasetRef
-from ..ood.failure_prediction import own_rollout_prediction
+from ..ood.failure_prediction import AT_S, own_rollout_prediction
 from ..schema import INTERVENTION
 from ..sim.catalog import ScoreUnit, task_facts
 from .config import ExperimentConfig
@@ -284,18 +284,22 @@ class Report:
                   f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]
         lines += [f"![]({f})" for f in figures]
+        at = [f"auroc_at_{a:g}s" for a in AT_S]
         lines += ["", "Does the distance predict failure? Every policy's own rollouts (paper + extended), distance "
                   "over its threshold, pooled; `mean` is the distance's mean so far, blind to the episode's length, "
-                  "and `elapsed` the time alone, the baseline that knows no distance:", "",
-                  "| estimator | score | AUROC | TPR at 5 % FPR | lead time [s] | failures caught | successes | "
-                  "failures |", "|---|---|---|---|---|---|---|---|"]
+                  "and `elapsed` the time alone, the baseline that knows no distance. The AUROC at the end of each "
+                  f"trial, and at {', '.join(f'{a:g}' for a in AT_S)} s into it over the trials still running then, "
+                  "where no score can win by counting frames:", "",
+                  f"| estimator | score | AUROC | AUROC at {' / '.join(f'{a:g}' for a in AT_S)} s | TPR at 5 % FPR | "
+                  "lead time [s] | failures caught | successes | failures |", "|---|---|---|---|---|---|---|---|---|"]
         for f in r["failure_prediction"]:
             if "undefined" in f:
-                lines.append(f"| {f['estimator'] or '—'} | — | undefined: {f['undefined']} | | | | | |")
+                lines.append(f"| {f['estimator'] or '—'} | — | undefined: {f['undefined']} | | | | | | |")
             else:
                 lead = "—" if f["lead_time_s"] is None else f"{f['lead_time_s']:.1f}"  # None: no failure caught
-                lines.append(f"| {f['estimator'] or '—'} | {f['score']} | {f['auroc']:.3f} | {f['tpr_at_5fpr']:.2f} | "
-                             f"{lead} | {100 * f['caught']:.0f} % | {f['n_success']} | "
+                early = " / ".join("—" if f[k] is None else f"{f[k]:.2f}" for k in at)  # None: one outcome only
+                lines.append(f"| {f['estimator'] or '—'} | {f['score']} | {f['auroc']:.3f} | {early} | "
+                             f"{f['tpr_at_5fpr']:.2f} | {lead} | {100 * f['caught']:.0f} % | {f['n_success']} | "
                              f"{f['n_failure']} |")
         lines += ["", "## Time per stage", ""]
         if r["reused_stages"]:

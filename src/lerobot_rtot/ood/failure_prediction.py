@@ -4,7 +4,8 @@
 threshold set on successful episodes (5 % of them cross it). Beside them the time elapsed, which knows no
 distance: where failures run to the time limit and successes stop early, it predicts failure by itself. The
 cumulative distance grows with every frame, so it carries the episode's length; the mean does not, so it says
-what the distance knows beyond the length."""
+what the distance knows beyond the length. The AUROC is also read at fixed times into the trial, over the trials
+still running then: there no score can win by counting frames (the time elapsed scores 0.5)."""
 
 from __future__ import annotations
 
@@ -29,11 +30,14 @@ class PredictorReport:
     caught: float  # share of failures whose score crossed before the failure
     n_success: int
     n_failure: int
+    # seconds into the trial -> AUROC of the score then, over the trials still running (None: one outcome only)
+    auroc_at: dict[float, float | None]
 
 
 DISTANCE_SCORES = ("window_max", "cumulative", "mean")
 BASELINE = "elapsed"
 SCORES = (*DISTANCE_SCORES, BASELINE)
+AT_S = (2.0, 4.0, 8.0)  # the fixed times the AUROC is also read at
 
 
 def traces(d: np.ndarray, t: np.ndarray, window: int) -> dict[str, np.ndarray]:
@@ -47,7 +51,8 @@ def traces(d: np.ndarray, t: np.ndarray, window: int) -> dict[str, np.ndarray]:
 
 
 def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dict[int, float] | None = None,
-                       window: int = 10, fpr: float = 0.05, scores: tuple[str, ...] = SCORES) -> list[PredictorReport]:
+                       window: int = 10, fpr: float = 0.05, scores: tuple[str, ...] = SCORES,
+                       at_s: tuple[float, ...] = AT_S) -> list[PredictorReport]:
     """`df`: one rollout set under one model (columns episode_index, t, distance); `failed`: outcome per episode."""
     groups = {int(e): g for e, g in df.sort_values(["episode_index", "t"]).groupby("episode_index")}
     times = {e: g["t"].to_numpy() for e, g in groups.items()}
@@ -70,8 +75,20 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
             if len(over) and times[e][over[0]] <= end:
                 leads.append(end - float(times[e][over[0]]))
         out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else None,
-                                   len(leads) / int(y.sum()), int((~y).sum()), int(y.sum())))
+                                   len(leads) / int(y.sum()), int((~y).sum()), int(y.sum()),
+                                   {at: _auroc_at(at, {e: runs[e][name] for e in eps}, times, failed) for at in at_s}))
     return out
+
+
+def _auroc_at(at: float, trace: dict[int, np.ndarray], times: dict[int, np.ndarray],
+              failed: dict[int, bool]) -> float | None:
+    """The AUROC of each trace's value `at` seconds into its episode, over the episodes that ran that long."""
+    running = [e for e in trace if times[e][-1] - times[e][0] >= at - 1e-9]
+    y = np.array([failed[e] for e in running], bool)
+    if y.all() or not y.any():
+        return None
+    value = [trace[e][np.searchsorted(times[e] - times[e][0], at + 1e-9) - 1] for e in running]
+    return float(roc_auc_score(y, value))
 
 
 def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[str],
@@ -101,7 +118,8 @@ def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[st
 def _rows(df: pd.DataFrame, failed: dict[int, bool], window: int, scores: tuple[str, ...],
           estimator: str | None) -> list[dict[str, Any]]:
     try:
-        return [{"estimator": estimator, **r.__dict__}
+        return [{"estimator": estimator, **{k: v for k, v in r.__dict__.items() if k != "auroc_at"},
+                 **{f"auroc_at_{at:g}s": v for at, v in r.auroc_at.items()}}
                 for r in failure_prediction(df, failed, window=window, scores=scores)]
     except ValueError as err:
         return [{"estimator": estimator, "undefined": str(err)}]
