@@ -142,6 +142,10 @@ def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
     assert operator.train_inputs("pi_IT_a", "k") == base.train_inputs("pi_IT_a", "k")
     given = Protocol(ExperimentConfig(**lane, operator={"settle_s": SimOperatorConfig().settle_s}))
     assert given.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)  # a default given is the default
+    for finished in ({"takeover_overtime_s": 10.0}, {"keep_unfinished_takeovers": False}):
+        rounds = Protocol(ExperimentConfig(**lane, **finished))
+        assert rounds.round_inputs("d", "b", 100) != base.round_inputs("d", "b", 100)
+        assert rounds.train_inputs("pi_IT_a", "k") == base.train_inputs("pi_IT_a", "k")
 
 
 def test_a_changed_operator_default_collects_the_rounds_again(monkeypatch):
@@ -172,6 +176,8 @@ def test_config_names_the_fix_for_bad_input():
         ExperimentConfig(subsets=[10, 20], round_from=30)
     with pytest.raises(ValueError, match=r"--takeover_share=1.0: a share in \(0, 1\), or null"):
         ExperimentConfig(takeover_share=1.0)
+    with pytest.raises(ValueError, match=r"--takeover_overtime_s=-1.0 must be >= 0 seconds"):
+        ExperimentConfig(takeover_overtime_s=-1.0)
 
 
 def test_the_papers_numbers_stand_beside_the_policies_it_names_when_more_pi_I_join():

@@ -248,6 +248,29 @@ def test_a_release_that_ends_the_rollout_saves_the_takeover_and_sends_no_policy_
     assert f[INTERVENTION].ravel().tolist() == [0.0] * 4 + [1.0] * 3
 
 
+
+@pytest.mark.parametrize("keep_unfinished", [True, False])
+def test_a_takeover_at_the_time_limit_runs_on_to_finish_and_one_the_clock_cuts_is_kept_or_discarded(
+        tmp_path, keep_unfinished):
+    """--takeover_overtime_s: the operator's correction under way at the limit goes on to the release; past the
+    overtime the clock cuts it, and --keep_unfinished_takeovers decides whether that half correction is kept."""
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
+    finished = pattern((False, 6), (True, 8), (False, 6))  # released 4 ticks past the 10-tick limit
+    unfinished = pattern((False, 7), (True, 13))  # held past the overtime
+    options = dict(fps=FPS, max_ticks=10, overtime_s=0.5, keep_unfinished=keep_unfinished)
+    with recording(rec):
+        first = run_loop(robot, ScriptedTeleop(finished), rec, features, LoopOptions(**options), CountingPolicy(robot))
+        second = run_loop(robot, ScriptedTeleop(unfinished), rec, features, LoopOptions(**options),
+                          CountingPolicy(robot))
+    assert first.controller == ["policy"] * 6 + ["operator"] * 8 + ["policy"]  # ran 5 ticks over, to the release
+    assert second.ticks == 15 and second.controller[7:] == ["operator"] * 8  # the overtime, then the clock
+    assert [e.operator_frames for e in rec.stats.kept] == ([8, 8] if keep_unfinished else [8])
+    assert rec.stats.discarded == (0 if keep_unfinished else 1)
+    meta = read_episode_meta(tmp_path / "ds")
+    assert [m["reason"] for m in meta.values()] == (["release", "time_limit"] if keep_unfinished else ["release"])
+
 def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
     robot = MockRobot()
     ds, features = make_dataset(tmp_path, robot)

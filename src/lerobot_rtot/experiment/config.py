@@ -44,6 +44,10 @@ class ExperimentConfig:
     takeovers: int = 20  # takeover demonstrations per round
     takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
     context_s: float = 3.0  # seconds before each takeover kept with it
+    # rtot-record's: a takeover under way at the trial's time limit goes on this long for the operator to finish it
+    # (0: the limit cuts it), and whether a takeover the limit cut while the operator drove is kept
+    takeover_overtime_s: float = 0.0
+    keep_unfinished_takeovers: bool = True
     context: str = "mask"  # mask: train on the operator's actions only; imitate: the ablation, context actions too
     train_config: str = "cpu"  # a preset under configs/train/ (tiny, cpu, gpu) or an rtot-train config file
     train_steps: int = 0  # 0: the preset's steps
@@ -106,6 +110,8 @@ class ExperimentConfig:
             raise ValueError(f"--env_state_norm={bad}: name tasks of {sorted(TASK_FACTS)} and modes of {modes}")
         if self.takeover_share is not None and not 0 < self.takeover_share < 1:
             raise ValueError(f"--takeover_share={self.takeover_share}: a share in (0, 1), or null (as recorded)")
+        if self.takeover_overtime_s < 0:
+            raise ValueError(f"--takeover_overtime_s={self.takeover_overtime_s} must be >= 0 seconds (0: none)")
         check_choice("--round_init", self.round_init, ROUND_INITS)
         check_choices("--operator (the simulated operator's settings)", self.operator, operator_settings())
         SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs

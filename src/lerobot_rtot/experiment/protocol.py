@@ -131,7 +131,10 @@ class Protocol:
         c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
         return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
                 "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed,
-                "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {})}
+                "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {}),
+                # named only where set: the rounds of runs from before these flags keep their cache
+                **({"overtime_s": c.takeover_overtime_s} if c.takeover_overtime_s else {}),
+                **({} if c.keep_unfinished_takeovers else {"keep_unfinished": False})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}
@@ -169,7 +172,8 @@ class Protocol:
                 robot=robot, teleop=replace(c.operator_config, robot_id=robot.id), policy=policy, round_name=r,
                 play_sounds=False, num_takeovers=c.takeovers, context_s=c.context_s, base_repo_id=base["repo_id"],
                 base_root=base["root"], merged_repo_id=self.hub_ref(f"D_IT_{r}").repo_id, train=False,
-                noise_seed=c.seed, output_dir=out,
+                noise_seed=c.seed, output_dir=out, takeover_overtime_s=c.takeover_overtime_s,
+                keep_unfinished_takeovers=c.keep_unfinished_takeovers,
                 dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,
                                             num_episodes=c.takeover_rollouts,
                                             single_task=task_facts(c.task).instruction,

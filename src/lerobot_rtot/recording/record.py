@@ -47,6 +47,10 @@ class RtotRecordConfig:
     # with --takeover: a release ends the rollout (RaC: recover, finish the task, reset) instead of handing back
     release_ends_rollout: bool = False
     handover_s: float = 2.0  # absolute-position leader arms are first moved to the follower (0: off)
+    # with --takeover: a takeover under way when --dataset.episode_time_s runs out goes on this long, so the operator
+    # finishes the correction rather than the clock cutting it (0: the clock cuts it)
+    takeover_overtime_s: float = 0.0
+    keep_unfinished_takeovers: bool = True  # with --takeover: keep a takeover the clock cut while the operator drove
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
     noise_seed: int | None = None  # seed the policy's sampling noise per rollout and tick (a simulated round repeats)
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
@@ -70,7 +74,8 @@ class RtotRecordConfig:
                              "--takeover=true (a demonstration ends with → or --dataset.episode_time_s)")
         if self.ood_detector is not None and not self.takeover:
             raise ValueError("--ood_detector scores the policy's observations: it needs --takeover=true")
-        for name in ("context_s", "min_takeover_s", "handover_s"):  # before the writer starts: nothing to undo
+        # before the writer starts: nothing to undo
+        for name in ("context_s", "min_takeover_s", "handover_s", "takeover_overtime_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"--{name}={getattr(self, name)} must be >= 0 seconds")
         check_choice("--trigger_mode", self.trigger_mode, TRIGGER_MODES)
@@ -121,7 +126,7 @@ def connect(*devices: Robot | Teleoperator) -> None:
 @dataclass
 class Recorded:
     """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none),
-    from `rollouts` rollouts; `discarded` takeovers were shorter than the minimum."""
+    from `rollouts` rollouts; `discarded` takeovers were shorter than the minimum, or unfinished."""
 
     repo_id: str
     root: Path
@@ -194,7 +199,9 @@ def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features:
     options = LoopOptions(fps=cfg.dataset.fps, max_ticks=round(cfg.dataset.episode_time_s * cfg.dataset.fps),
                           takeover=cfg.takeover, trigger_mode=cfg.trigger_mode, realtime=sim_world is None,
                           release_ends_rollout=cfg.release_ends_rollout,
-                          handover_s=cfg.handover_s, stop=stop, on_tick=view.log_tick if view is not None else None,
+                          handover_s=cfg.handover_s, overtime_s=cfg.takeover_overtime_s,
+                          keep_unfinished=cfg.keep_unfinished_takeovers, stop=stop,
+                          on_tick=view.log_tick if view is not None else None,
                           ood_alert=alert)
     with recording(recorder):
         rollout, redo = 0, False

@@ -102,6 +102,9 @@ class LoopOptions:
     release_ends_rollout: bool = False
     realtime: bool = False  # sleep out each tick's period (a real robot); a simulation runs as fast as it steps
     handover_s: float = 2.0  # an absolute-position leader arm's move to the follower at a press (0: off)
+    # a takeover under way at `max_ticks` goes on this long, for the operator to finish the correction
+    overtime_s: float = 0.0
+    keep_unfinished: bool = True  # keep a takeover the clock cut while the operator drove (else discard it)
     stop: Callable[[], bool] | None = None  # asked after every tick: True ends the run early
     on_tick: Callable[[dict[str, Any]], None] | None = None  # each tick's facts, e.g. to a live view
     ood_alert: OodAlert | None = None  # the live OOD alert on the policy's distance
@@ -126,7 +129,9 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
     fps, proc, ood_alert, takeover = o.fps, o.processors, o.ood_alert, o.takeover
     action_names = features["action"]["names"]
     last_sent: dict[str, Any] | None = None
-    for tick in range(o.max_ticks):
+    limit = o.max_ticks + (round(o.overtime_s * fps) if takeover else 0)
+    tick, stopped = 0, False
+    while tick < o.max_ticks or (tick < limit and trigger.engaged):
         start = time.perf_counter()
         t = tick / fps
         recorder.poll()  # a writer that died stops the recording now, not at the end
@@ -190,11 +195,16 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
                      "ood_threshold": ood_alert.threshold if ood_alert is not None else math.nan})
         stats.tick_s.append(time.perf_counter() - start)
         if o.stop is not None and o.stop():
+            stopped = True
             break
         if o.realtime:
             precise_sleep(max(0.0, 1.0 / fps - (time.perf_counter() - start)))
-    if takeover and trigger.engaged:  # the rollout ended under the operator's hand: keep the segment
-        recorder.end(reason="rollout_end")
+        tick += 1
+    if takeover and trigger.engaged:  # the rollout ended under the operator's hand
+        if stopped or o.keep_unfinished:
+            recorder.end(reason="rollout_end" if stopped else "time_limit")
+        else:
+            recorder.discard("cut by the time limit while the operator drove (--keep_unfinished_takeovers=false)")
         trigger.force_release()
         if policy is not None:
             policy.reset()

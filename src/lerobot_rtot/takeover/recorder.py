@@ -35,7 +35,7 @@ class SavedEpisode:
 class RecorderStats:
     kept: list[SavedEpisode] = field(default_factory=list)  # handed to the writer (saved once it says so)
     saved: int = 0  # on disk
-    discarded: int = 0  # shorter than the minimum
+    discarded: int = 0  # shorter than the minimum, or unfinished where those are not kept
     dropped: int = 0  # cut short by a shutdown or a lost teleop
 
 
@@ -107,12 +107,8 @@ class TakeoverRecorder:
         if not self.active:
             return None
         if self.operator_frames < self.min_frames or self.context_frames + self.operator_frames < MIN_EPISODE_FRAMES:
-            logger.info("takeover of %d ticks (+ %d context) discarded: shorter than the minimum of %d ticks "
-                        "(--min_takeover_s) or %d frames", self.operator_frames, self.context_frames,
-                        self.min_frames, MIN_EPISODE_FRAMES)
-            self.writer.clear_episode()
-            self.stats.discarded += 1
-            self._reset()
+            self.discard(f"shorter than the minimum of {self.min_frames} ticks (--min_takeover_s) or "
+                         f"{MIN_EPISODE_FRAMES} frames")
             return None
         ep = SavedEpisode(self.next_index, self.context_frames, self.operator_frames, self.start_s,
                           self._last_t + 1.0 / self.writer.fps)
@@ -124,6 +120,16 @@ class TakeoverRecorder:
         self._kept[ep.index] = ep
         self._reset()
         return ep
+
+    def discard(self, why: str) -> None:
+        """Close the current segment without saving it: the operator's correction is not a demonstration."""
+        if not self.active:
+            return
+        logger.info("takeover of %d ticks (+ %d context) discarded: %s", self.operator_frames, self.context_frames,
+                    why)
+        self.writer.clear_episode()
+        self.stats.discarded += 1
+        self._reset()
 
     def _report(self) -> None:
         """Log what the writer has put on disk since the last report (any of its polls may have taken the news,

@@ -21,5 +21,5 @@ def recording(recorder: TakeoverRecorder) -> Iterator[TakeoverRecorder]:
         raise
     finally:
         recorder.close()  # every queued frame and episode is written, then the dataset finalized
-        logger.info("dataset %s finalized: %d episodes saved now, %d discarded as too short, %d dropped",
+        logger.info("dataset %s finalized: %d episodes saved now, %d discarded (too short, or unfinished), %d dropped",
                     recorder.writer.root, recorder.stats.saved, recorder.stats.discarded, recorder.stats.dropped)
