@@ -9,7 +9,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lerobot_rtot"
 # sits higher than its siblings); a module's layer is that of its longest listed prefix.
 LAYERS = [
     # foundations: no simulator, no policy
-    {"threads", "scratch", "atomic", "ledger", "lazy", "schema", "episode_meta", "shipped", "choices"},
+    {"threads", "scratch", "atomic", "ledger", "lazy", "schema", "episode_meta", "shipped", "choices",
+     "lerobot_internals"},
     {"sim"},  # MuJoCo scenes, tasks, experts
     {"robots"},  # the simulator as a LeRobot robot
     {"teleoperators", "envs", "datasets"},  # devices, the gym/lerobot-eval env, dataset tools

@@ -1,9 +1,9 @@
 """The observation embedding a LeRobot diffusion policy conditions its denoiser on (the paper's 1056-dim vector:
 n_obs_steps × (image features + state)), for every frame of a dataset or for the live tick.
 
-It is the policy's own computation, `DiffusionModel._prepare_global_conditioning`, run on inputs prepared the
-way the policy prepares them (its saved preprocessor, cameras stacked in its order, the observation history
-it keeps), so a detector sees exactly what the policy saw. (A private LeRobot method: lerobot is pinned.)
+It is the policy's own computation (`lerobot_internals.global_conditioning`), run on inputs prepared the way the
+policy prepares them (its saved preprocessor, cameras stacked in its order, the observation history it keeps), so
+a detector sees exactly what the policy saw.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from ..datasets import DatasetRef
 from ..datasets.frame_table import FrameTable
+from ..lerobot_internals import global_conditioning, observation_queues
 from .checkpoint import load_policy, policy_config
 
 WHERE = ("episode_index", "frame_index", "timestamp")  # which frame each embedding is
@@ -43,15 +44,15 @@ class PolicyEmbedder:
         b = dict(batch)
         if self.config.image_features:
             b[OBS_IMAGES] = torch.stack([b[k] for k in self.config.image_features], dim=-4)
-        return self.policy.diffusion._prepare_global_conditioning(b)
+        return global_conditioning(self.policy, b)
 
     @torch.no_grad()
     def embed_live(self) -> np.ndarray:
         """The embedding of the policy's current observation history (its queues, filled by `select_action`):
         what it would condition on if it planned now. One row per robot of the batch it acts for ((D,) for one)."""
-        queues = self.policy._queues
-        b = {k: torch.stack(list(q), dim=1) for k, q in queues.items() if k != "action" and len(q)}
-        x = self.policy.diffusion._prepare_global_conditioning(b).cpu().numpy()
+        b = {k: torch.stack(list(q), dim=1) for k, q in observation_queues(self.policy).items()
+             if k != "action" and len(q)}
+        x = global_conditioning(self.policy, b).cpu().numpy()
         return x[0] if len(x) == 1 else x
 
     @property

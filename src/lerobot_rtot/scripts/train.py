@@ -18,9 +18,8 @@ import logging
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
-from unittest import mock
 
-import lerobot.scripts.lerobot_train as lerobot_train
+import lerobot.policies  # noqa: F401  registers the policy types --policy.type chooses from
 import torch
 from huggingface_hub import constants
 from lerobot.configs import PreTrainedConfig, parser
@@ -30,6 +29,7 @@ from lerobot.utils.feature_utils import dataset_to_policy_features
 
 from ..choices import check_choice
 from ..datasets import DatasetRef
+from ..lerobot_internals import run_training, training_datasets
 from ..training import CONTEXT_MODES, STATS_SOURCES, TakeoverTrainingData
 from .entry import run_cli
 
@@ -82,18 +82,14 @@ def warn_unnormalized(policy: PreTrainedConfig, features: dict[str, PolicyFeatur
 @contextlib.contextmanager
 def takeover_view(cfg: RtotTrainConfig) -> Iterator[None]:
     """While LeRobot trains, its training split is seen through `TakeoverTrainingData`."""
-    make = lerobot_train.make_train_eval_datasets
-
-    def make_wrapped(train_cfg):
-        train, evaluation = make(train_cfg)
+    def view(train_cfg, train, evaluation):
         policy = train_cfg.policy
-        view = TakeoverTrainingData(train, policy.action_delta_indices, mask_context=cfg.context == "mask",
+        return TakeoverTrainingData(train, policy.action_delta_indices, mask_context=cfg.context == "mask",
                                     takeover_share=cfg.takeover_share,
                                     drop_n_last_frames=getattr(policy, "drop_n_last_frames", 0),
-                                    seed=cfg.seed or 0, stats_from=cfg.normalization_stats)
-        return view, evaluation
+                                    seed=cfg.seed or 0, stats_from=cfg.normalization_stats), evaluation
 
-    with mock.patch.object(lerobot_train, "make_train_eval_datasets", make_wrapped):
+    with training_datasets(view):
         yield
 
 
@@ -122,7 +118,7 @@ def rtot_train(cfg: RtotTrainConfig) -> None:
                 f", {cfg.takeover_share:.0%} of samples from takeovers" if cfg.takeover_share else "",
                 cfg.normalization_stats, torch.get_num_threads())
     with takeover_view(cfg):
-        lerobot_train.train.__wrapped__(cfg)  # LeRobot's loop itself (its wrapper would re-parse the CLI)
+        run_training(cfg)
 
 
 @parser.wrap()

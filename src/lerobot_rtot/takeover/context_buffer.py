@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from lerobot.rollout.ring_buffer import _estimate_frame_bytes
+from ..lerobot_internals import frame_bytes
 
 
 def check_context_s(context_s: float) -> None:
@@ -23,5 +23,5 @@ def check_context_s(context_s: float) -> None:
 def context_capacity(context_s: float, fps: float, frame: dict[str, Any], max_memory_mb: int = 1024) -> int:
     """How many frames like `frame` the context holds."""
     check_context_s(context_s)
-    return min(int(context_s * fps), max_memory_mb * 2**20 // _estimate_frame_bytes(frame))
+    return min(int(context_s * fps), max_memory_mb * 2**20 // frame_bytes(frame))
 

@@ -28,10 +28,10 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
-from unittest import mock
 
 from ..datasets.commit import commit, drop
 from ..episode_meta import append_episode_meta
+from ..lerobot_internals import episodes_loaded_by
 from ..threads import forbid_realtime, writer_cores
 
 # A read of the job queue that has not returned after this long, with the recorder gone, is stuck on half a
@@ -74,11 +74,9 @@ class _Owner:
     def make_durable(self) -> None:
         """Make every episode saved so far survive a kill at any later moment: finalized, committed, and the
         dataset resumed into new files (datasets/commit.py)."""
-        from lerobot.datasets import dataset_metadata
-
         self.ds.finalize()
         self.committed = commit(self.ds.root, self.committed)
-        with mock.patch.object(dataset_metadata, "load_episodes", newest_episodes):
+        with episodes_loaded_by(newest_episodes):
             self.ds = self.resume()
 
     def read(self, get: Callable[[], tuple[str, Any]]) -> tuple[str, Any]:

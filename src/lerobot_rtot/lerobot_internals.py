@@ -1,0 +1,64 @@
+"""Every place the plugin reaches past LeRobot 0.6.1's public API, in one module.
+
+Raising the pinned LeRobot means reading this file and running `tests/test_lerobot_internals.py`, which checks
+each hook against the installed LeRobot. Each import is inside its function: the foundations layer loads no
+LeRobot module by itself.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from typing import Any
+from unittest import mock
+
+
+def global_conditioning(policy: Any, batch: dict[str, Any]) -> Any:
+    """The vector a diffusion policy's denoiser is conditioned on (`DiffusionModel._prepare_global_conditioning`):
+    (B, D) from a preprocessed batch with an observation history (B, n_obs_steps, ...)."""
+    return policy.diffusion._prepare_global_conditioning(batch)
+
+
+def observation_queues(policy: Any) -> dict[str, Any]:
+    """A diffusion policy's observation history, filled by `select_action` (`DiffusionPolicy._queues`)."""
+    return policy._queues
+
+
+def frame_bytes(frame: dict[str, Any]) -> int:
+    """What one recorded frame holds in memory, as LeRobot's rollout ring buffer counts it."""
+    from lerobot.rollout.ring_buffer import _estimate_frame_bytes
+
+    return _estimate_frame_bytes(frame)
+
+
+def run_training(cfg: Any) -> None:
+    """LeRobot's training loop on a parsed config: `lerobot_train.train` without its CLI wrapper, which would
+    parse the command line again."""
+    import lerobot.scripts.lerobot_train as lerobot_train
+
+    lerobot_train.train.__wrapped__(cfg)
+
+
+@contextlib.contextmanager
+def training_datasets(wrap: Callable[[Any, Any, Any], tuple[Any, Any]]) -> Iterator[None]:
+    """While it lasts, LeRobot's trainer gets its datasets through `wrap(train_cfg, train, evaluation)`, which
+    returns the pair it trains and evaluates on (`lerobot_train.make_train_eval_datasets`)."""
+    import lerobot.scripts.lerobot_train as lerobot_train
+
+    make = lerobot_train.make_train_eval_datasets
+
+    def wrapped(train_cfg: Any) -> tuple[Any, Any]:
+        return wrap(train_cfg, *make(train_cfg))
+
+    with mock.patch.object(lerobot_train, "make_train_eval_datasets", wrapped):
+        yield
+
+
+@contextlib.contextmanager
+def episodes_loaded_by(load: Callable[[Any], Any]) -> Iterator[None]:
+    """While it lasts, a dataset's metadata reads its episodes' rows with `load(root)`
+    (`dataset_metadata.load_episodes`, which a resume calls)."""
+    from lerobot.datasets import dataset_metadata
+
+    with mock.patch.object(dataset_metadata, "load_episodes", load):
+        yield
