@@ -123,7 +123,7 @@ def test_a_new_task_revision_collects_the_demonstrations_again(monkeypatch):
 def test_a_new_recovery_revision_redoes_the_rounds_and_keeps_the_demonstrations(monkeypatch):
     proto = Protocol(ExperimentConfig(name="state", state_only=True, state="tcp", env_state=True))
     collect, round_a = fingerprint(proto.collect_inputs()), fingerprint(proto.round_inputs("d", "b", 100))
-    monkeypatch.setattr(TASKS["pen_in_box"], "recovery_revision", 1)
+    monkeypatch.setattr(TASKS["pen_in_box"], "recovery_revision", TASKS["pen_in_box"].recovery_revision + 1)
     assert fingerprint(proto.collect_inputs()) == collect
     assert fingerprint(proto.round_inputs("d", "b", 100)) != round_a
 

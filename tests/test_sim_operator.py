@@ -1,15 +1,21 @@
-"""The simulated operator's hand-back and press budget, beside a policy that stands still (stuck every time)."""
+"""The simulated operator's hand-back and press budget, beside a policy that stands still (stuck every time), and
+what it leaves alone: a setback the policy makes good, a trial already done."""
 
+from collections.abc import Callable
+
+import numpy as np
 import pytest
 from lerobot.teleoperators.utils import TeleopEvents
 
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.teleoperators.sim_operator import SimOperator, SimOperatorConfig
 
+Policy = Callable[[object], "np.ndarray | None"]  # the world -> a twist and grip (7), or None: stand still
 
-def takeovers(grip: float = 0.0, **settings) -> tuple[list[tuple[float, float]], bool]:
+
+def takeovers(grip: float = 0.0, policy: Policy | None = None, **settings) -> tuple[list[tuple[float, float]], bool]:
     """Spans (press, release) of the operator's control over one pen trial, and whether the task got done; the
-    "policy" stands still with its gripper at `grip`."""
+    "policy" stands still with its gripper at `grip`, or moves as `policy` says."""
     robot = RtotSim(RtotSimConfig(id="op_test", task="pen_in_box", camera_names=[], state="tcp",
                                   trial_split="paper", first_trial=0))
     robot.connect()
@@ -24,7 +30,11 @@ def takeovers(grip: float = 0.0, **settings) -> tuple[list[tuple[float, float]],
                 spans.append((world.time_s, None))
             elif not engaged and spans and spans[-1][1] is None:
                 spans[-1] = (spans[-1][0], world.time_s)
-            robot.send_action(action if engaged else {k: grip if k == "gripper.pos" else 0.0 for k in action})
+            moved = None if engaged or policy is None else policy(world)
+            if moved is not None:
+                action = SimOperator.twist_action(moved[:3], moved[3:6], moved[6])
+            robot.send_action(action if engaged or moved is not None else
+                              {k: grip if k == "gripper.pos" else 0.0 for k in action})
             if world.is_done():
                 break
         return spans, world.evaluate().success
@@ -75,3 +85,42 @@ def test_an_empty_grasp_is_taken_over_once_seen_when_watched():
     watched, _ = takeovers(grip=1.0, handback="progress", max_takeover_s=12.0, empty_grasp_s=0.5)
     assert unwatched[0][0] > 6.0
     assert 0.8 <= watched[0][0] <= 1.0
+
+
+def expert_until(done: Callable[[object], bool], then: Callable[[object, float], "np.ndarray | None"]) -> Policy:
+    """A policy that moves as the task's expert until `done(world)`, then as `then(world, seconds since)`."""
+    state: dict = {}
+
+    def act(world):
+        if "since" not in state:
+            state.setdefault("expert", world.expert())
+            if not done(world):
+                return state["expert"].act()
+            state["since"] = world.time_s
+        return then(world, world.time_s - state["since"])
+    return act
+
+
+def test_a_setback_the_policy_makes_good_within_the_grace_is_left_alone():
+    """The pen lifted, the policy dips it below the lift height and raises it again within a second: at once the
+    operator takes over at the dip; with setback_grace_s=2 it waits, and presses only when the policy then stands
+    still (stuck)."""
+    def dip(world, since):
+        return np.array([0, 0, -0.15 if since < 0.5 else 0.15 if since < 1.2 else 0, 0, 0, 0, 1.0])
+
+    def policy():
+        return expert_until(lambda w: w.task.progress(w) >= 2.0, dip)
+    at_once, _ = takeovers(policy=policy(), handback="progress", max_takeover_s=1.0)
+    graced, _ = takeovers(policy=policy(), handback="progress", max_takeover_s=1.0, setback_grace_s=2.0)
+    assert graced[0][0] - at_once[0][0] > 5.0  # no progress since the lift for patience_s: stuck, not the dip
+
+
+def test_a_trial_whose_scored_parts_are_done_is_not_taken_over_with_leave_done():
+    """The pen let go of in the box, the policy hovers instead of lifting away: stuck to an operator that watches
+    progress alone, done to one that leaves a trial whose score can no longer rise."""
+    def policy():
+        return expert_until(lambda w: w.task.progress(w) >= w.task.progress_done, lambda w, since: None)
+    watched, success = takeovers(policy=policy(), handback="progress", max_takeover_s=12.0)
+    left, _ = takeovers(policy=policy(), handback="progress", max_takeover_s=12.0, leave_done=True)
+    assert len(watched) >= 1 and success  # the operator lifted away: done
+    assert left == []

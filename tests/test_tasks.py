@@ -41,6 +41,23 @@ def test_every_scene_has_its_facts_and_a_gym_env():
         assert gym.spec(gym_id(task)).kwargs == {"task": task}
 
 
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_an_experts_own_demonstration_never_looks_like_a_setback(worlds, paper_trial, task):
+    """The simulated operator takes over where the task's progress falls by more than its tolerance: the expert's
+    own motions must not (the pen lowered into the box read as a fall once, and rice carried in the scoop as
+    spilled)."""
+    world = worlds(task)
+    world.reset(paper_trial(task, 1))
+    expert, best, falls = world.expert(), -np.inf, []
+    while world.tick < world.max_ticks and not expert.finished:
+        world.step(expert.act())
+        progress = world.task.progress(world)
+        if progress < best - world.task.setback_tolerance:
+            falls.append((world.time_s, best, progress))
+        best = max(best, progress)
+    assert expert.finished and falls == []
+
 @pytest.mark.parametrize("embodiment", ["floating", "panda"])
 def test_pen_expert_succeeds(worlds, paper_trial, embodiment):
     r = run_episode(worlds("pen_in_box", embodiment), paper_trial("pen_in_box"))

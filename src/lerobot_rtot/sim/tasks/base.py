@@ -77,6 +77,11 @@ class Task(abc.ABC):
     # the start pose) do not: that is what a simulated operator drives in a takeover, so an experiment redoes its
     # takeover rounds and what it trained on them, and keeps its demonstrations and π_I
     recovery_revision: ClassVar[int] = 0
+    # the progress at which every scored part of the trial is done (what is left, such as lifting away, changes no
+    # score); None where more is always better (grams of rice)
+    progress_done: ClassVar[float | None] = None
+    # a fall in progress this small is no setback a person would take over for (a few grains off the scoop)
+    setback_tolerance: ClassVar[float] = 0.0
 
     def limits(self) -> MotionLimits:
         """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""

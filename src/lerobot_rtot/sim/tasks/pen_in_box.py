@@ -33,6 +33,10 @@ class PenInBox(Task):
     name = "pen_in_box"
     tool = GRIPPER
     episode_s = 20.0
+    progress_done = 3.0  # the pen lies in the box, let go of
+    # 1: the pen carried down into the box counts as lifted (the operator saw the expert's own placement as a
+    # setback)
+    recovery_revision = 1
     option = '<option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>'
     # the pen's centre and its axis in the table plane (towards the red tip), the box's centre, and the pen's
     # centre relative to the tcp (what the EE camera shows; a FiLM-conditioned policy does not subtract well)
@@ -95,11 +99,13 @@ class PenInBox(Task):
     def holds(self, world) -> bool:
         return self.in_hand(world)
 
+    def over_box(self, world) -> bool:
+        """The pen's centre within the box's outer footprint, at any height."""
+        return bool(np.all(np.abs(self.pen_pos(world)[:2] - world.data.xpos[self.box_body][:2]) < BOX_HALF + WALL))
+
     def in_box(self, world) -> bool:
         """Inside, or lying on top of, the box: within its outer footprint and at most a pen's width above the rim."""
-        p = self.pen_pos(world)
-        box = world.data.xpos[self.box_body]
-        return bool(np.all(np.abs(p[:2] - box[:2]) < BOX_HALF + WALL) and p[2] < BOX_H + 3 * PEN_R)
+        return self.over_box(world) and bool(self.pen_pos(world)[2] < BOX_H + 3 * PEN_R)
 
     def env_state(self, world) -> np.ndarray:
         pen = self.pen_pos(world)
@@ -121,8 +127,8 @@ class PenInBox(Task):
     def progress(self, world) -> float:
         if self.in_box(world) and not self.in_hand(world):
             return 3.0
-        if self.in_hand(world):
-            return 2.0 if self.pen_pos(world)[2] > 0.1 else 1.0
+        if self.in_hand(world):  # carried: lifted, or lowered over the box to be let go of
+            return 2.0 if self.pen_pos(world)[2] > 0.1 or self.over_box(world) else 1.0
         return -1.0 if self.dropped else 0.0
 
     def is_done(self, world) -> bool:

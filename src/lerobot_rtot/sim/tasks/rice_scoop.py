@@ -53,7 +53,9 @@ class RiceScoop(Task):
     revision = 4
     # 1: begun mid-task with an empty scoop, the expert scoops before it reports finished (it counted its return
     # to the start pose as a whole scoop, so a takeover ended before any rice was touched)
-    recovery_revision = 1
+    # 2: the rice carried in the scoop is not counted as spilled (the operator saw every carry as a setback)
+    recovery_revision = 2
+    setback_tolerance = 2.0  # grams: four grains off the scoop
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
     # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",
@@ -142,8 +144,9 @@ class RiceScoop(Task):
                                             "grams_spilled": (GRAINS - a - b) * GRAIN_G})
 
     def progress(self, world) -> float:
-        d = self.evaluate(world).details
-        return d["grams_in_target"] - d["grams_spilled"]
+        """Grams moved less grams lost: off both bowls and not riding in the scoop (a scoop carried is no spill)."""
+        a, b = self.count_in(world, BOWL_A), self.count_in(world, self.bowl_b_xy)
+        return (b - max(0, GRAINS - a - b - self.in_spoon(world))) * GRAIN_G
 
     def expert(self, world) -> Expert:
         return ScoopExpert(world, self)

@@ -59,6 +59,7 @@ class TrousersFold(Task):
     name = "trousers_fold"
     tool = GRIPPER
     episode_s = 30.0
+    progress_done = 4.0  # both legs lie placed
     option = ('<option timestep="0.002" integrator="implicitfast" cone="elliptic" solver="Newton"'
               ' tolerance="1e-6"/>')
     size = 'memory="64M"'

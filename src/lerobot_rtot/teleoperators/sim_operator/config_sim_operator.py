@@ -22,6 +22,12 @@ class SimOperatorConfig(TeleoperatorConfig):
     # the gripper closed this long on nothing the task can hold: an empty grasp, seen as a person sees the cloth or
     # the pen not rise (0: not watched; the tool then drifts with nothing until drift_s)
     empty_grasp_s: float = 0.0
+    # a fall in the task's progress the policy makes good within this long is not taken over: a person waits a
+    # moment to see the policy regrasp (0: take over at the fall)
+    setback_grace_s: float = 0.0
+    # no takeover once the trial's scored parts are done (the task's progress_done: the trousers folded, the pen let
+    # go of in the box): what is left, lifting away, changes no score
+    leave_done: bool = False
     max_takeover_s: float = 0.0  # let go after this long whatever the task's state (0: no limit)
     settle_s: float = 0.5  # after progress, keep control this long before handing back
     cooldown_s: float = 2.0  # after a release, give the policy at least this long
@@ -33,8 +39,8 @@ class SimOperatorConfig(TeleoperatorConfig):
     takeovers_per_trial: int = 0  # take over at most this often per trial (0: no limit)
 
     def __post_init__(self) -> None:
-        for name in ("reaction_s", "patience_s", "drift_s", "empty_grasp_s", "max_takeover_s", "settle_s",
-                     "cooldown_s"):
+        for name in ("reaction_s", "patience_s", "drift_s", "empty_grasp_s", "setback_grace_s", "max_takeover_s",
+                     "settle_s", "cooldown_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")
         check_choice("--teleop.handback", self.handback, HANDBACKS)

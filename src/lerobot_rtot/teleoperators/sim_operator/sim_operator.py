@@ -15,13 +15,14 @@ logger = logging.getLogger(__name__)
 class SimOperator(SimExpert):
     """Watches the policy through privileged state and takes over the way a person would.
 
-    Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice), no progress
-    for `patience_s` (stuck), the gripper closed on nothing for `empty_grasp_s` (an empty grasp, if watched), or
-    the tool moving against where the expert would move it for `drift_s` (drifting). After `reaction_s` the
-    trigger goes down and the expert, rebuilt from the current state, drives until the task is done (with
-    `handback="progress"`, until it has progressed past where it stood at the press, plus `settle_s`), or
-    `max_takeover_s` runs out; then the trigger is released.
-    `takeovers_per_trial` caps the presses per trial.
+    Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice) and stayed down
+    for `setback_grace_s`, no progress for `patience_s` (stuck), the gripper closed on nothing for `empty_grasp_s`
+    (an empty grasp, if watched), or the tool moving against where the expert would move it for `drift_s`
+    (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state, drives
+    until the task is done (with `handback="progress"`, until it has progressed past where it stood at the press,
+    plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
+    `takeovers_per_trial` caps the presses per trial; with `leave_done` a trial whose scored parts are done is
+    not taken over.
     """
 
     config_class = SimOperatorConfig
@@ -37,7 +38,7 @@ class SimOperator(SimExpert):
     def on_new_trial(self, world) -> None:
         self.engaged, self.pending_at, self.released_at = False, None, -np.inf
         self.best = self.task_progress(world)
-        self.best_at, self.against_since, self.empty_since = 0.0, None, None
+        self.best_at, self.against_since, self.empty_since, self.setback_since = 0.0, None, None, None
         self.prev_tcp = world.robot.tcp_pos()
         self.press_progress = self.recovered_at = self.pressed_at = None
         self.requested, self.presses = None, 0
@@ -59,12 +60,16 @@ class SimOperator(SimExpert):
         self.against_since = (self.against_since if self.against_since is not None else t) if against else None
         empty = c.empty_grasp_s > 0 and world.robot.gripper_closure() > 0.5 and world.task.holds(world) is False
         self.empty_since = (self.empty_since if self.empty_since is not None else t) if empty else None
+        fell = p < self.best - world.task.setback_tolerance
+        self.setback_since = (self.setback_since if self.setback_since is not None else t) if fell else None
         if t - self.released_at < c.cooldown_s or 0 < c.takeovers_per_trial <= self.presses:
             return None
         if self.requested is not None:
             why, self.requested = self.requested, None
             return why
-        if p < self.best:
+        if c.leave_done and (done := world.task.progress_done) is not None and p >= done:
+            return None
+        if fell and t - self.setback_since >= c.setback_grace_s - 1e-9:
             return "setback"
         if t - self.best_at > c.patience_s:
             return "stuck"
@@ -102,7 +107,8 @@ class SimOperator(SimExpert):
         done = self.recovered_at is not None and t - self.recovered_at >= c.settle_s and c.handback == "progress"
         if done or 0 < c.max_takeover_s <= t - self.pressed_at or self._expert.finished:
             self.engaged, self.released_at = False, t
-            self.best, self.best_at, self.against_since, self.empty_since = max(self.best, p), t, None, None
+            self.best, self.best_at = max(self.best, p), t
+            self.against_since = self.empty_since = self.setback_since = None
             logger.info("simulated operator hands back at %.1f s", t)
         return False
 
