@@ -17,7 +17,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.utils.feature_utils import build_dataset_frame
 
 from lerobot_rtot.episode_meta import read_episode_meta
-from lerobot_rtot.ood import MahalanobisDetector
+from lerobot_rtot.ood import load_detector
 from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
 from lerobot_rtot.schema import robot_dataset_features
@@ -38,7 +38,7 @@ def main() -> None:
     stages = json.loads((args.experiment / "stages.json").read_text())
     path = Path(stages[f"train_{args.policy}"]["policy"] if f"train_{args.policy}" in stages
                 else stages[f"round_{args.policy.removeprefix('pi_IT_')}"]["policy"])
-    detector = MahalanobisDetector.load(args.experiment / "ood" / "detectors" / args.estimator / args.policy)
+    detector = load_detector(args.experiment / "ood" / "detectors" / args.estimator / args.policy)
     cfg = PreTrainedConfig.from_pretrained(path)
     task = read_episode_meta(Path(stages["collect"]["root"]))[0]["task"]
     robot = RtotSim(RtotSimConfig.for_policy(cfg, id="bench_live", task=task))

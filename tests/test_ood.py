@@ -1,5 +1,6 @@
 """Mahalanobis OOD: the deterministic MCD against scikit-learn's, planted outliers, n <= d, the saved detector."""
 
+import json
 import os
 import subprocess
 import sys
@@ -12,7 +13,7 @@ import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.episode_meta import write_episode_meta
-from lerobot_rtot.ood import ESTIMATORS, MahalanobisDetector, det_mcd
+from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
 from lerobot_rtot.ood.analysis import RolloutSpec
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
@@ -266,3 +267,60 @@ def test_own_rollouts_pool_across_models_as_distance_over_threshold(tmp_path):
     outcomes = {e: e % 2 == 1 for e in raw["episode_index"].unique()}
     assert failure_prediction(raw, outcomes, window=2)[0].auroc < 1.0
     assert own_rollout_prediction(df, [RolloutSpec("x", None, "m1_eval")], ["oas"])[0]["undefined"]
+
+
+def test_a_detector_is_loaded_by_the_kind_its_folder_names(tmp_path):
+    """The runner, recorder and evaluations load whatever kind was saved; a folder from before kinds is read as
+    Mahalanobis, a kind nobody registered and a folder with no detector are refused with the fix."""
+    x = np.random.default_rng(0).normal(size=(200, 4))
+    det = MahalanobisDetector.fit(x, "oas")
+    det.calibrate(x[:100])
+    loaded = load_detector(det.save(tmp_path / "d"))
+    assert isinstance(loaded, MahalanobisDetector) and loaded.threshold == det.threshold
+    np.testing.assert_allclose(loaded.distance(x[:5]), det.distance(x[:5]))
+    meta = json.loads((tmp_path / "d" / "detector.json").read_text())
+    assert meta["kind"] == "mahalanobis"
+    (tmp_path / "d" / "detector.json").write_text(json.dumps({k: v for k, v in meta.items() if k != "kind"}))
+    assert isinstance(load_detector(tmp_path / "d"), MahalanobisDetector)  # written before kinds
+    (tmp_path / "d" / "detector.json").write_text(json.dumps({**meta, "kind": "loss"}))
+    with pytest.raises(ValueError, match=r"'loss' detector; known kinds: \['mahalanobis'\]"):
+        load_detector(tmp_path / "d")
+    with pytest.raises(FileNotFoundError, match=r"detector\.json is missing"):
+        load_detector(tmp_path / "nothing")
+
+
+def test_a_new_kind_of_score_needs_only_its_class():
+    """The seam a new score uses: subclass Detector, register it; calibration and loading come with it."""
+
+    @register
+    class Norm(Detector):
+        kind = "norm_test"
+
+        def __init__(self, dim: int = 3, threshold: float = float("nan"), info: dict | None = None) -> None:
+            self._dim, self.threshold, self.info = dim, threshold, info or {}
+
+        @property
+        def dim(self) -> int:
+            return self._dim
+
+        def distance(self, x):
+            self.check_dim(np.asarray(x))
+            return np.linalg.norm(x, axis=-1)
+
+        def save(self, path):
+            path.mkdir(parents=True)
+            (path / "detector.json").write_text(json.dumps({"kind": self.kind, "threshold": self.threshold}))
+            return path
+
+        @classmethod
+        def load(cls, path):
+            return cls(threshold=json.loads((path / "detector.json").read_text())["threshold"])
+
+    try:
+        norm = Norm()
+        x = np.random.default_rng(1).normal(size=(99, 3))
+        assert norm.calibrate(x, alpha=0.1) == pytest.approx(np.sort(np.linalg.norm(x, axis=1))[89])
+        with pytest.raises(ValueError, match="fitted on 3"):
+            norm.distance(np.zeros((2, 4)))
+    finally:
+        DETECTORS.pop("norm_test")

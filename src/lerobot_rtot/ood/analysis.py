@@ -23,8 +23,8 @@ import pandas as pd
 
 from ..datasets import DatasetRef
 from ..policy.embeddings import PolicyEmbedder, embed_dataset_under
-from .detector import MahalanobisDetector
 from .failure_prediction import own_rollout_prediction
+from .mahalanobis import MahalanobisDetector
 
 logger = logging.getLogger(__name__)
 

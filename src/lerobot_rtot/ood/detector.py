@@ -1,7 +1,7 @@
-"""A fitted Mahalanobis model of a policy's in-distribution embeddings: distances, a calibrated threshold,
-and a file that says how it was made.
-
-Scoring whitens once: with Σ = L Lᵀ, d(x) = ‖L⁻¹(x − μ)‖, one matrix-vector product per frame.
+"""What every out-of-distribution detector is to the rest of the package: a score per embedding (higher: farther
+from the policy's training data), a threshold calibrated on held-out training frames, and a folder it saves to and
+loads from by its `kind`. The runner's live score, the recorder's alert, the evaluations and Algorithm 1 use this
+alone; a new score is a `Detector` subclass in `ood/`, registered with `@register`.
 """
 
 from __future__ import annotations
@@ -9,58 +9,37 @@ from __future__ import annotations
 import json
 import logging
 import math
-from dataclasses import asdict, dataclass, field
+from abc import ABC, abstractmethod
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
-from scipy import linalg
-
-from .estimators import fit_location_covariance
 
 logger = logging.getLogger(__name__)
+META = "detector.json"
 
 
-@dataclass
-class MahalanobisDetector:
-    location: np.ndarray
-    whitener: np.ndarray  # L⁻¹, lower triangular
-    estimator: str
-    ridge: float = 0.0
-    threshold: float = float("nan")  # distance above which a frame counts as out of distribution
-    info: dict[str, Any] = field(default_factory=dict)  # provenance: policy, dataset, n, calibration
-
-    def __post_init__(self) -> None:
-        # scoring runs in float32: half the memory traffic of the d × d product, distances to ~1e-6
-        self._location32 = np.asarray(self.location, np.float32)
-        self._whitener32 = np.ascontiguousarray(self.whitener, np.float32)
-
-    @classmethod
-    def fit(cls, x: np.ndarray, estimator: str = "mcd", ridge: float = 0.0, **info: Any) -> MahalanobisDetector:
-        location, cov = fit_location_covariance(x, estimator, ridge)
-        try:
-            chol = linalg.cholesky(cov, lower=True)
-        except linalg.LinAlgError as e:
-            raise ValueError(f"the {estimator} covariance of these {x.shape[0]} × {x.shape[1]} embeddings is singular; "
-                             "pass ridge > 0 or use a shrinkage estimator ('oas', 'ledoit_wolf')") from e
-        whitener = linalg.solve_triangular(chol, np.eye(len(chol)), lower=True)
-        return cls(location, whitener, estimator, ridge, info={"n": int(x.shape[0]), "d": int(x.shape[1]), **info})
+class Detector(ABC):
+    kind: ClassVar[str]  # what its saved folder says it is (`load_detector` picks the class by it)
+    threshold: float  # score above which a frame counts as out of distribution
+    info: dict[str, Any]  # provenance: policy, dataset, n, calibration
 
     @property
+    @abstractmethod
     def dim(self) -> int:
-        return len(self.location)
+        """The embedding size it scores."""
 
+    @abstractmethod
     def distance(self, x: np.ndarray) -> np.ndarray | float:
-        """Mahalanobis distance of each row of `x`, or of one vector (a float: the live loop's case)."""
-        x = np.asarray(x, np.float32)
-        if x.shape[-1] != self.dim:
-            raise ValueError(f"embeddings of {x.shape[-1]} values for a detector fitted on {self.dim}: was it fitted "
-                             "for this policy?")
-        if x.ndim == 1:  # a row-major matrix-vector product: the fastest form of the per-tick case
-            y = self._whitener32 @ (x - self._location32)
-            return float(np.sqrt(np.dot(y, y)))
-        y = (x - self._location32) @ self._whitener32.T
-        return np.sqrt(np.einsum("ij,ij->i", y, y).astype(np.float64))
+        """The score of each row of `x`, or of one vector (a float: the live loop's case)."""
+
+    @abstractmethod
+    def save(self, path: Path) -> Path:
+        """Write the folder `load_detector` reads; its `detector.json` names the `kind`."""
+
+    @classmethod
+    @abstractmethod
+    def load(cls, path: Path) -> Detector: ...
 
     def calibrate(self, held_out: np.ndarray, alpha: float = 0.05) -> float:
         """Split-conformal threshold: a fresh in-distribution frame exceeds it with probability ≤ alpha."""
@@ -73,17 +52,29 @@ class MahalanobisDetector:
         self.info["calibration"] = {"alpha": alpha, "n": len(d)}
         return self.threshold
 
-    def save(self, path: Path) -> Path:
-        path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        np.savez(path / "detector.npz", location=self.location, whitener=self.whitener)
-        meta = {k: v for k, v in asdict(self).items() if k not in ("location", "whitener")}  # fields only
-        (path / "detector.json").write_text(json.dumps(meta, indent=2, default=str))
-        return path
+    def check_dim(self, x: np.ndarray) -> None:
+        if x.shape[-1] != self.dim:
+            raise ValueError(f"embeddings of {x.shape[-1]} values for a detector fitted on {self.dim}: was it fitted "
+                             "for this policy?")
 
-    @classmethod
-    def load(cls, path: Path) -> MahalanobisDetector:
-        path = Path(path)
-        arrays = np.load(path / "detector.npz")
-        meta = json.loads((path / "detector.json").read_text())
-        return cls(arrays["location"], arrays["whitener"], **meta)
+
+DETECTORS: dict[str, type[Detector]] = {}
+
+
+def register[D: type[Detector]](cls: D) -> D:
+    DETECTORS[cls.kind] = cls
+    return cls
+
+
+def load_detector(path: Path) -> Detector:
+    """The detector saved in `path`, of whatever kind it is (folders written before kinds: Mahalanobis)."""
+    from . import mahalanobis  # noqa: F401  the built-in kinds register on import
+
+    path = Path(path)
+    if not (path / META).exists():
+        raise FileNotFoundError(f"{path} holds no detector ({META} is missing): pass the folder rtot-ood wrote "
+                                "under <output_dir>/detectors/")
+    kind = json.loads((path / META).read_text()).get("kind", "mahalanobis")
+    if kind not in DETECTORS:
+        raise ValueError(f"{path} holds a {kind!r} detector; known kinds: {sorted(DETECTORS)}")
+    return DETECTORS[kind].load(path)

@@ -14,7 +14,7 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.utils import make_robot_action, prepare_observation_for_inference
 
-from ..ood.detector import MahalanobisDetector
+from ..ood.detector import Detector
 from ..threads import loop_threads
 from .checkpoint import load_policy, policy_config
 from .embeddings import PolicyEmbedder
@@ -57,7 +57,7 @@ class PolicyRunner:
         self.noise_seed = noise_seed
         self._episode, self._calls = 0, 0
 
-        self.detector: MahalanobisDetector | None = None
+        self.detector: Detector | None = None
         self.ood_distances = np.full(1, np.nan)  # per batch row, of the last observations the policy acted on
 
     @property
@@ -78,7 +78,7 @@ class PolicyRunner:
             torch.manual_seed(((self.noise_seed * 1_000_003 + self._episode) * 100_003 + self._calls) % 2**63)
             self._calls += 1
 
-    def attach_detector(self, detector: MahalanobisDetector) -> None:
+    def attach_detector(self, detector: Detector) -> None:
         """Score every observation the policy acts on (its own embedding, the paper's signal)."""
         self._embedder = PolicyEmbedder(self.policy, self.pre)
         self.detector = detector

@@ -18,7 +18,7 @@ from lerobot.utils.feature_utils import build_dataset_frame
 from tqdm import tqdm
 
 from ..episode_meta import append_episode_meta, read_episode_meta
-from ..ood.detector import MahalanobisDetector
+from ..ood.detector import Detector
 from ..policy.runner import PolicyRunner
 from ..robots.rtot_sim import RtotSim, RtotSimConfig
 from ..schema import robot_dataset_features, rtot_frame
@@ -161,7 +161,7 @@ def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, epis
 
 
 def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id: str, root: Path, episodes: int,
-                           detector: MahalanobisDetector | None = None, batch_size: int = 1,
+                           detector: Detector | None = None, batch_size: int = 1,
                            device: str = "cpu", noise_seed: int | None = 0) -> list[RecordedEpisode]:
     """The policy alone on the next `episodes` trial configurations (set `robot_cfg.trial_split` /
     `first_trial` for a fixed evaluation list): every frame recorded, the outcome per episode, and with a

@@ -16,7 +16,7 @@ from lerobot.utils.keyboard_input import init_keyboard_listener
 
 from ..choices import check_choice
 from ..datasets import DatasetRef
-from ..ood.detector import MahalanobisDetector
+from ..ood.detector import load_detector
 from ..policy.checkpoint import policy_from_cli
 from ..policy.runner import PolicyRunner
 from ..schema import robot_dataset_features
@@ -145,7 +145,7 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
         policy = PolicyRunner(cfg.policy.pretrained_path, features, cfg.policy.device or "cpu", cfg.dataset.single_task,
                               robot.name, noise_seed=cfg.noise_seed)
         if cfg.ood_detector is not None:
-            policy.attach_detector(MahalanobisDetector.load(cfg.ood_detector))
+            policy.attach_detector(load_detector(cfg.ood_detector))
     if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
         raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
                          "simulated operator can); a person gets the alert")

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from lerobot.configs import PreTrainedConfig, parser
 
-from ..ood.detector import MahalanobisDetector
+from ..ood.detector import load_detector
 from ..policy.checkpoint import policy_from_cli
 from ..recording.demos import RecordedEpisode, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
@@ -72,7 +72,7 @@ def sim_eval(cfg: SimEvalConfig) -> list[RecordedEpisode]:
                                      trial_split=e.trial_split, first_trial=0)
     if e.image_size:
         robot.image_size = e.image_size
-    detector = MahalanobisDetector.load(cfg.ood_detector) if cfg.ood_detector else None
+    detector = load_detector(cfg.ood_detector) if cfg.ood_detector else None
     return record_policy_rollouts(Path(cfg.policy.pretrained_path), robot, cfg.repo_id, cfg.output_dir / "rollouts",
                                   cfg.eval.n_episodes, detector, batch_size=cfg.eval.batch_size,
                                   device=cfg.policy.device or "cpu", noise_seed=cfg.seed)
