@@ -142,6 +142,12 @@ def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
     assert operator.train_inputs("pi_IT_a", "k") == base.train_inputs("pi_IT_a", "k")
     given = Protocol(ExperimentConfig(**lane, operator={"settle_s": SimOperatorConfig().settle_s}))
     assert given.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)  # a default given is the default
+    # an option added later, at the value that leaves the operator as it was, keeps the rounds run before it
+    neutral = Protocol(ExperimentConfig(**lane, operator={"setback_grace_s": 0.0, "leave_done": False}))
+    assert neutral.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)
+    assert "leave_done" not in base.round_inputs("d", "b", 100)["operator"]
+    graced = Protocol(ExperimentConfig(**lane, operator={"setback_grace_s": 2.0}))
+    assert graced.round_inputs("d", "b", 100)["operator"]["setback_grace_s"] == 2.0
     for finished in ({"takeover_overtime_s": 10.0}, {"keep_unfinished_takeovers": False}):
         rounds = Protocol(ExperimentConfig(**lane, **finished))
         assert rounds.round_inputs("d", "b", 100) != base.round_inputs("d", "b", 100)

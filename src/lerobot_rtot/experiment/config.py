@@ -145,7 +145,8 @@ class ExperimentConfig:
         """Every setting the rounds' operator acts on, given or default: what their takeovers are keyed on, so a
         changed default collects them again instead of reusing rounds that another operator ran."""
         op = self.operator_config
-        return {name: getattr(op, name) for name in operator_settings()}
+        return {name: getattr(op, name) for name in operator_settings()
+                if name not in op.NEUTRAL or getattr(op, name) != op.NEUTRAL[name]}
 
     @property
     def round_start(self) -> int:

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
@@ -37,6 +38,9 @@ class SimOperatorConfig(TeleoperatorConfig):
     # back after progress on pen (+16 points) and trousers (+8): docs/results/takeover_diagnosis/
     handback: str = "finish"
     takeovers_per_trial: int = 0  # take over at most this often per trial (0: no limit)
+    # options added after rounds were run, at the value that leaves the operator as it was before them: a round
+    # keyed on the operator's settings (rtot-experiment's cache) names them only where they differ from it
+    NEUTRAL: ClassVar[dict[str, object]] = {"setback_grace_s": 0.0, "leave_done": False}
 
     def __post_init__(self) -> None:
         for name in ("reaction_s", "patience_s", "drift_s", "empty_grasp_s", "setback_grace_s", "max_takeover_s",
