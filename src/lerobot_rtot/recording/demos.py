@@ -93,7 +93,7 @@ class _PolicyDriver:
         """Nothing to release."""
 
 
-def _record(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: int, use_videos: bool,
+def _record_lockstep(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: int, use_videos: bool,
             **meta) -> list[RecordedEpisode]:
     """`episodes` episodes of `driver` on the connected `robots` in lockstep, one per robot at a time, each
     from the next trial configuration of the first robot's split (from its `first_trial`), each saved with its
@@ -157,7 +157,7 @@ def record_expert_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, epis
     """`episodes` expert demonstrations, each from the next trial configuration, each ended by the expert."""
     robot = RtotSim(robot_cfg)
     robot.connect()
-    return _record([robot], _ExpertDriver(robot_cfg), repo_id, root, episodes, use_videos)
+    return _record_lockstep([robot], _ExpertDriver(robot_cfg), repo_id, root, episodes, use_videos)
 
 
 def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id: str, root: Path, episodes: int,
@@ -180,7 +180,7 @@ def record_policy_rollouts(policy_path: Path, robot_cfg: RtotSimConfig, repo_id:
                           robot_type=robots[0].name, noise_seed=noise_seed)
     if detector is not None:
         runner.attach_detector(detector)
-    return _record(robots, _PolicyDriver(runner), repo_id, root, episodes, True, policy=str(policy_path))
+    return _record_lockstep(robots, _PolicyDriver(runner), repo_id, root, episodes, True, policy=str(policy_path))
 
 
 @dataclass

@@ -163,7 +163,7 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
             events = teleop.session_events
         else:  # LeRobot's keys: → ends a rollout, Esc stops recording
             listener, events = init_keyboard_listener()
-        return _record(cfg, robot, teleop, features, policy, view, events)
+        return _record_session(cfg, robot, teleop, features, policy, view, events)
     finally:
         for device in (robot, teleop):
             if device.is_connected:
@@ -174,7 +174,7 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
             listener.stop()
 
 
-def _record(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
+def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
             policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
     """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
