@@ -36,7 +36,8 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
 
 CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context",
          "no trials", "detector without its policy", "no image size", "round without its data", "token not text",
-         "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator", "unknown task"]
+         "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator", "unknown task",
+         "unknown trial split", "unknown state layout"]
 USAGE_ERRORS = {"unknown teleoperator"}  # argparse's, exit 2
 
 
@@ -90,6 +91,11 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
                           f"--dataset.root={tmp / 'rec'}", "--dataset.single_task=t"],
                          "--robot.task='nosuch' is not known; choose one of ['pen_in_box', 'rice_scoop'"),
         "malformed config": (["rtot-ood", f"--config_path={bad_yaml}", f"--output_dir={tmp / 'ood'}"], str(bad_yaml)),
+        # every command that runs simulated trials checks its sim options one way (sim/options.py)
+        "unknown trial split": (["rtot-sim-eval", f"--policy.path={missing}", "--env.trial_split=nosuch",
+                                 f"--output_dir={tmp / 'eval'}"], "--env.trial_split='nosuch' is not known"),
+        "unknown state layout": (["rtot-experiment", "--state=nosuch", f"--output_dir={tmp / 'exp'}"],
+                                 "--state='nosuch' is not known; choose one of ['pose', 'tcp', 'tilt']"),
     }
     got = run_commands(*(args for args, _ in cases.values()))
     return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}

@@ -8,9 +8,8 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
-from ..choices import check_choice
-from ..sim.catalog import TASK_FACTS
 from ..sim.features import ACTION_NAMES, state_names
+from ..sim.options import check_sim_options
 from .registration import NAMESPACE, gym_id, register_envs
 
 
@@ -33,7 +32,8 @@ class RtotSimEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys
 
     def __post_init__(self) -> None:
-        check_choice("--env.task", self.task, TASK_FACTS)
+        check_sim_options("--env.", self.task, embodiment=self.embodiment, trial_split=self.trial_split,
+                          state=self.state, cameras=("camera_names", self.camera_names), image_size=self.image_size)
         self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
                          "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(state_names(self.state)),))}
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}

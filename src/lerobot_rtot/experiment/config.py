@@ -13,6 +13,7 @@ from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
+from ..sim.options import check_sim_options
 from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training import CONTEXT_MODES
 
@@ -88,7 +89,7 @@ class ExperimentConfig:
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
 
     def __post_init__(self) -> None:
-        check_choice("--task", self.task, TASK_FACTS)
+        check_sim_options("--", self.task, embodiment=self.embodiment, state=self.state, image_size=self.image_size)
         if not self.state_only:
             check_choice("--camera", self.camera, CAMERAS, hint=" (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:
@@ -100,8 +101,6 @@ class ExperimentConfig:
             raise ValueError(f"--context={self.context!r}: mask (the operator's actions only) or imitate (the "
                              "context frames' too)")
         check_choices("--estimators", self.estimators, ESTIMATORS, at_least_one=True)
-        if self.image_size < 1:
-            raise ValueError(f"--image_size={self.image_size}: square camera images need a positive size in pixels")
         if min(self.eval_paper, self.eval_extended, self.eval_workers, self.train_workers, self.takeovers) < 1:
             raise ValueError("--eval_paper, --eval_extended, --eval_workers, --train_workers and --takeovers must "
                              "each be at least 1")

@@ -17,6 +17,7 @@ from ..recording.demos import record_expert_demos, replay_demos
 from ..robots.rtot_sim import RtotSimConfig
 from ..sim.catalog import TASK_FACTS
 from ..sim.media import save_strip
+from ..sim.options import check_sim_options
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -30,6 +31,10 @@ class DemoConfig:
     image_size: int = 96  # square camera images, pixels
     output_dir: Path = Path("outputs/demo")  # one dataset and strip per task
     overwrite: bool = True  # a re-run replaces the previous datasets
+
+    def __post_init__(self) -> None:
+        for task in self.tasks:
+            check_sim_options("--", task, embodiment=self.embodiment, image_size=self.image_size)
 
 
 def run_demo(cfg: DemoConfig) -> list[str]:

@@ -3,6 +3,8 @@
 
 from dataclasses import dataclass
 
+from ..sim.options import check_sim_options
+
 
 @dataclass
 class TrialEnv:
@@ -10,6 +12,9 @@ class TrialEnv:
     embodiment: str = "floating"  # floating (a gripper alone) or panda
     trial_split: str = "paper"  # the fixed trial list: paper (10), extended (50) or train
     image_size: int = 96  # square camera images, pixels
+
+    def __post_init__(self) -> None:
+        check_sim_options("--env.", self.task, embodiment=self.embodiment, trial_split=self.trial_split)
 
 
 @dataclass

@@ -4,9 +4,8 @@ from dataclasses import dataclass, field
 
 from lerobot.robots.config import RobotConfig
 
-from ...choices import check_choice, check_choices
-from ...sim.catalog import TASK_FACTS
 from ...sim.features import CAMERAS, STATE_LAYOUTS
+from ...sim.options import check_sim_options
 
 
 @RobotConfig.register_subclass("rtot_sim")
@@ -30,14 +29,8 @@ class RtotSimConfig(RobotConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from ...sim.embodiments import EMBODIMENTS  # the simulator loads when a config is made, not at registration
-        from ...sim.trials import SPLITS
-
-        checks = [("task", self.task, TASK_FACTS), ("embodiment", self.embodiment, EMBODIMENTS),
-                  ("trial_split", self.trial_split, SPLITS), ("state", self.state, STATE_LAYOUTS)]
-        for name, value, allowed in checks:
-            check_choice(f"--robot.{name}", value, allowed)
-        check_choices("--robot.camera_names", self.camera_names, CAMERAS)
+        check_sim_options("--robot.", self.task, embodiment=self.embodiment, trial_split=self.trial_split,
+                          state=self.state, cameras=("camera_names", self.camera_names), image_size=self.image_size)
 
     @classmethod
     def for_policy(cls, policy, **kw) -> RtotSimConfig:
