@@ -16,6 +16,7 @@ from ..sim.features import CAMERAS
 from ..sim.options import check_sim_options
 from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training import CONTEXT_MODES
+from .stages import away_from
 
 ROUND_INITS = ("scratch", "driver")
 
@@ -144,8 +145,7 @@ class ExperimentConfig:
         """Every setting the rounds' operator acts on, given or default: what their takeovers are keyed on, so a
         changed default collects them again instead of reusing rounds that another operator ran."""
         op = self.operator_config
-        return {name: getattr(op, name) for name in operator_settings()
-                if name not in op.NEUTRAL or getattr(op, name) != op.NEUTRAL[name]}
+        return away_from({name: getattr(op, name) for name in operator_settings()}, op.NEUTRAL)
 
     @property
     def round_start(self) -> int:

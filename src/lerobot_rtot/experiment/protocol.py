@@ -30,7 +30,7 @@ from ..sim.tasks import TASKS
 from ..training.presets import train_policy, with_env_normalization
 from ..training.rounds import RoundConfig, run_round
 from .config import ExperimentConfig
-from .stages import Stages
+from .stages import Stages, away_from
 
 logger = logging.getLogger(__name__)
 SPLITS = ("paper", "extended")
@@ -132,9 +132,8 @@ class Protocol:
         return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
                 "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed,
                 "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {}),
-                # named only where set: the rounds of runs from before these flags keep their cache
-                **({"overtime_s": c.takeover_overtime_s} if c.takeover_overtime_s else {}),
-                **({} if c.keep_unfinished_takeovers else {"keep_unfinished": False})}
+                **away_from({"overtime_s": c.takeover_overtime_s, "keep_unfinished": c.keep_unfinished_takeovers},
+                            {"overtime_s": 0.0, "keep_unfinished": True})}
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}

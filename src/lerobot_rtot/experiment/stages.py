@@ -30,6 +30,12 @@ from ..ledger import Ledger
 logger = logging.getLogger(__name__)
 
 
+def away_from(values: dict[str, Any], neutral: dict[str, Any]) -> dict[str, Any]:
+    """`values` less those at their `neutral` value: settings added after stages were cached, keyed only where set
+    away from the value that leaves a stage as it ran before them, so those stages keep their fingerprints."""
+    return {k: v for k, v in values.items() if k not in neutral or v != neutral[k]}
+
+
 def fingerprint(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

@@ -61,6 +61,9 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
     y = np.array([failed[e] for e in eps], bool)
     if y.all() or not y.any():
         raise ValueError(f"need both successes and failures to judge a predictor, got {y.sum()} failures of {len(y)}")
+    # per fixed time, the frame then of each episode still running
+    frames_at = {at: {e: int(np.searchsorted(times[e] - times[e][0], at + 1e-9)) - 1 for e in eps
+                      if times[e][-1] - times[e][0] >= at - 1e-9} for at in at_s}
     out = []
     for name in scores:
         final = np.array([runs[e][name][-1] for e in eps])
@@ -76,19 +79,17 @@ def failure_prediction(df: pd.DataFrame, failed: dict[int, bool], failure_t: dic
                 leads.append(end - float(times[e][over[0]]))
         out.append(PredictorReport(name, auroc, tpr, float(np.median(leads)) if leads else None,
                                    len(leads) / int(y.sum()), int((~y).sum()), int(y.sum()),
-                                   {at: _auroc_at(at, {e: runs[e][name] for e in eps}, times, failed) for at in at_s}))
+                                   {at: _auroc_or_none({e: runs[e][name][i] for e, i in frames.items()}, failed)
+                                    for at, frames in frames_at.items()}))
     return out
 
 
-def _auroc_at(at: float, trace: dict[int, np.ndarray], times: dict[int, np.ndarray],
-              failed: dict[int, bool]) -> float | None:
-    """The AUROC of each trace's value `at` seconds into its episode, over the episodes that ran that long."""
-    running = [e for e in trace if times[e][-1] - times[e][0] >= at - 1e-9]
-    y = np.array([failed[e] for e in running], bool)
+def _auroc_or_none(score: dict[int, float], failed: dict[int, bool]) -> float | None:
+    """The AUROC of the episodes' `score` against their outcomes; None unless both outcomes are among them."""
+    y = np.array([failed[e] for e in score], bool)
     if y.all() or not y.any():
         return None
-    value = [trace[e][np.searchsorted(times[e] - times[e][0], at + 1e-9) - 1] for e in running]
-    return float(roc_auc_score(y, value))
+    return float(roc_auc_score(y, list(score.values())))
 
 
 def own_rollout_prediction(df: pd.DataFrame, rollouts: list, estimators: list[str],

@@ -94,7 +94,7 @@ class _PolicyDriver:
 
 
 def _record_lockstep(robots: list[RtotSim], driver, repo_id: str, root: Path, episodes: int, use_videos: bool,
-            **meta) -> list[RecordedEpisode]:
+                     **meta) -> list[RecordedEpisode]:
     """`episodes` episodes of `driver` on the connected `robots` in lockstep, one per robot at a time, each
     from the next trial configuration of the first robot's split (from its `first_trial`), each saved with its
     trial configuration and task score in `meta/rtot_episodes.jsonl`, in trial order."""

@@ -175,7 +175,7 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
 
 
 def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, features: dict[str, dict],
-            policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
+                    policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
     """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
     alert = None

@@ -12,6 +12,11 @@ from .config_sim_operator import SimOperatorConfig
 logger = logging.getLogger(__name__)
 
 
+def held_since(since: float | None, t: float, holds: bool) -> float | None:
+    """When a condition that holds at `t` began (`since` if it already held), or None once it does not."""
+    return (t if since is None else since) if holds else None
+
+
 class SimOperator(SimExpert):
     """Watches the policy through privileged state and takes over the way a person would.
 
@@ -57,11 +62,11 @@ class SimOperator(SimExpert):
         v_exp = expert_action[:3]
         moving = np.linalg.norm(v_real) > 0.02 and np.linalg.norm(v_exp) > 0.02
         against = moving and float(v_real @ v_exp) / (np.linalg.norm(v_real) * np.linalg.norm(v_exp)) < c.drift_cos
-        self.against_since = (self.against_since if self.against_since is not None else t) if against else None
+        self.against_since = held_since(self.against_since, t, against)
         empty = c.empty_grasp_s > 0 and world.robot.gripper_closure() > 0.5 and world.task.holds(world) is False
-        self.empty_since = (self.empty_since if self.empty_since is not None else t) if empty else None
+        self.empty_since = held_since(self.empty_since, t, empty)
         fell = p < self.best - world.task.setback_tolerance
-        self.setback_since = (self.setback_since if self.setback_since is not None else t) if fell else None
+        self.setback_since = held_since(self.setback_since, t, fell)
         if t - self.released_at < c.cooldown_s or 0 < c.takeovers_per_trial <= self.presses:
             return None
         if self.requested is not None:
