@@ -41,7 +41,6 @@ def test_every_scene_has_its_facts_and_a_gym_env():
         assert gym.spec(gym_id(task)).kwargs == {"task": task}
 
 
-
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_an_experts_own_demonstration_never_looks_like_a_setback(worlds, paper_trial, task):
     """The simulated operator takes over where the task's progress falls by more than its tolerance: the expert's
