@@ -146,6 +146,11 @@ def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
     neutral = Protocol(ExperimentConfig(**lane, operator={"setback_grace_s": 0.0, "leave_done": False}))
     assert neutral.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)
     assert "leave_done" not in base.round_inputs("d", "b", 100)["operator"]
+    # a patience left to the task keys as the task's seconds: the same rounds as the same patience given
+    for task, seconds in (("pen_in_box", 6.0), ("rice_scoop", 10.0)):
+        own = Protocol(ExperimentConfig(**lane, task=task)).round_inputs("d", "b", 100)
+        stated = Protocol(ExperimentConfig(**lane, task=task, operator={"patience_s": seconds}))
+        assert own["operator"]["patience_s"] == seconds and stated.round_inputs("d", "b", 100) == own
     graced = Protocol(ExperimentConfig(**lane, operator={"setback_grace_s": 2.0}))
     assert graced.round_inputs("d", "b", 100)["operator"]["setback_grace_s"] == 2.0
     for finished in ({"takeover_overtime_s": 10.0}, {"keep_unfinished_takeovers": False}):

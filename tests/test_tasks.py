@@ -42,20 +42,25 @@ def test_every_scene_has_its_facts_and_a_gym_env():
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))
-def test_an_experts_own_demonstration_never_looks_like_a_setback(worlds, paper_trial, task):
-    """The simulated operator takes over where the task's progress falls by more than its tolerance: the expert's
-    own motions must not (the pen lowered into the box read as a fall once, and rice carried in the scoop as
-    spilled)."""
+def test_an_experts_own_demonstration_never_looks_like_trouble(worlds, paper_trial, task):
+    """The simulated operator takes over where the task's progress falls by more than its tolerance, or stands still
+    for the task's patience: the expert's own motions must do neither (the pen lowered into the box read as a fall
+    once, rice carried in the scoop as spilled, and a scoop outlasted the 6 s patience before its pour). A policy a
+    second slower than the expert through its longest motion must not read stuck either."""
     world = worlds(task)
     world.reset(paper_trial(task, 1))
-    expert, best, falls = world.expert(), -np.inf, []
+    expert, best, best_at, falls, still_s = world.expert(), -np.inf, 0.0, [], 0.0
     while world.tick < world.max_ticks and not expert.finished:
         world.step(expert.act())
         progress = world.task.progress(world)
         if progress < best - world.task.setback_tolerance:
             falls.append((world.time_s, best, progress))
-        best = max(best, progress)
+        if progress > best:
+            best, best_at = progress, world.time_s
+        still_s = max(still_s, world.time_s - best_at)
     assert expert.finished and falls == []
+    assert still_s <= world.task.patience_s - 1.0, f"the expert goes {still_s:.1f} s without progress"
+
 
 @pytest.mark.parametrize("embodiment", ["floating", "panda"])
 def test_pen_expert_succeeds(worlds, paper_trial, embodiment):

@@ -143,9 +143,14 @@ class ExperimentConfig:
     @property
     def operator_effective(self) -> dict[str, Any]:
         """Every setting the rounds' operator acts on, given or default: what their takeovers are keyed on, so a
-        changed default collects them again instead of reusing rounds that another operator ran."""
+        changed default collects them again instead of reusing rounds that another operator ran. A patience left
+        to the task is keyed as the task's seconds (rounds from before tasks had their own keep their cache)."""
+        from ..sim.tasks import TASKS  # the scenes load only where a run is keyed, not where a config is parsed
+
         op = self.operator_config
-        return away_from({name: getattr(op, name) for name in operator_settings()}, op.NEUTRAL)
+        values = {name: getattr(op, name) for name in operator_settings()}
+        values["patience_s"] = TASKS[self.task].patience_s if op.patience_s is None else op.patience_s
+        return away_from(values, op.NEUTRAL)
 
     @property
     def round_start(self) -> int:

@@ -82,6 +82,10 @@ class Task(abc.ABC):
     progress_done: ClassVar[float | None] = None
     # a fall in progress this small is no setback a person would take over for (a few grains off the scoop)
     setback_tolerance: ClassVar[float] = 0.0
+    # seconds without progress after which a person watching calls the policy stuck (the simulated operator's
+    # default patience): well past the longest its own expert goes without progress, so a policy a little slower
+    # than the expert is not taken over mid-motion (tests/test_tasks.py checks the margin)
+    patience_s: ClassVar[float] = 6.0
 
     def limits(self) -> MotionLimits:
         """Velocity and workspace limits that suit the task (a teleoperator's device would enforce the same)."""

@@ -56,6 +56,9 @@ class RiceScoop(Task):
     # 2: the rice carried in the scoop is not counted as spilled (the operator saw every carry as a setback)
     recovery_revision = 2
     setback_tolerance = 2.0  # grams: four grains off the scoop
+    # rice's progress rises only at the pour, 6.5-6.8 s into its expert's scoop: at the 6 s of the other tasks the
+    # operator pressed inside the policy's first scoop (6 of 20 presses, seed 1100's round)
+    patience_s = 10.0
     # both bowls' centres, grams in each bowl and in the scoop, the centroid of the rice left in the source bowl
     # (all grains' centroid was thrown out to tens of its demonstrated range by a few spilled grains)
     env_state_names = ("bowl_a.x.pos", "bowl_a.y.pos", "bowl_b.x.pos", "bowl_b.y.pos", "bowl_a.grams.pos",

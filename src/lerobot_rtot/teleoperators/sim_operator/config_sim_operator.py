@@ -17,7 +17,9 @@ class SimOperatorConfig(TeleoperatorConfig):
 
     robot_id: str | None = None  # the --robot.id of the rtot_sim robot it watches and takes over
     reaction_s: float = 0.3  # from noticing trouble to pressing the trigger
-    patience_s: float = 6.0  # no task progress for this long: the policy is stuck
+    # no task progress for this long: the policy is stuck (None: the task's own, longer than its expert's longest
+    # stretch without progress: 6 s, rice 10 s)
+    patience_s: float | None = None
     drift_s: float = 1.5  # the tool moving against the expert's direction for this long: drifting
     drift_cos: float = -0.2  # "against": cosine between actual and expert tcp velocity below this
     # the gripper closed this long on nothing the task can hold: an empty grasp, seen as a person sees the cloth or
@@ -45,8 +47,8 @@ class SimOperatorConfig(TeleoperatorConfig):
     def __post_init__(self) -> None:
         for name in ("reaction_s", "patience_s", "drift_s", "empty_grasp_s", "setback_grace_s", "max_takeover_s",
                      "settle_s", "cooldown_s"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"--teleop.{name}={getattr(self, name)} must be >= 0 seconds")
+            if (value := getattr(self, name)) is not None and value < 0:
+                raise ValueError(f"--teleop.{name}={value} must be >= 0 seconds")
         check_choice("--teleop.handback", self.handback, HANDBACKS)
         if self.takeovers_per_trial < 0:
             raise ValueError(f"--teleop.takeovers_per_trial={self.takeovers_per_trial} must be >= 0 (0: no limit)")

@@ -21,11 +21,11 @@ class SimOperator(SimExpert):
     """Watches the policy through privileged state and takes over the way a person would.
 
     Trouble is any of: the task's progress fell (a dropped pen, a lost trouser leg, spilled rice) and stayed down
-    for `setback_grace_s`, no progress for `patience_s` (stuck), the gripper closed on nothing for `empty_grasp_s`
-    (an empty grasp, if watched), or the tool moving against where the expert would move it for `drift_s`
-    (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current state, drives
-    until the task is done (with `handback="progress"`, until it has progressed past where it stood at the press,
-    plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
+    for `setback_grace_s`, no progress for `patience_s` (stuck; by default the task's), the gripper closed on
+    nothing for `empty_grasp_s` (an empty grasp, if watched), or the tool moving against where the expert would move
+    it for `drift_s` (drifting). After `reaction_s` the trigger goes down and the expert, rebuilt from the current
+    state, drives until the task is done (with `handback="progress"`, until it has progressed past where it stood at
+    the press, plus `settle_s`), or `max_takeover_s` runs out; then the trigger is released.
     `takeovers_per_trial` caps the presses per trial; with `leave_done` a trial whose scored parts are done is
     not taken over.
     """
@@ -76,7 +76,7 @@ class SimOperator(SimExpert):
             return None
         if fell and t - self.setback_since >= c.setback_grace_s - 1e-9:
             return "setback"
-        if t - self.best_at > c.patience_s:
+        if t - self.best_at > (world.task.patience_s if c.patience_s is None else c.patience_s):
             return "stuck"
         if self.empty_since is not None and t - self.empty_since >= c.empty_grasp_s:
             return "empty grasp"
