@@ -18,6 +18,7 @@ from lerobot_rtot.episode_meta import read_episode_meta
 from lerobot_rtot.recording.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
+from lerobot_rtot.sim.trials import SPLITS
 from lerobot_rtot.teleoperators.sim_expert import SimExpertConfig
 from synthetic import nan_free
 
@@ -95,6 +96,7 @@ def test_takeovers_by_the_simulated_operator(takeovers, policy):
     for i, m in meta.items():
         rows = ep == i
         assert m["source"] == "takeover" and m["round"] == "a" and m["policy"] == str(policy)  # absolute
+        assert m["rollout"] in (0, 1) and m["trial"]["seed"] == SPLITS["train"][0] + m["rollout"]  # its trial
         assert ctx[rows].sum() == m["context_frames"] <= 20 and op[rows].sum() == m["operator_frames"]
         first_op = np.flatnonzero(op[rows])[0]
         assert ctx[rows][:first_op].all() and not ctx[rows][first_op:].any()  # context first, then the operator

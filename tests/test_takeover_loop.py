@@ -162,6 +162,22 @@ def test_context_and_takeover_frames_are_exact(tmp_path):
     assert meta[0]["takeover_start_s"] == pytest.approx(3.0) and meta[0]["takeover_stop_s"] == pytest.approx(3.7)
 
 
+def test_a_takeover_keeps_its_rollouts_facts_and_none_of_the_rollout_before(tmp_path):
+    """Each rollout starts with `new_rollout`: a press early in the second rollout opens with its own context only
+    (not the first rollout's last seconds), and each takeover names the rollout (and trial) it corrected."""
+    robot = MockRobot()
+    ds, features = make_dataset(tmp_path, robot)
+    policy = CountingPolicy(robot)
+    rec = TakeoverRecorder(ds, "t", 1, context_s=2.0, meta={"round": "a"})
+    with recording(rec):
+        for rollout, trig in enumerate([pattern((False, 30), (True, 5), (False, 2)), pattern((False, 3), (True, 5))]):
+            rec.new_rollout(rollout=rollout, trial={"seed": 100 + rollout})
+            drive(robot, rec, features, trig, policy)
+    assert [e.context_frames for e in rec.stats.kept] == [20, 3]  # 2 s, then only the second rollout's 3 ticks
+    meta = read_episode_meta(tmp_path / "ds")
+    assert [(m["round"], m["rollout"], m["trial"]["seed"]) for m in meta.values()] == [("a", 0, 100), ("a", 1, 101)]
+
+
 class Scale(RobotActionProcessorStep):
     """A processor that changes the action: every value times `k`."""
 

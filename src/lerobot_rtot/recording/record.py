@@ -209,7 +209,7 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
             events["exit_early"] = events["rerecord_episode"] = False
             if (rollout or redo) and hasattr(robot, "reset_episode"):
                 robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
-                recorder.forget_context()
+            recorder.new_rollout(rollout=rollout, **({"trial": sim_world.config} if sim_world is not None else {}))
             if policy is not None:
                 policy.reset()
                 policy.start_episode(rollout)

@@ -63,6 +63,7 @@ class TakeoverRecorder:
         self.buffered = 0  # context frames the writer holds now
         self.min_frames = max(1, round(min_operator_s * writer.fps))
         self.meta = dict(meta or {})
+        self.rollout_facts: dict[str, Any] = {}  # of the rollout under way, in each episode saved from it
         self.stats = RecorderStats()
         self._kept: dict[int, SavedEpisode] = {}  # handed over, not yet on disk
         self._reset()
@@ -112,9 +113,9 @@ class TakeoverRecorder:
             return None
         ep = SavedEpisode(self.next_index, self.context_frames, self.operator_frames, self.start_s,
                           self._last_t + 1.0 / self.writer.fps)
-        self.writer.save_episode(episode_index=ep.index, **self.meta, context_frames=ep.context_frames,
-                                 operator_frames=ep.operator_frames, takeover_start_s=ep.start_s,
-                                 takeover_stop_s=ep.stop_s, **fields)
+        self.writer.save_episode(episode_index=ep.index, **self.meta, **self.rollout_facts,
+                                 context_frames=ep.context_frames, operator_frames=ep.operator_frames,
+                                 takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, **fields)
         self.next_index += 1
         self.stats.kept.append(ep)
         self._kept[ep.index] = ep
@@ -160,8 +161,15 @@ class TakeoverRecorder:
             self._reset()
         self.forget_context()
 
+    def new_rollout(self, **facts: Any) -> None:
+        """A rollout starts: the last one's context must not open its first takeover, and each episode saved from
+        it carries `facts` (which rollout it was and, in simulation, which trial), so a takeover can be traced to
+        the trial it corrected."""
+        self.forget_context()
+        self.rollout_facts = facts
+
     def forget_context(self) -> None:
-        """A new trial starts (or the segment was dropped): its context must not open the next takeover."""
+        """The segment was dropped, or a rollout starts: this context must not open the next takeover."""
         if self.buffered:
             self.writer.forget_context()
             self.buffered = 0
