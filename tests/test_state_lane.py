@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.configs.types import FeatureType, NormalizationMode, PolicyFeature
 from lerobot.datasets import LeRobotDataset
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
@@ -24,16 +25,21 @@ from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.envs.configs import RtotSimEnvConfig
 from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.experiment import ExperimentConfig
+from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
 from lerobot_rtot.policy.checkpoint import load_policy, policy_config
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.recording.demos import record_expert_demos, record_policy_rollouts, replay_demos
+from lerobot_rtot.recording.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.robots.rtot_sim import RtotSim, RtotSimConfig
-from lerobot_rtot.schema import robot_dataset_features
+from lerobot_rtot.schema import CONTEXT, robot_dataset_features
 from lerobot_rtot.scripts.train import unnormalized_inputs, warn_unnormalized
 from lerobot_rtot.shipped import named
+from lerobot_rtot.sim.catalog import task_facts
 from lerobot_rtot.sim.features import TCP_NAMES, TILT_NAMES
 from lerobot_rtot.sim.tasks import TASKS
 from lerobot_rtot.sim.tasks.rice_scoop import tilt_quat
+from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training.presets import train_policy
 
 BIN = Path(sys.executable).parent
@@ -279,3 +285,61 @@ def test_an_evaluation_repeats_and_its_noise_is_the_seeds(state_policy, tmp_path
     np.testing.assert_array_equal(actions("repeated", 0), first)
     other = actions("other_seed", 1)
     assert other.shape != first.shape or np.abs(other - first).max() > 1e-3
+
+
+def test_a_robot_plays_the_trials_it_is_given_in_order():
+    robot = RtotSim(RtotSimConfig(id="picked", camera_names=[], state="tcp", trial_split="paper", trials=[4, 1]))
+    robot.connect()
+    try:
+        seeds = [robot.world.config["seed"], robot.reset_episode()["seed"], robot.reset_episode()["seed"]]
+    finally:
+        robot.disconnect()
+    assert seeds == [1_000_004, 1_000_001, 1_000_004]  # in order, then again
+    with pytest.raises(ValueError, match=r"--robot.trials=\[10\].*\(0 to 9\)"):
+        RtotSimConfig(trial_split="paper", trials=[10])
+
+
+def test_a_takeover_rollout_is_its_policy_alone_until_the_first_press(state_policy, tmp_path):
+    """In simulation a rollout's sampling noise is keyed by its trial's seed, as an evaluation's: up to the
+    operator's first press a takeover rollout is the policy alone on that trial (at batch size 1), so a round over
+    the trials its driver fails alone (rtot-experiment --round_trials=failing) replays each failure until then."""
+    _, ckpt = state_policy
+    robot = RtotSimConfig(id="replays", camera_names=[], state="tcp", env_state=True, trial_split="paper",
+                          trials=[3])
+    rtot_record(RtotRecordConfig(
+        robot=robot, teleop=SimOperatorConfig(robot_id="replays", patience_s=0.5), policy=policy_config(ckpt),
+        takeover=True, context_s=30.0, noise_seed=7, play_sounds=False,
+        dataset=DatasetRecordConfig(repo_id="local/replays", root=str(tmp_path / "round"), num_episodes=1,
+                                    episode_time_s=15, fps=10, single_task=task_facts("pen_in_box").instruction,
+                                    push_to_hub=False)))
+    record_policy_rollouts(ckpt, replace(robot, id="alone", trials=None, first_trial=3), "local/alone",
+                           tmp_path / "alone", episodes=1, batch_size=1, noise_seed=7)
+
+    def columns(name: str) -> dict[str, np.ndarray]:
+        ds = LeRobotDataset(f"local/{name}", root=tmp_path / name)
+        cols = ds.hf_dataset.with_format("numpy")
+        return {k: np.asarray(cols[k]) for k in ("episode_index", "observation.state", "action")} | (
+            {"context": np.asarray(cols[CONTEXT]).reshape(-1)} if CONTEXT in ds.features else {})
+
+    round_, alone = columns("round"), columns("alone")
+    before = (round_["episode_index"] == 0) & round_["context"]  # the policy's frames before the first press
+    assert read_episode_meta(tmp_path / "round")[0]["trial"]["seed"] == 1_000_003 and before.sum() >= 3
+    for key in ("observation.state", "action"):
+        np.testing.assert_array_equal(round_[key][before], alone[key][:before.sum()])
+
+
+def test_a_round_over_failing_trials_plays_only_those_its_driver_fails_alone(state_policy, tmp_path):
+    """--round_trials=failing: the driver alone on the round's candidate trials (one cached stage), then only the
+    trials it failed, in order; the round's key names them."""
+    base, ckpt = state_policy
+    cfg = ExperimentConfig(name="t", state_only=True, state="tcp", env_state=True, takeover_rollouts=3,
+                           round_trials="failing", output_dir=tmp_path / "run", hub=tmp_path / "hub")
+    proto = Protocol(cfg)
+    driver = TrainedPolicy("pi_I_3", "π_I^3", 3, DatasetRef("local/pen_state", base / "demos"), ckpt, "k")
+    robot = proto.robot("round_a", first_trial=10_000)
+    failing = proto.failing_trials("a", driver, robot)
+    alone = read_episode_meta(proto.hub_ref("alone_a").path)
+    assert [m["trial"]["seed"] for m in alone.values()] == [10_000, 10_001, 10_002]
+    assert failing == [10_000 + i for i, m in alone.items() if not m["success"]] and failing
+    assert proto.failing_trials("a", driver, robot) == failing  # the stage is done: taken, not rerun
+    assert proto.round_inputs("d", "b", 10_000, failing) != proto.round_inputs("d", "b", 10_000)

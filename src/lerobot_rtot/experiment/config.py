@@ -19,6 +19,7 @@ from ..training import CONTEXT_MODES
 from .stages import away_from
 
 ROUND_INITS = ("scratch", "driver")
+ROUND_TRIAL_CHOICES = ("all", "failing")
 
 
 def operator_settings() -> list[str]:
@@ -45,6 +46,10 @@ class ExperimentConfig:
     round_from: int = 0
     takeovers: int = 20  # takeover demonstrations per round
     takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
+    # which of those trials a round plays: all, or only the ones its driver fails alone (failing; found by a stage
+    # that runs the driver alone on them with the round's noise, so each rollout is that failure until the first
+    # press): an operator who takes over only where the policy would fail
+    round_trials: str = "all"
     context_s: float = 3.0  # seconds before each takeover kept with it
     # rtot-record's: a takeover under way at the trial's time limit goes on this long for the operator to finish it
     # (0: the limit cuts it), and whether a takeover the limit cut while the operator drove is kept
@@ -113,6 +118,7 @@ class ExperimentConfig:
         if self.takeover_overtime_s < 0:
             raise ValueError(f"--takeover_overtime_s={self.takeover_overtime_s} must be >= 0 seconds (0: none)")
         check_choice("--round_init", self.round_init, ROUND_INITS)
+        check_choice("--round_trials", self.round_trials, ROUND_TRIAL_CHOICES)
         check_choices("--operator (the simulated operator's settings)", self.operator, operator_settings())
         SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
         if len(set(self.seeds)) != len(self.seeds):

@@ -125,15 +125,36 @@ class Protocol:
                 "demos": c.demos, "state": c.state, "env_state": c.env_state,
                 **({"task_revision": revision} if revision else {})}
 
-    def round_inputs(self, driver_key: str, data_key: str, first_trial: int) -> dict[str, Any]:
+    def round_inputs(self, driver_key: str, data_key: str, first_trial: int,
+                     trials: list[int] | None = None) -> dict[str, Any]:
         """What a takeover round's collection and merge depend on (its training is a stage of its own). The
-        expert's recovery revision only from 1 on, as the task's; every setting of the operator, given or default."""
+        expert's recovery revision only from 1 on, as the task's; every setting of the operator, given or default;
+        the trials it plays where they are not all (`trials`); the sampling noise keyed per trial (since rounds
+        repeat their driver's rollouts alone: rounds keyed per rollout before are not reused)."""
         c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
         return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
-                "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed,
+                "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed, "noise_per": "trial",
                 "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {}),
+                **({"trials": trials} if trials is not None else {}),
                 **away_from({"overtime_s": c.takeover_overtime_s, "keep_unfinished": c.keep_unfinished_takeovers},
                             {"overtime_s": 0.0, "keep_unfinished": True})}
+
+    def failing_trials(self, r: str, driver: TrainedPolicy, robot: RtotSimConfig) -> list[int]:
+        """The trials of round `r`'s candidates its driver fails alone: the driver on each, at batch size 1 and the
+        round's noise (one stage), so a round over them replays each failure until the operator presses."""
+        c = self.cfg
+        alone = self.stages.run(f"alone_{r}", {"policy": driver.key, "first_trial": robot.first_trial,
+                                               "n": c.takeover_rollouts, "noise_seed": c.seed, "batch": 1},
+                                lambda resume: record_evaluation(
+                                    driver.path, replace(robot, id=f"alone_{r}"), self.hub_ref(f"alone_{r}"),
+                                    c.takeover_rollouts, 1, c.eval_device, c.seed))
+        failing = [robot.first_trial + i for i, ok in enumerate(alone["successes"]) if not ok]
+        logger.info("round %s: %s fails %d of %d trials alone; the round plays those", r, driver.label,
+                    len(failing), c.takeover_rollouts)
+        if not failing:
+            raise RuntimeError(f"round {r}: {driver.label} fails none of its {c.takeover_rollouts} candidate trials "
+                               "alone; raise --takeover_rollouts, or run the round with --round_trials=all")
+        return failing
 
     def initial_data(self, full: dict[str, Any]) -> dict[int, dict[str, Any]]:
         out = {self.cfg.demos: full}
@@ -162,6 +183,9 @@ class Protocol:
         c, name = self.cfg, f"pi_IT_{r}"
         out = c.output_dir / "rounds" / r
         robot = self.robot(f"round_{r}", first_trial=ROUND_TRIALS * (index + 1))
+        trials = self.failing_trials(r, driver, robot) if c.round_trials == "failing" else None
+        robot = replace(robot, trials=trials)
+        rollouts = len(trials) if trials is not None else c.takeover_rollouts
 
         def run(resume: bool) -> dict[str, Any]:
             if not resume:  # a round left by other inputs: start it over (run_round resumes its own steps)
@@ -174,20 +198,21 @@ class Protocol:
                 noise_seed=c.seed, output_dir=out, takeover_overtime_s=c.takeover_overtime_s,
                 keep_unfinished_takeovers=c.keep_unfinished_takeovers,
                 dataset=DatasetRecordConfig(repo_id=self.hub_ref(f"D_T_{r}").repo_id, fps=robot.fps,
-                                            num_episodes=c.takeover_rollouts,
+                                            num_episodes=rollouts,
                                             single_task=task_facts(c.task).instruction,
                                             episode_time_s=TASKS[c.task].episode_s, push_to_hub=False)))
             done = lineage["done"]
             if done["collect"]["episodes"] < c.takeovers:
-                raise RuntimeError(f"round {r}: {done['collect']['episodes']} takeovers in {c.takeover_rollouts} "
-                                   f"rollouts, {c.takeovers} asked for; raise --takeover_rollouts")
+                raise RuntimeError(f"round {r}: {done['collect']['episodes']} takeovers in {rollouts} rollouts, "
+                                   f"{c.takeovers} asked for; raise --takeover_rollouts")
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
             merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
             collected = {k: done["collect"][k] for k in ("episodes", "rollouts", "discarded")}
             return {"takeovers": _as_dict(takeovers), **_as_dict(merged), "lineage": str(out / "lineage.json"),
                     "collected": collected}
 
-        result = self.stages.run(f"round_{r}", self.round_inputs(driver.key, base["key"], robot.first_trial), run)
+        result = self.stages.run(f"round_{r}", self.round_inputs(driver.key, base["key"], robot.first_trial, trials),
+                                 run)
         init = driver if c.round_init == "driver" else None
         return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True, init=init), result
 
@@ -231,7 +256,7 @@ def record_evaluation(policy: Path, robot: RtotSimConfig, ref: DatasetRef, n: in
     eps = record_policy_rollouts(policy, robot, ref.repo_id, ref.path, n, batch_size=batch_size, device=device,
                                  noise_seed=noise_seed)
     return {**_as_dict(ref), "seeds": [e.config["seed"] for e in eps], "scores": [e.score for e in eps],
-            "frames": [e.frames for e in eps]}
+            "successes": [e.success for e in eps], "frames": [e.frames for e in eps]}
 
 
 def eval_rollouts(policies: list[TrainedPolicy], evals: Evals, split: str) -> list[RolloutSpec]:

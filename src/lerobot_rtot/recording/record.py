@@ -52,7 +52,8 @@ class RtotRecordConfig:
     takeover_overtime_s: float = 0.0
     keep_unfinished_takeovers: bool = True  # with --takeover: keep a takeover the clock cut while the operator drove
     round_name: str = ""  # stored with every episode (e.g. "a", "b")
-    noise_seed: int | None = None  # seed the policy's sampling noise per rollout and tick (a simulated round repeats)
+    # seed the policy's sampling noise per rollout (in simulation per trial) and tick: a simulated round repeats
+    noise_seed: int | None = None
     ood_detector: Path | None = None  # a detector fitted for this policy (rtot-ood): distances per frame, alerts
     ood_request_takeover: bool = False  # on an OOD alert, ask the teleop to take over (the simulated operator)
     ood_sound: str = "bell"  # the alert's sound: tone (a chime through paplay/aplay/afplay), bell, off
@@ -212,7 +213,9 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
             recorder.new_rollout(rollout=rollout, **({"trial": sim_world.config} if sim_world is not None else {}))
             if policy is not None:
                 policy.reset()
-                policy.start_episode(rollout)
+                # in simulation the trial's seed keys the noise, as an evaluation's does: a rollout is then the policy
+                # alone on its trial (at batch size 1) until the operator's first press
+                policy.start_episode(sim_world.config["seed"] if sim_world is not None else rollout)
             say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
             run_loop(robot, teleop, recorder, features, options, policy)
             redo = events["rerecord_episode"] and not cfg.takeover

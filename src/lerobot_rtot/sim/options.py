@@ -13,9 +13,11 @@ from .features import CAMERAS, STATE_LAYOUTS
 
 def check_sim_options(prefix: str, task: str | None, *, embodiment: str | None = None,
                       trial_split: str | None = None, state: str | None = None,
-                      cameras: tuple[str, Collection[str]] | None = None, image_size: int | None = None) -> None:
+                      cameras: tuple[str, Collection[str]] | None = None, image_size: int | None = None,
+                      trials: list[int] | None = None) -> None:
     """Check the task, and the rest where given; `prefix` is the flags' group (`--robot.`, `--env.`, `--`),
-    `cameras` the flag's own name and the cameras it names (`("camera_names", [...])`)."""
+    `cameras` the flag's own name and the cameras it names (`("camera_names", [...])`), `trials` trial numbers of
+    `trial_split`."""
     from .embodiments import EMBODIMENTS
     from .trials import SPLITS
 
@@ -28,3 +30,7 @@ def check_sim_options(prefix: str, task: str | None, *, embodiment: str | None =
         check_choices(f"{prefix}{cameras[0]}", cameras[1], CAMERAS)
     if image_size is not None and image_size < 1:
         raise ValueError(f"{prefix}image_size={image_size}: square camera images need a positive size in pixels")
+    size = SPLITS[trial_split or "train"][1]
+    if trials is not None and (not trials or not all(0 <= k < size for k in trials)):
+        raise ValueError(f"{prefix}trials={trials}: give one or more trial numbers of {prefix}trial_split="
+                         f"{trial_split} (0 to {size - 1}), or leave it unset to play them from first_trial")

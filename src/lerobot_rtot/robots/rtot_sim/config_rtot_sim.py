@@ -21,6 +21,9 @@ class RtotSimConfig(RobotConfig):
     fps: int = 10  # control ticks per second; one send_action is one tick
     trial_split: str = "train"  # where each new episode's initial conditions come from
     first_trial: int = 0  # the first episode's trial, counted in trial_split
+    # the trials of trial_split to play, in this order and again once all are played (None: one after another from
+    # first_trial); e.g. the ones a policy fails alone, for a round whose operator presses only where it would fail
+    trials: list[int] | None = None
     # observation.state layout: pose (the paper's 4x4 tcp pose + gripper), tcp (position, heading, gripper) or
     # tilt (position, tilt, gripper: the spoon)
     state: str = "pose"
@@ -30,7 +33,8 @@ class RtotSimConfig(RobotConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_sim_options("--robot.", self.task, embodiment=self.embodiment, trial_split=self.trial_split,
-                          state=self.state, cameras=("camera_names", self.camera_names), image_size=self.image_size)
+                          state=self.state, cameras=("camera_names", self.camera_names), image_size=self.image_size,
+                          trials=self.trials)
 
     @classmethod
     def for_policy(cls, policy, **kw) -> RtotSimConfig:

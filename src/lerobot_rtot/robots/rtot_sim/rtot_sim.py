@@ -80,7 +80,9 @@ class RtotSim(Robot):
     def reset_episode(self, config: dict | None = None) -> dict:
         """Start a new trial: `config`, or the next one of `trial_split`. Returns the configuration used."""
         if config is None:
-            config = trial_configs(self.config.task, self.config.trial_split, self.episode + 1)[-1]
+            c = self.config
+            trial = c.trials[(self.episode - c.first_trial) % len(c.trials)] if c.trials else self.episode
+            config = trial_configs(c.task, c.trial_split, trial + 1)[-1]
             self.episode += 1
         self.world.reset(config)
         return self.world.config
