@@ -46,9 +46,9 @@ class ExperimentConfig:
     round_from: int = 0
     takeovers: int = 20  # takeover demonstrations per round
     takeover_rollouts: int = 200  # at most this many rollouts per round to collect them
-    # which of those trials a round plays: all, or only the ones its driver fails alone (failing; found by a stage
-    # that runs the driver alone on them with the round's noise, so each rollout is that failure until the first
-    # press): an operator who takes over only where the policy would fail
+    # which of those trials a round plays: all, or only the ones its driver fails alone (failing: a stage evaluates
+    # the driver alone on them first; the round keeps what those trials give, up to --takeovers): an operator who
+    # takes over only where the policy would fail
     round_trials: str = "all"
     context_s: float = 3.0  # seconds before each takeover kept with it
     # rtot-record's: a takeover under way at the trial's time limit goes on this long for the operator to finish it

@@ -140,14 +140,17 @@ class Protocol:
                             {"overtime_s": 0.0, "keep_unfinished": True})}
 
     def failing_trials(self, r: str, driver: TrainedPolicy, robot: RtotSimConfig) -> list[int]:
-        """The trials of round `r`'s candidates its driver fails alone: the driver on each, at batch size 1 and the
-        round's noise (one stage), so a round over them replays each failure until the operator presses."""
+        """The trials of round `r`'s candidates its driver fails alone (one stage: an evaluation of the driver on
+        them, batched as the run's evaluations are). A rollout is the driver alone until the first press only at
+        batch size 1 (`--eval_batch_size=1`, about 8× slower); batched, each candidate met other noise, so a
+        failing trial is one the driver fails with some draws of it."""
         c = self.cfg
         alone = self.stages.run(f"alone_{r}", {"policy": driver.key, "first_trial": robot.first_trial,
-                                               "n": c.takeover_rollouts, "noise_seed": c.seed, "batch": 1},
+                                               "n": c.takeover_rollouts, "noise_seed": c.seed,
+                                               "batch": c.eval_batch_size},
                                 lambda resume: record_evaluation(
                                     driver.path, replace(robot, id=f"alone_{r}"), self.hub_ref(f"alone_{r}"),
-                                    c.takeover_rollouts, 1, c.eval_device, c.seed))
+                                    c.takeover_rollouts, c.eval_batch_size, c.eval_device, c.seed))
         failing = [robot.first_trial + i for i, ok in enumerate(alone["successes"]) if not ok]
         logger.info("round %s: %s fails %d of %d trials alone; the round plays those", r, driver.label,
                     len(failing), c.takeover_rollouts)
@@ -202,9 +205,12 @@ class Protocol:
                                             single_task=task_facts(c.task).instruction,
                                             episode_time_s=TASKS[c.task].episode_s, push_to_hub=False)))
             done = lineage["done"]
-            if done["collect"]["episodes"] < c.takeovers:
-                raise RuntimeError(f"round {r}: {done['collect']['episodes']} takeovers in {rollouts} rollouts, "
-                                   f"{c.takeovers} asked for; raise --takeover_rollouts")
+            if (got := done["collect"]["episodes"]) < c.takeovers:
+                if trials is None or not got:
+                    raise RuntimeError(f"round {r}: {got} takeovers in {rollouts} rollouts, {c.takeovers} asked for; "
+                                       "raise --takeover_rollouts")
+                logger.warning("round %s: %d takeovers in the %d trials %s fails alone, %d asked for: π_IT^%s trains "
+                               "on those", r, got, rollouts, driver.label, c.takeovers, r)
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
             merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
             collected = {k: done["collect"][k] for k in ("episodes", "rollouts", "discarded")}
@@ -214,7 +220,8 @@ class Protocol:
         result = self.stages.run(f"round_{r}", self.round_inputs(driver.key, base["key"], robot.first_trial, trials),
                                  run)
         init = driver if c.round_init == "driver" else None
-        return self.train(name, f"π_IT^{r}", driver.demos + c.takeovers, result, takeovers=True, init=init), result
+        taken = c.takeovers if trials is None else result["collected"]["episodes"]  # failing trials: what they gave
+        return self.train(name, f"π_IT^{r}", driver.demos + taken, result, takeovers=True, init=init), result
 
     def eval_jobs(self, policies: list[TrainedPolicy]) -> list[tuple[TrainedPolicy, str, int]]:
         """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""
