@@ -10,6 +10,8 @@ evicting, and after long enough every append empties it.)
 
 from __future__ import annotations
 
+from collections import deque
+from collections.abc import Iterator
 from typing import Any
 
 from ..lerobot_internals import frame_bytes
@@ -25,3 +27,24 @@ def context_capacity(context_s: float, fps: float, frame: dict[str, Any], max_me
     check_context_s(context_s)
     return min(int(context_s * fps), max_memory_mb * 2**20 // frame_bytes(frame))
 
+
+
+class ContextRing:
+    """The last `capacity` frames the policy drove, oldest first (0: none held): the next takeover's context."""
+
+    def __init__(self, capacity: int = 0) -> None:
+        self._frames: deque[dict[str, Any]] = deque(maxlen=capacity)
+
+    def resize(self, capacity: int) -> None:
+        self._frames = deque(self._frames, maxlen=capacity)
+
+    def append(self, frame: dict[str, Any]) -> None:
+        self._frames.append(frame)
+
+    def forget(self) -> None:
+        self._frames.clear()
+
+    def drain(self) -> Iterator[dict[str, Any]]:
+        """Every held frame, oldest first, each let go of as it is taken."""
+        while self._frames:
+            yield self._frames.popleft()

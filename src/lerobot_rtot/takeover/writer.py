@@ -26,6 +26,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,7 @@ from ..datasets.commit import commit, drop
 from ..episode_meta import append_episode_meta
 from ..lerobot_internals import episodes_loaded_by
 from ..threads import forbid_realtime, writer_cores
+from .context_buffer import ContextRing
 
 # A read of the job queue that has not returned after this long, with the recorder gone, is stuck on half a
 # message (the job loop's reads otherwise time out every READ_S).
@@ -44,6 +46,51 @@ BATCH_S = 0.5
 # The control loop comes first: the writer (and the video encoders it starts, which inherit both) runs niced,
 # on the cores the loop's thread pools leave (threads.py), so it never preempts the loop.
 WRITER_NICENESS = 10
+
+
+@dataclass(frozen=True)
+class AddFrame:
+    """A frame of the current episode."""
+    frame: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class AddContext:
+    """A frame the policy drove: held in the context ring, the oldest beyond its capacity dropped."""
+    frame: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class KeepContext:
+    frames: int  # the ring's capacity (0: no context)
+
+
+@dataclass(frozen=True)
+class BeginEpisode:
+    """The held context frames become the current episode's first frames."""
+
+
+@dataclass(frozen=True)
+class ForgetContext:
+    pass
+
+
+@dataclass(frozen=True)
+class ClearEpisode:
+    """The current episode's frames are dropped, unsaved."""
+
+
+@dataclass(frozen=True)
+class SaveEpisode:
+    meta: dict[str, Any] = field(default_factory=dict)  # its `episode_index` and the facts appended beside it
+
+
+@dataclass(frozen=True)
+class Close:
+    pass
+
+
+Job = AddFrame | AddContext | KeepContext | BeginEpisode | ForgetContext | ClearEpisode | SaveEpisode | Close
 
 
 class _Owner:
@@ -79,7 +126,24 @@ class _Owner:
         with episodes_loaded_by(newest_episodes):
             self.ds = self.resume()
 
-    def read(self, get: Callable[[], tuple[str, Any]]) -> tuple[str, Any]:
+    def apply(self, job: Job, context: ContextRing) -> None:
+        """One frame or context job (saves and the close are the job loop's: they answer the recorder)."""
+        match job:
+            case AddFrame(frame):
+                self.ds.add_frame(frame)
+            case AddContext(frame):
+                context.append(frame)
+            case KeepContext(frames):
+                context.resize(frames)
+            case BeginEpisode():
+                for frame in context.drain():
+                    self.ds.add_frame(frame)
+            case ForgetContext():
+                context.forget()
+            case ClearEpisode():
+                self.ds.clear_episode_buffer()
+
+    def read(self, get: Callable[[], Job]) -> Job:
         """One job from the queue by `get`, the read watched (`watch`) while it lasts."""
         self.reading_since = time.monotonic()
         try:
@@ -141,22 +205,22 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
         return
     threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
-    error, context = None, deque(maxlen=0)  # the last policy frames, the next takeover's context
-    ahead: deque = deque()  # jobs already read from the queue, in order
+    error, context = None, ContextRing()  # the last policy frames, the next takeover's context
+    ahead: deque[Job] = deque()  # jobs already read from the queue, in order
     unsynced: list[int] = []  # episodes saved but not yet durable, so not yet acknowledged
     first_unsynced = 0.0
     while True:
         if ahead:
-            kind, payload = ahead.popleft()
+            job = ahead.popleft()
         else:
             try:
-                kind, payload = owner.read(functools.partial(jobs.get, timeout=READ_S))
+                job = owner.read(functools.partial(jobs.get, timeout=READ_S))
             except queue.Empty:
                 if owner.recorder_alive():
                     continue
                 owner.finalize()  # the recorder is gone and everything it sent is written
                 return
-        if kind == "close":
+        if isinstance(job, Close):
             failed = owner.finalize()
             if not failed:  # finalized: what was saved is on disk
                 for episode in unsynced:
@@ -165,39 +229,28 @@ def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> 
             return
         if error is not None:
             continue  # after a failure nothing more is written; saved episodes stay as they are
-        if kind == "save":
+        if isinstance(job, SaveEpisode):
             ahead.extend(_queued(jobs, owner))  # outside the lock: the watchdog may need it, if a read hangs
         with owner.lock:
             try:
-                if kind == "add":
-                    owner.ds.add_frame(payload)
-                elif kind == "context":
-                    context.append(payload)
-                elif kind == "begin":  # the held context opens the episode
-                    while context:
-                        owner.ds.add_frame(context.popleft())
-                elif kind == "keep":
-                    context = deque(context, maxlen=payload)
-                elif kind == "forget":
-                    context.clear()
-                elif kind == "save":
-                    owner.save(payload)
-                    if not unsynced:
-                        first_unsynced = time.monotonic()
-                    unsynced.append(payload["episode_index"])
-                    if time.monotonic() - first_unsynced >= BATCH_S or not any(k == "save" for k, _ in ahead):
-                        owner.make_durable()
-                        for episode in unsynced:
-                            results.put(("saved", episode))
-                        unsynced.clear()
-                elif kind == "clear":
-                    owner.ds.clear_episode_buffer()
+                if not isinstance(job, SaveEpisode):
+                    owner.apply(job, context)
+                    continue
+                owner.save(job.meta)
+                if not unsynced:
+                    first_unsynced = time.monotonic()
+                unsynced.append(job.meta["episode_index"])
+                if time.monotonic() - first_unsynced >= BATCH_S or not any(isinstance(j, SaveEpisode) for j in ahead):
+                    owner.make_durable()
+                    for episode in unsynced:
+                        results.put(("saved", episode))
+                    unsynced.clear()
             except BaseException as e:
-                error = f"{kind} failed: {e!r}"
+                error = f"{type(job).__name__} failed: {e!r}"
                 results.put(("error", error))
 
 
-def _queued(jobs: mp.Queue, owner: _Owner) -> list[tuple[str, Any]]:
+def _queued(jobs: mp.Queue, owner: _Owner) -> list[Job]:
     """The jobs already in the queue, without waiting for more (each read watched, as the job loop's are)."""
     out = []
     while True:
@@ -277,42 +330,42 @@ class DatasetWriter:
                                f"last of them with: rtot-dataset --repo_id={self.repo_id} --root={self.root} "
                                "--operation.type=repair")
 
-    def _put(self, kind: str, payload: Any = None) -> None:
+    def _put(self, job: Job) -> None:
         self.poll()
-        self._jobs.put((kind, payload))
+        self._jobs.put(job)
 
     def add_frame(self, frame: dict) -> None:
         """Queue a frame for the current episode."""
-        self._put("add", frame)
+        self._put(AddFrame(frame))
 
     def keep_context(self, frames: int) -> None:
         """Hold the last `frames` context frames (0: none)."""
-        self._put("keep", frames)
+        self._put(KeepContext(frames))
 
     def add_context(self, frame: dict) -> None:
         """Queue a frame the policy drove: held as context, the oldest beyond the capacity dropped."""
-        self._put("context", frame)
+        self._put(AddContext(frame))
 
     def begin_episode(self) -> None:
         """The held context frames become the current episode's first frames."""
-        self._put("begin")
+        self._put(BeginEpisode())
 
     def forget_context(self) -> None:
-        self._put("forget")
+        self._put(ForgetContext())
 
     def save_episode(self, **meta: Any) -> None:
         """Queue the save of the buffered episode, with `meta` (and its `episode_index`) appended beside it;
         `poll` reports it once it is on disk."""
-        self._put("save", meta)
+        self._put(SaveEpisode(meta))
 
     def clear_episode(self) -> None:
-        self._put("clear")
+        self._put(ClearEpisode())
 
     def close(self) -> None:
         """Write everything queued, finalize the dataset, stop the process; re-raise a write error."""
         if not self._proc.is_alive():
             self.poll()  # raises, with what was saved
-        self._jobs.put(("close", None))
+        self._jobs.put(Close())
         while True:
             try:  # it may have a backlog to write: wait as long as it lives, not for ever
                 kind, value = self._results.get(timeout=1.0)
