@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from ..datasets import DatasetRef
+from ..episode_meta import read_episode_meta
 from ..ood.failure_prediction import AT_S, own_rollout_prediction
 from ..schema import INTERVENTION
 from ..sim.catalog import ScoreUnit, task_facts
@@ -166,6 +167,20 @@ class Report:
             refs[f"D_IT^{r}"] = dataset_ref(log[f"round_{r}"])
         return refs
 
+    def rounds(self) -> list[dict[str, Any]]:
+        """Each round's collection: rollouts played, takeovers kept and discarded, how many trials the kept ones
+        came from (one failing rollout rescued again and again shows here), and, where the round played only the
+        trials its driver fails alone, how many of the candidates those were."""
+        log, out = self.proto.stages.log, []
+        for r in self.cfg.rounds:
+            stage, alone = log[f"round_{r}"], log.get(f"alone_{r}")
+            meta = read_episode_meta(dataset_ref(stage["takeovers"]).path).values()
+            seeds = {m["trial"]["seed"] for m in meta if "trial" in m}  # rounds from before takeovers named theirs
+            out.append({"round": r, **stage.get("collected", {}), "trials": len(seeds) if seeds else None,
+                        **({"alone_failed": sum(not ok for ok in alone["successes"]),
+                            "alone_candidates": len(alone["successes"])} if alone else {})})
+        return out
+
     def failure_table(self) -> list[dict[str, Any]]:
         """Every policy's own rollouts (paper + extended trials), pooled, per estimator."""
         df = pd.read_parquet(self.ood_dir / "distances.parquet")
@@ -223,7 +238,7 @@ class Report:
         operator = {n: self.operator_seconds(ref) for n, ref in refs.items()}
         scores = self.scores({ref.repo_id: sets[n] for n, ref in refs.items()},  # before comparisons: one rng
                              {ref.repo_id: operator[n] for n, ref in refs.items()})
-        return {"scores": scores, "comparisons": self.comparisons(), "trials": self.trials(),
+        return {"scores": scores, "comparisons": self.comparisons(), "trials": self.trials(), "rounds": self.rounds(),
                 "demo_seconds": {n: v.tolist() for n, v in sets.items()}, "operator_seconds": operator,
                 "failure_prediction": self.failure_table(), "stage_seconds": self.proto.stages.seconds(),
                 "reused_stages": [n for n, s in self.proto.stages.log.items() if s.get("reused")]}
@@ -280,6 +295,14 @@ class Report:
                   for n, v in sets.items()]
         lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
                   "the policy's frames)"]
+        if r["rounds"]:
+            lines += ["", "| round | rollouts | takeovers kept | discarded | trials they came from | trials its driver "
+                      "fails alone |", "|---|---|---|---|---|---|"]
+            for d in r["rounds"]:
+                alone = (f"{d['alone_failed']} of {d['alone_candidates']} (the round plays those)"
+                         if "alone_failed" in d else "—")
+                lines.append(f"| {d['round']} | {d.get('rollouts', '—')} | {d.get('episodes', '—')} | "
+                             f"{d.get('discarded', '—')} | {d['trials'] or '—'} | {alone} |")
         lines += ["", "## Per trial", "", "![](trials.png)", "", "## Out of distribution (Algorithm 1)", "",
                   f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]
