@@ -155,7 +155,7 @@ class ExperimentConfig:
 
         op = self.operator_config
         values = {name: getattr(op, name) for name in operator_settings()}
-        values["patience_s"] = TASKS[self.task].patience_s if op.patience_s is None else op.patience_s
+        values["patience_s"] = op.patience_for(TASKS[self.task])
         return away_from(values, op.NEUTRAL)
 
     @property

@@ -1,11 +1,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 from lerobot.teleoperators.config import TeleoperatorConfig
 
 from ...choices import check_choice
+
+if TYPE_CHECKING:  # the scenes load MuJoCo; a config that registers must not
+    from ...sim.tasks import Task
 
 HANDBACKS = ("progress", "finish")
 
@@ -52,3 +55,7 @@ class SimOperatorConfig(TeleoperatorConfig):
         check_choice("--teleop.handback", self.handback, HANDBACKS)
         if self.takeovers_per_trial < 0:
             raise ValueError(f"--teleop.takeovers_per_trial={self.takeovers_per_trial} must be >= 0 (0: no limit)")
+
+    def patience_for(self, task: Task | type[Task]) -> float:
+        """The seconds without progress it waits on `task` (a task class or instance): its own, or the task's."""
+        return task.patience_s if self.patience_s is None else self.patience_s

@@ -76,7 +76,7 @@ class SimOperator(SimExpert):
             return None
         if fell and t - self.setback_since >= c.setback_grace_s - 1e-9:
             return "setback"
-        if t - self.best_at > (world.task.patience_s if c.patience_s is None else c.patience_s):
+        if t - self.best_at > c.patience_for(world.task):
             return "stuck"
         if self.empty_since is not None and t - self.empty_since >= c.empty_grasp_s:
             return "empty grasp"
