@@ -210,12 +210,13 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
             events["exit_early"] = events["rerecord_episode"] = False
             if (rollout or redo) and hasattr(robot, "reset_episode"):
                 robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
-            recorder.new_rollout(rollout=rollout, **({"trial": sim_world.config} if sim_world is not None else {}))
+            trial = sim_world.config if sim_world is not None else None
+            recorder.new_rollout(rollout=rollout, **({"trial": trial} if trial is not None else {}))
             if policy is not None:
                 policy.reset()
                 # in simulation the trial's seed keys the noise, as an evaluation's does: a rollout is then the policy
                 # alone on its trial (at batch size 1) until the operator's first press
-                policy.start_episode(sim_world.config["seed"] if sim_world is not None else rollout)
+                policy.start_episode(trial["seed"] if trial is not None else rollout)
             say(f"Recording {'rollout' if cfg.takeover else 'episode'} {rollout + 1} of {cfg.dataset.num_episodes}")
             run_loop(robot, teleop, recorder, features, options, policy)
             redo = events["rerecord_episode"] and not cfg.takeover

@@ -30,7 +30,8 @@ def check_sim_options(prefix: str, task: str | None, *, embodiment: str | None =
         check_choices(f"{prefix}{cameras[0]}", cameras[1], CAMERAS)
     if image_size is not None and image_size < 1:
         raise ValueError(f"{prefix}image_size={image_size}: square camera images need a positive size in pixels")
-    size = SPLITS[trial_split or "train"][1]
-    if trials is not None and (not trials or not all(0 <= k < size for k in trials)):
-        raise ValueError(f"{prefix}trials={trials}: give one or more trial numbers of {prefix}trial_split="
-                         f"{trial_split} (0 to {size - 1}), or leave it unset to play them from first_trial")
+    if trials is not None:
+        size = SPLITS[trial_split or "train"][1]
+        if not trials or not all(0 <= k < size for k in trials):
+            raise ValueError(f"{prefix}trials={trials}: give one or more trial numbers of {prefix}trial_split="
+                             f"{trial_split} (0 to {size - 1}), or leave it unset to play them from first_trial")

@@ -28,7 +28,6 @@ def context_capacity(context_s: float, fps: float, frame: dict[str, Any], max_me
     return min(int(context_s * fps), max_memory_mb * 2**20 // frame_bytes(frame))
 
 
-
 class ContextRing:
     """The last `capacity` frames the policy drove, oldest first (0: none held): the next takeover's context."""
 
