@@ -9,31 +9,23 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 
 from ..sim.features import ACTION_NAMES, state_names
-from ..sim.options import check_sim_options
+from ..sim.options import SceneOptions
 from .registration import NAMESPACE, gym_id, register_envs
 
 
 @EnvConfig.register_subclass("rtot_sim")
 @dataclass
-class RtotSimEnvConfig(EnvConfig):
-    """One of the three tasks; `trial_split=paper|extended` evaluates on the fixed trial list, in order."""
+class RtotSimEnvConfig(SceneOptions, EnvConfig):
+    """One of the three tasks (`SceneOptions`); `trial_split=paper|extended` evaluates on the fixed trial list, in
+    order."""
 
-    task: str | None = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
-    fps: int = 10  # control ticks per second
-    embodiment: str = "floating"  # floating (a gripper alone) or panda
-    # rendered cameras ([]: none), named as --robot.camera_names names them
-    camera_names: list[str] = field(default_factory=lambda: ["ee_cam", "scene_cam"])
-    image_size: int = 96  # square camera images, pixels
+    trial_split: str | None = "paper"
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
-    trial_split: str | None = "paper"  # the fixed trial list: paper (10), extended (50) or train
-    state: str = "pose"  # observation.state layout, as --robot.state: pose | tcp | tilt
-    env_state: bool = False  # also observe observation.environment_state, as --robot.env_state
     features: dict[str, PolicyFeature] = field(default_factory=dict)  # derived from the fields above
     features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys
 
     def __post_init__(self) -> None:
-        check_sim_options("--env.", self.task, embodiment=self.embodiment, trial_split=self.trial_split,
-                          state=self.state, cameras=("camera_names", self.camera_names), image_size=self.image_size)
+        self.check_sim_options("--env.")
         self.features = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(len(ACTION_NAMES),)),
                          "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(len(state_names(self.state)),))}
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}

@@ -13,7 +13,7 @@ from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
-from ..sim.options import check_sim_options
+from ..sim.options import ObservationOptions, WorldOptions
 from ..teleoperators.sim_operator import SimOperatorConfig
 from ..training import CONTEXT_MODES
 from .stages import away_from
@@ -29,15 +29,14 @@ def operator_settings() -> list[str]:
 
 
 @dataclass
-class ExperimentConfig:
+class ExperimentConfig(WorldOptions, ObservationOptions):
+    """The task, embodiment, image size and state layout are the simulated robot's (`WorldOptions`,
+    `ObservationOptions`)."""
+
     name: str = "custom"  # the preset (smoke, cpu, gpu): names the output folder and the datasets
-    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
     camera: str = "ee_cam"  # the one camera the policies see (the paper: EE or scene, one per policy)
     state_only: bool = False  # no camera at all: the state lane (with env_state, the policies see the objects)
-    state: str = "pose"  # observation.state layout (--robot.state): pose (the paper's), tcp or tilt
-    env_state: bool = False  # observe the task's object state (--robot.env_state): what the state lane learns from
-    embodiment: str = "floating"  # floating (a gripper alone) or panda
-    image_size: int = 64  # square camera images, pixels
+    image_size: int = 64
     demos: int = 60  # D_I^60, by the scripted expert
     subsets: list[int] = field(default_factory=lambda: [20, 40])  # D_I^20, D_I^40: the first N of D_I^60
     rounds: list[str] = field(default_factory=lambda: ["a", "b"])  # π_IT^a from π_I^<round_from>, then b; []: π_I only
@@ -95,7 +94,7 @@ class ExperimentConfig:
     repo_prefix: str = ""  # default: local/rtot_<name>_<task>_<camera>
 
     def __post_init__(self) -> None:
-        check_sim_options("--", self.task, embodiment=self.embodiment, state=self.state, image_size=self.image_size)
+        self.check_sim_options("--")
         if not self.state_only:
             check_choice("--camera", self.camera, CAMERAS, hint=" (or --state_only=true)")
         if sorted(self.subsets) != self.subsets or not self.subsets or self.subsets[-1] >= self.demos:

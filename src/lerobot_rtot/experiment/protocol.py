@@ -70,9 +70,7 @@ class Protocol:
         self._preset = preset
 
     def robot(self, id: str, **kw: Any) -> RtotSimConfig:
-        c = self.cfg
-        return RtotSimConfig(id=id, task=c.task, embodiment=c.embodiment, camera_names=c.cameras,
-                             image_size=c.image_size, state=c.state, env_state=c.env_state, **kw)
+        return RtotSimConfig(id=id, camera_names=self.cfg.cameras, **self.cfg.sim_options(), **kw)
 
     def hub_ref(self, name: str) -> DatasetRef:
         repo_id = f"{self.cfg.repo_prefix}_{name}"

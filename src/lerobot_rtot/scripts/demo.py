@@ -34,7 +34,7 @@ class DemoConfig:
 
     def __post_init__(self) -> None:
         for task in self.tasks:
-            check_sim_options("--", task, embodiment=self.embodiment, image_size=self.image_size)
+            check_sim_options("--", task=task, embodiment=self.embodiment, image_size=self.image_size)
 
 
 def run_demo(cfg: DemoConfig) -> list[str]:

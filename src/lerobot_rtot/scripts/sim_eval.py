@@ -31,7 +31,7 @@ logger = logging.getLogger(__name__)
 class EvalEnv(TrialEnv):
     """The cameras and state layout are the policy's, and so is the image size unless given."""
 
-    image_size: int = 0  # 0: the policy's training image size
+    image_size: int | None = None  # None: the policy's training image size
 
 
 @dataclass

@@ -3,18 +3,15 @@
 
 from dataclasses import dataclass
 
-from ..sim.options import check_sim_options
+from ..sim.options import WorldOptions
 
 
 @dataclass
-class TrialEnv:
-    task: str = "pen_in_box"  # pen_in_box, trousers_fold or rice_scoop
-    embodiment: str = "floating"  # floating (a gripper alone) or panda
+class TrialEnv(WorldOptions):
     trial_split: str = "paper"  # the fixed trial list: paper (10), extended (50) or train
-    image_size: int = 96  # square camera images, pixels
 
     def __post_init__(self) -> None:
-        check_sim_options("--env.", self.task, embodiment=self.embodiment, trial_split=self.trial_split)
+        self.check_sim_options("--env.")
 
 
 @dataclass
