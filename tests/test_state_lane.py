@@ -38,7 +38,7 @@ from lerobot_rtot.shipped import named
 from lerobot_rtot.sim.catalog import task_facts
 from lerobot_rtot.sim.features import TCP_NAMES, TILT_NAMES
 from lerobot_rtot.sim.tasks import TASKS
-from lerobot_rtot.sim.tasks.rice_scoop import tilt_quat
+from lerobot_rtot.sim.tasks.rice_scoop.rice_scoop import tilt_quat
 from lerobot_rtot.teleoperators.sim_operator import SimOperatorConfig
 from lerobot_rtot.training.presets import train_policy
 

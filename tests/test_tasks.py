@@ -1,5 +1,7 @@
 """Each task's criteria: the expert succeeds, deliberate failures are scored as failures, experts resume mid-task."""
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -7,9 +9,9 @@ import pytest
 from lerobot_rtot.envs import gym_id, register_envs
 from lerobot_rtot.sim.catalog import TASK_FACTS
 from lerobot_rtot.sim.rollout import run_episode
-from lerobot_rtot.sim.tasks import TASKS
-from lerobot_rtot.sim.tasks.pen_in_box import BOX_CENTER
-from lerobot_rtot.sim.tasks.rice_scoop import GRAIN_G, GRAINS
+from lerobot_rtot.sim.tasks import TASKS, Task
+from lerobot_rtot.sim.tasks.pen_in_box.pen_in_box import BOX_CENTER
+from lerobot_rtot.sim.tasks.rice_scoop.rice_scoop import GRAIN_G, GRAINS
 
 
 def run_expert_for(world, ticks: int, expert=None):
@@ -34,11 +36,18 @@ def take_over(world) -> list[float]:
     return grips
 
 
-def test_every_scene_has_its_facts_and_a_gym_env():
+def test_every_task_folder_is_a_task_with_its_scene_and_a_gym_env():
     register_envs()
-    assert set(TASKS) == set(TASK_FACTS)
+    assert set(TASK_FACTS) == {"pen_in_box", "rice_scoop", "trousers_fold"}
     for task in TASKS:
+        assert issubclass(TASKS[task], Task) and TASKS[task].name == task
         assert gym.spec(gym_id(task)).kwargs == {"task": task}
+
+
+def test_facts_that_name_another_tasks_class_are_refused():
+    facts = replace(TASK_FACTS["pen_in_box"], name="pen_on_shelf")
+    with pytest.raises(ValueError, match="is the task 'pen_in_box', but its facts name it 'pen_on_shelf'"):
+        facts.task_class()
 
 
 @pytest.mark.parametrize("task", sorted(TASKS))

@@ -15,7 +15,7 @@ from lerobot.datasets import LeRobotDataset
 
 from ..episode_meta import read_episode_meta
 from ..schema import INTERVENTION
-from ..sim.tasks.trousers_fold import GRASP_R, PLACE_TOL, PLACE_ZONE, TrousersFold
+from ..sim.tasks.trousers_fold.trousers_fold import GRASP_R, PLACE_TOL, PLACE_ZONE, TrousersFold
 from .label_consistency import takeover_starts
 
 LIFTED_M = 0.02  # a hem this high off the table is held up

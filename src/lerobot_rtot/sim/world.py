@@ -11,9 +11,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
+from ..choices import pick
 from . import geometry as geo
 from .embodiments import MotionLimits, make_embodiment
-from .features import CAMERAS, state_names
+from .features import CAMERAS, STATE_LAYOUTS
 from .mjcf import TABLE, compose
 from .tasks import Task, TaskScore, TrialConfig, make_task
 
@@ -133,19 +134,13 @@ class SimWorld:
     def pose(self) -> np.ndarray:
         return geo.pose_matrix(self.robot.tcp_pos(), self.robot.tcp_quat()).reshape(-1).astype(np.float32)
 
+    def tcp_mat(self) -> np.ndarray:
+        """The tool frame's rotation (3x3, world axes as columns)."""
+        return self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)
+
     def state(self, layout: str = "pose") -> np.ndarray:
         """`observation.state` in one of `features.STATE_LAYOUTS` (float32)."""
-        grip = self.robot.gripper_closure()
-        if layout == "pose":
-            return np.r_[self.pose(), grip].astype(np.float32)
-        mat = self.data.site_xmat[self.robot.tcp_id].reshape(3, 3)
-        if layout == "tcp":
-            heading = mat[:2, 0] / max(float(np.linalg.norm(mat[:2, 0])), 1e-9)
-            return np.r_[self.robot.tcp_pos(), heading, grip].astype(np.float32)
-        if layout == "tilt":
-            return np.r_[self.robot.tcp_pos(), geo.tilt(mat), grip].astype(np.float32)
-        state_names(layout)  # an unknown layout: the registry's error
-        raise NotImplementedError(f"state layout {layout!r} has no reading in World.state")
+        return pick("state layout", layout, STATE_LAYOUTS).read(self).astype(np.float32)
 
     def env_state(self) -> np.ndarray:
         """`observation.environment_state`: the task's privileged object state (its `env_state_names`)."""

@@ -30,6 +30,6 @@ class RtotSimConfig(SceneOptions, RobotConfig):
         images = policy.image_features
         size = next(iter(images.values())).shape[-1] if images else cls.image_size
         state = policy.robot_state_feature
-        layout = next((k for k, names in STATE_LAYOUTS.items() if state and len(names) == state.shape[0]), "pose")
+        layout = next((k for k, lay in STATE_LAYOUTS.items() if state and len(lay.names) == state.shape[0]), "pose")
         return cls(camera_names=[k.removeprefix("observation.images.") for k in images], image_size=size,
                    state=layout, env_state=policy.env_state_feature is not None, **kw)

@@ -1,16 +1,9 @@
-"""The three tasks of the paper, by name."""
+"""The tasks, one folder each (`catalog.py` finds them). Names here load on first use, so that reading a task's
+facts loads no scene."""
 
-from ...choices import pick
-from .base import Expert, Task, TaskScore, TrialConfig
-from .pen_in_box import PenInBox
-from .rice_scoop import RiceScoop
-from .trousers_fold import TrousersFold
+from ...lazy import exports
 
-TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (PenInBox, TrousersFold, RiceScoop)}
-
-
-def make_task(name: str) -> Task:
-    return pick("task", name, TASKS)()
-
-
-__all__ = ["TASKS", "Expert", "Task", "TaskScore", "TrialConfig", "make_task"]
+_WHERE = {"TASKS": "..catalog", "make_task": ".make", "Expert": ".base", "Task": ".base", "TaskScore": ".base",
+          "TrialConfig": ".base"}
+__all__ = sorted(_WHERE)
+__getattr__ = exports(__name__, _WHERE)

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from ..mjcf import Fragment
-from ..tools import GRIPPER
-from .base import Expert, Task, TaskScore, TrialConfig
+from ... import geometry as geo
+from ...mjcf import Fragment
+from ...tools import GRIPPER
+from ..base import Expert, Task, TaskScore, TrialConfig
 
 BOX_CENTER = np.array([0.12, 0.20])
 BOX_HALF = np.array([0.06, 0.10])  # inner half extents

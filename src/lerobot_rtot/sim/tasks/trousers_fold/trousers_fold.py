@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from ..mjcf import Fragment
-from ..tools import GRIPPER
-from .base import Expert, Task, TaskScore, TrialConfig
+from ... import geometry as geo
+from ...mjcf import Fragment
+from ...tools import GRIPPER
+from ..base import Expert, Task, TaskScore, TrialConfig
 
 SP = 0.03  # grid spacing
 NX, NY = 11, 15  # columns across, rows from hem (0) to waist (NY-1)

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from ..embodiments import MotionLimits
-from ..mjcf import Fragment
-from ..tools import SPOON
-from .base import Expert, Task, TaskScore, TrialConfig
+from ... import geometry as geo
+from ...embodiments import MotionLimits
+from ...mjcf import Fragment
+from ...tools import SPOON
+from ..base import Expert, Task, TaskScore, TrialConfig
 
 BOWL_A = np.array([-0.11, 0.05])
 BOWL_B_REGION = np.array([[0.10, -0.02], [0.18, 0.12]])  # where the receiving bowl may stand
