@@ -334,7 +334,9 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
         comps = [{"policy": "π_IT^a", "against": "π_I^40", "diff": diff.mean(), "diffs": diff.tolist()}]
         if reused_diffs is not None:
             comps.append({"policy": "π_IT^a", "against": "π_IT^a of the reused run", "diffs": reused_diffs})
-        results = {"scores": {n: {"label": lab, "demos": d, "expert_s": 5.0 * d} for n, lab, d in names},
+        # π_IT^a's data hold a quarter of the way from π_I^20's seconds to π_I^40's
+        results = {"scores": {n: {"label": lab, "demos": d, "expert_s": 5.0 * (25 if n == "pi_IT_a" else d)}
+                              for n, lab, d in names},
                    "trials": trials,
                    "comparisons": comps}
         path = cfg.for_seed(seed).output_dir / "report" / "results.json"
@@ -361,21 +363,32 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
     # and against the policy round a deployed, from the trials alone (the seeds' own reports did not pair them)
     grid = {n: np.array([r["trials"][n]["extended"]["scores"] for r in runs.values()], float) for n, _, _ in names}
     comp = results["comparisons"][1]
-    assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^20") and len(results["comparisons"]) == 2
+    assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^20")
     assert comp["per_seed"] == pytest.approx((grid["pi_IT_a"] - grid["pi_I_20"]).mean(axis=1).tolist())
     assert "| π_IT^a | π_I^20 |" in text
+    # and against the π_I curve at π_IT^a's expert seconds, trial by trial
+    comp = results["comparisons"][2]
+    assert (comp["policy"], comp["against"]) == ("π_IT^a", "π_I^N at its expert seconds")
+    curve = 0.75 * grid["pi_I_20"] + 0.25 * grid["pi_I_40"]
+    assert comp["per_seed"] == pytest.approx((grid["pi_IT_a"] - curve).mean(axis=1).tolist())
+    assert len(results["comparisons"]) == 3 and "| π_IT^a | π_I^N at its expert seconds |" in text
     # an ablation's seeds: each also compares its π_IT^a with the reused run's, on the same trials
     ablated = rng.choice([-1.0, 0.0, 1.0], (3, 40))
     runs = {seed: plant(seed, d.tolist()) for seed, d in zip(cfg.seeds, ablated, strict=True)}
     SeedsReport(cfg, seed_results(cfg)).write()
     comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
     assert [(c["policy"], c["against"]) for c in comps] == [("π_IT^a", "π_I^40"), ("π_IT^a", "π_I^20"),
-                                                            ("π_IT^a", "π_IT^a of the reused run")]
+                                                            ("π_IT^a", "π_IT^a of the reused run"),
+                                                            ("π_IT^a", "π_I^N at its expert seconds")]
     assert comps[2]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
     plant(1)  # seed 1 without the reused run's comparison
     with pytest.raises(ValueError, match="different pairs"):
         SeedsReport(cfg, seed_results(cfg)).write()
     runs = {seed: plant(seed) for seed in cfg.seeds}
+    runs[3]["scores"]["pi_IT_a"]["expert_s"] = 201.0  # beyond π_I^40's in one seed: the curve is not extrapolated
+    SeedsReport(cfg, runs).write()
+    comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
+    assert [c["against"] for c in comps] == ["π_I^40", "π_I^20"]
     runs[2]["trials"]["pi_I_40"]["paper"]["seeds"] = list(range(1, 11))
     with pytest.raises(ValueError, match="different trials"):
         SeedsReport(cfg, runs).write()

@@ -18,6 +18,7 @@ from .config import ExperimentConfig
 from .report import bootstrap_ci, plot_expert_time, standard_pairs
 
 logger = logging.getLogger(__name__)
+CURVE = "π_I^N at its expert seconds"
 
 
 def seed_results(cfg: ExperimentConfig) -> dict[int, dict[str, Any]]:
@@ -48,6 +49,27 @@ class SeedsReport:
         if any(row["seeds"] != rows[0]["seeds"] for row in rows):
             raise ValueError(f"{policy} on {split}: the seeds' runs evaluated different trials")
         return np.array([row["scores"] for row in rows], float)
+
+    def against_the_curve(self) -> dict[tuple[str, str], np.ndarray]:
+        """Each π_IT minus the π_I^N curve at the seconds the expert drove in its data, (seeds, trials): judged
+        against what as many expert seconds of demonstrations buy, not one π_I. Only where every seed's π_I^N
+        bracket those seconds (no extrapolation) and the runs recorded them."""
+        curve = [n for n in self.policies if n.startswith("pi_I_")]
+        out = {}
+        for name in (n for n in self.policies if n.startswith("pi_IT")):
+            rows = []
+            for r in self.runs.values():
+                s = {n: r["scores"][n].get("expert_s") for n in [*curve, name]}
+                if None in s.values() or not min(s[n] for n in curve) <= s[name] <= max(s[n] for n in curve):
+                    break
+                lo = max((n for n in curve if s[n] <= s[name]), key=s.get)
+                hi = min((n for n in curve if s[n] >= s[name]), key=s.get)
+                w = (s[name] - s[lo]) / (s[hi] - s[lo]) if s[hi] > s[lo] else 0.0
+                scores = {n: np.array(r["trials"][n]["extended"]["scores"], float) for n in (name, lo, hi)}
+                rows.append(scores[name] - ((1 - w) * scores[lo] + w * scores[hi]))
+            else:
+                out[self.policies[name]["label"], CURVE] = np.array(rows)
+        return out
 
     def write(self) -> Path:
         c, fmt, seeds = self.cfg, self.unit.fmt, list(self.runs)
@@ -93,12 +115,17 @@ class SeedsReport:
             raise ValueError(f"the seeds' runs compare different pairs ({[list(p) for p in by_seed]}): a seed "
                              "without the run it reuses? Run that seed of it first")
         pairs |= {pair: np.array([own[pair] for own in by_seed], float) for pair in by_seed[0]}
+        pairs |= self.against_the_curve()
         for (label, against), d in pairs.items():
             lo, hi = bootstrap_ci(d, c.bootstrap, self.rng)
             lines.append(f"| {label} | {against} | {fmt(d.mean())} | [{fmt(lo)}, {fmt(hi)}] | "
                          f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
             results["comparisons"].append({"policy": label, "against": against, "diff": d.mean(),
                                            "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
+        if any(against == CURVE for _, against in pairs):
+            lines += ["", f"*{CURVE}*: per seed and trial, the two π_I^N whose data bracket the seconds the expert "
+                      "drove in the π_IT's (its demonstrations and the operator's frames), interpolated linearly in "
+                      "those seconds: what as many seconds of demonstrations would have scored, read off the curve."]
         path = self.out / "report.md"
         path.write_text("\n".join(lines) + "\n")
         (self.out / "results.json").write_text(json.dumps(results, indent=2, default=float))
