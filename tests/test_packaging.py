@@ -40,8 +40,10 @@ def test_an_installed_wheel_finds_every_shipped_config_outside_the_checkout(tmp_
     site = tmp_path / "site"
     zipfile.ZipFile(next((tmp_path / "dist").glob("*.whl"))).extractall(site)
     probe = ("import json, lerobot_rtot; from lerobot_rtot.shipped import named, shipped; "
+             "from lerobot_rtot.sim.catalog import TASK_FACTS; "
              "print(json.dumps({'package': lerobot_rtot.__file__, 'state': str(named('train', 'state')), "
-             "'files': {k: sorted(p.name for p in shipped(k).glob('*.yaml')) for k in ('train', 'experiment')}}))")
+             "'files': {k: sorted(p.name for p in shipped(k).glob('*.yaml')) for k in ('train', 'experiment')}, "
+             "'tasks': sorted(TASK_FACTS)}))")
     out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True,
                          env={"PYTHONPATH": str(site), "PATH": ""})
     assert out.returncode == 0, out.stderr[-2000:]
@@ -50,3 +52,4 @@ def test_an_installed_wheel_finds_every_shipped_config_outside_the_checkout(tmp_
     assert Path(found["state"]).read_text() == (ROOT / "configs/train/state.yaml").read_text()
     assert found["files"] == {k: sorted(p.name for p in (ROOT / "configs" / k).glob("*.yaml"))
                               for k in ("train", "experiment")}
+    assert found["tasks"] == ["pen_in_box", "rice_scoop", "trousers_fold"]  # each task's folder is in the wheel
