@@ -25,7 +25,7 @@ from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Varian
 from lerobot_rtot.experiment.grasps import grasp_outcomes, missing_parts, takeover_folds, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
 from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
-from lerobot_rtot.experiment.report import bootstrap_ci
+from lerobot_rtot.experiment.report import bootstrap_ci, standard_pairs
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.scripts.train import RtotTrainConfig
 from lerobot_rtot.sim.catalog import task_facts
@@ -386,6 +386,7 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
         SeedsReport(cfg, seed_results(cfg)).write()
     runs = {seed: plant(seed) for seed in cfg.seeds}
     runs[3]["scores"]["pi_IT_a"]["expert_s"] = 201.0  # beyond π_I^40's in one seed: the curve is not extrapolated
+    runs[2]["scores"] = dict(reversed(runs[2]["scores"].items()))  # a seed lists its policies in another order
     SeedsReport(cfg, runs).write()
     comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
     assert [c["against"] for c in comps] == ["π_I^40", "π_I^20"]
@@ -397,6 +398,14 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
         seed_results(cfg)
     with pytest.raises(ValueError, match="two or more --seeds"):
         ExperimentConfig(seeds=[1], report_only=True)
+
+
+def test_a_round_that_kept_fewer_takeovers_meets_the_pi_I_it_was_to_match():
+    """A round over failing trials may keep 16 of the 20 takeovers it asked for: π_IT^a (36) still meets π_I^40."""
+    assert standard_pairs({"pi_I_20": 20, "pi_IT_a": 36, "pi_I_40": 40}, {"pi_IT_a": "pi_I_20"}) == [
+        ("pi_IT_a", "pi_I_40"), ("pi_IT_a", "pi_I_20")]
+    assert standard_pairs({"pi_I_20": 20, "pi_IT_a": 44, "pi_I_40": 40}, {"pi_IT_a": "pi_I_20"}) == [
+        ("pi_IT_a", "pi_I_20")]
 
 
 @pytest.mark.slow

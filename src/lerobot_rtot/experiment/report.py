@@ -32,12 +32,17 @@ PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shor
 
 
 def standard_pairs(demos: dict[str, int], drivers: dict[str, str]) -> list[tuple[str, str]]:
-    """(policy, against) by name, among the policies in `demos` (name -> demonstrations): each π_IT against the π_I
-    trained on as many demonstrations (do takeovers beat more demonstrations?), then against the policy its round
-    deployed (`drivers`: did its takeovers add to that policy?)."""
-    by_demos = {d: n for n, d in demos.items() if n.startswith("pi_I_")}
+    """(policy, against) by name, among the policies in `demos` (name -> demonstrations and takeovers): each π_IT
+    against the π_I trained on as many demonstrations (do takeovers beat more demonstrations?; the fewest at least
+    as many, so a round that kept fewer takeovers than it asked for meets the π_I^N it was to match), then against
+    the policy its round deployed (`drivers`: did its takeovers add to that policy?)."""
+    by_demos = sorted((d, n) for n, d in demos.items() if n.startswith("pi_I_"))
+
+    def as_many(d: int) -> str | None:
+        return next((n for dd, n in by_demos if dd >= d), None)
+
     return [(n, ref) for n, d in demos.items() if n.startswith("pi_IT")
-            for ref in dict.fromkeys((by_demos.get(d), drivers.get(n))) if ref in demos]
+            for ref in dict.fromkeys((as_many(d), drivers.get(n))) if ref in demos]
 
 
 def paired(policies: list, evals: dict[tuple[str, str], dict[str, Any]], reused: dict[str, dict[str, Any]],
