@@ -19,7 +19,7 @@ class RtotSimEnvConfig(SceneOptions, EnvConfig):
     """One of the three tasks (`SceneOptions`); `trial_split=paper|extended` evaluates on the fixed trial list, in
     order."""
 
-    trial_split: str | None = "paper"
+    trial_split: str | None = "paper"  # the fixed trial list: paper (10), extended (50) or train
     episode_length: int | None = None  # ticks; default: the task's horizon (rice: 45 s)
     features: dict[str, PolicyFeature] = field(default_factory=dict)  # derived from the fields above
     features_map: dict[str, str] = field(default_factory=dict)  # derived: env keys -> policy keys

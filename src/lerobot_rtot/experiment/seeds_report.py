@@ -39,8 +39,8 @@ class SeedsReport:
         self.unit = task_facts(cfg.task).score
         self.first = next(iter(runs.values()))
         self.policies = self.first["scores"]  # name -> label, demos, ... in the report's order
-        if any(set(r["scores"]) != set(self.policies) for r in runs.values()):  # in any order (a round that kept
-            # fewer takeovers sorts before the π_I^N it is to match)
+        # in any order: a round that kept fewer takeovers sorts before the π_I^N it is to match
+        if any(set(r["scores"]) != set(self.policies) for r in runs.values()):
             raise ValueError("the seeds' runs trained different policies "
                              f"({ {s: list(r['scores']) for s, r in runs.items()} })")
 

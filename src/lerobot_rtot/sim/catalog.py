@@ -46,4 +46,9 @@ def task_facts(name: str) -> TaskFacts:
     return pick("task", name, TASK_FACTS)
 
 
-__all__ = ["TASKS", "TASK_FACTS", "ScoreUnit", "TaskFacts", "task_facts"]
+def make_task(name: str) -> Task:
+    """A task's scene, by name."""
+    return pick("task", name, TASKS)()
+
+
+__all__ = ["TASKS", "TASK_FACTS", "ScoreUnit", "TaskFacts", "make_task", "task_facts"]

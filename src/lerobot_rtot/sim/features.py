@@ -62,5 +62,9 @@ ACTION_NAMES: tuple[str, ...] = ("ee.vx.vel", "ee.vy.vel", "ee.vz.vel", "ee.wx.v
                                  "gripper.pos")
 
 
+def state_layout(layout: str) -> StateLayout:
+    return pick("state layout", layout, STATE_LAYOUTS)
+
+
 def state_names(layout: str) -> tuple[str, ...]:
-    return pick("state layout", layout, STATE_LAYOUTS).names
+    return state_layout(layout).names

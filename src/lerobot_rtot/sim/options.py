@@ -49,7 +49,7 @@ class SceneOptions(ObservationOptions, WorldOptions):
     # simulated cameras, rendered offscreen; not `cameras`, which LeRobot reserves for CameraConfig dicts
     camera_names: list[str] = field(default_factory=lambda: list(CAMERAS))
     fps: int = 10  # control ticks per second; one step is one tick
-    trial_split: str | None = "train"  # the trial list: train, paper (10) or extended (50)
+    trial_split: str = "train"  # the trial list: train, paper (10) or extended (50)
 
 
 ROBOT_OPTIONS = {f.name for f in fields(SceneOptions)}

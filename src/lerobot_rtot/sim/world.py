@@ -11,10 +11,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
-from ..choices import pick
 from . import geometry as geo
 from .embodiments import MotionLimits, make_embodiment
-from .features import CAMERAS, STATE_LAYOUTS
+from .features import CAMERAS, state_layout
 from .mjcf import TABLE, compose
 from .tasks import Task, TaskScore, TrialConfig, make_task
 
@@ -140,7 +139,7 @@ class SimWorld:
 
     def state(self, layout: str = "pose") -> np.ndarray:
         """`observation.state` in one of `features.STATE_LAYOUTS` (float32)."""
-        return pick("state layout", layout, STATE_LAYOUTS).read(self).astype(np.float32)
+        return state_layout(layout).read(self).astype(np.float32)
 
     def env_state(self) -> np.ndarray:
         """`observation.environment_state`: the task's privileged object state (its `env_state_names`)."""

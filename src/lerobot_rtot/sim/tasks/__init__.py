@@ -3,7 +3,7 @@ facts loads no scene."""
 
 from ...lazy import exports
 
-_WHERE = {"TASKS": "..catalog", "make_task": ".make", "Expert": ".base", "Task": ".base", "TaskScore": ".base",
+_WHERE = {"TASKS": "..catalog", "make_task": "..catalog", "Expert": ".base", "Task": ".base", "TaskScore": ".base",
           "TrialConfig": ".base"}
 __all__ = sorted(_WHERE)
 __getattr__ = exports(__name__, _WHERE)
