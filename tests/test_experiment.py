@@ -135,7 +135,7 @@ def test_a_variant_of_the_rounds_training_keeps_their_takeovers_and_pi_I():
     base = Protocol(ExperimentConfig(**lane))
     variant = Protocol(ExperimentConfig(**lane, round_train_args=["--normalization_stats=initial"]))
     operator = Protocol(ExperimentConfig(**lane, operator={"settle_s": 2.0}))
-    assert variant.train_inputs("pi_I_20", "k", False) == base.train_inputs("pi_I_20", "k", False)
+    assert variant.train_inputs("pi_I_20", "k", 0) == base.train_inputs("pi_I_20", "k", 0)
     assert variant.round_inputs("d", "b", 100) == base.round_inputs("d", "b", 100)
     assert variant.train_args("pi_IT_a")[-1] == "--normalization_stats=initial"
     assert variant.train_inputs("pi_IT_a", "k") != base.train_inputs("pi_IT_a", "k")
@@ -239,7 +239,7 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
     assert "--context=imitate" in ablation.train_args("pi_IT_a") and "--camera=ee_cam" in ablation.train_args("x")
     # π_I has no context frames: the same flags as the masked run's, so the ablation can take its π_I from there
     main = Protocol(ExperimentConfig(name="cpu"))
-    assert ablation.train_inputs("pi_I_20", "k", False) == main.train_inputs("pi_I_20", "k", False)
+    assert ablation.train_inputs("pi_I_20", "k", 0) == main.train_inputs("pi_I_20", "k", 0)
     assert ablation.train_inputs("pi_IT_a", "k") != main.train_inputs("pi_IT_a", "k")
     # ... in its own folder and datasets, never the masked run's, reusing that run's stages (per seed too)
     a = ablation.cfg
@@ -256,10 +256,18 @@ def test_switches_reach_the_training_flags_and_name_the_outputs():
     assert (lane.camera_names, lane.state, lane.env_state) == ([], "tcp", True)
     # π_IT draws a quarter of its samples from takeovers unless told otherwise; π_I holds none to draw
     assert "--takeover_share=0.25" in main.train_args("pi_IT_a") and not any(
-        a.startswith("--takeover_share") for a in main.train_args("pi_I_20", takeovers=False))
+        a.startswith("--takeover_share") for a in main.train_args("pi_I_20", rounds=0))
     natural = Protocol(ExperimentConfig(name="cpu", takeover_share=None))
     assert not any(a.startswith("--takeover_share") for a in natural.train_args("pi_IT_a"))
-    assert natural.train_inputs("pi_I_20", "k", False) == main.train_inputs("pi_I_20", "k", False)
+    assert natural.train_inputs("pi_I_20", "k", 0) == main.train_inputs("pi_I_20", "k", 0)
+    # per round, each round's takeovers take the share and the data before keep their proportions; π_IT^a's
+    # flags (and so its stage) stay the union's, which a variant of round b alone reuses
+    per_round = Protocol(ExperimentConfig(name="cpu", takeover_share_per="round"))
+    assert per_round.train_args("pi_IT_a") == main.train_args("pi_IT_a")
+    assert "--takeover_share=0.4375" in per_round.train_args("pi_IT_b", rounds=2)
+    assert "--takeover_share=0.25" in main.train_args("pi_IT_b", rounds=2)
+    with pytest.raises(ValueError, match="--takeover_share_per"):
+        ExperimentConfig(takeover_share_per="episode")
 
 
 def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_config(tmp_path):
@@ -272,7 +280,7 @@ def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_co
     pen, trousers = lane("pen_in_box"), lane("trousers_fold", "--env_state_norm={trousers_fold: IDENTITY}")
     preset = ROOT / "configs/train/state.yaml"
     assert pen.train_file.samefile(preset) and not (tmp_path / "pen_in_box").exists()
-    assert pen.train_inputs("pi_I_60", "k", False)["config"] == preset.read_text()
+    assert pen.train_inputs("pi_I_60", "k", 0)["config"] == preset.read_text()
     written = trousers.train_file
     assert written.parent == tmp_path / "trousers_fold" and written.name == "state_env_identity.yaml"
     parsed = draccus.parse(RtotTrainConfig, config_path=str(written), args=["--dataset.repo_id=x"])
@@ -281,7 +289,7 @@ def test_a_tasks_own_environment_state_normalization_trains_from_the_runs_own_co
     assert (parsed.steps, parsed.policy.down_dims) == (6000, (32, 64, 128))  # the rest is the preset's
     normalized = lane("trousers_fold")  # the state lane's own: the preset's min-max
     assert normalized.train_file.samefile(preset)
-    assert trousers.train_inputs("pi_I_60", "k", False) != normalized.train_inputs("pi_I_60", "k", False)
+    assert trousers.train_inputs("pi_I_60", "k", 0) != normalized.train_inputs("pi_I_60", "k", 0)
     with pytest.raises(ValueError, match="modes of"):
         ExperimentConfig(env_state_norm={"trousers_fold": "RAW"})
 
@@ -616,21 +624,28 @@ def plant_diagnosis(cfg: DiagnosisConfig, data: Path) -> dict[tuple[str, int], d
         "repo_id": "local/d1_2", "root": str(subset(demos, DatasetRef("local/d1_2", data / "d2"), 2).path)},
         "takeovers": {"repo_id": takeovers.repo_id, "root": str(takeovers.path)}}
     planted: dict[tuple[str, int], dict] = {}
+    initial = ["pi_I_20", "pi_I_40", *(["pi_I_60"] if cfg.round == "b" else [])]
     for variant, v in cfg.variants.items():
         for seed in cfg.seeds:
-            policies = {"pi_I_20", "pi_I_40", "pi_IT_a", v.policy}
+            policies = {*initial, "pi_IT_a", cfg.policy, v.policy}
             trials = {p: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.5, k).tolist()}
                           for split, k in (("paper", 10), ("extended", 40))} for p in sorted(policies)}
-            for p in ("pi_I_20", "pi_I_40"):
+            for p in initial:
                 trials[p] = planted.get(("default", seed), {"trials": trials})["trials"][p]
-            planted[variant, seed] = {"trials": trials, "operator_seconds": {"D_T^a": 40.0 + seed}}
+            planted[variant, seed] = {"trials": trials, "operator_seconds": {f"D_T^{cfg.round}": 40.0 + seed}}
             run = cfg.run_dir(variant, seed)
             (run / "report").mkdir(parents=True)
             (run / "report" / "results.json").write_text(json.dumps(planted[variant, seed]))
-            (run / "stages.json").write_text(json.dumps({**datasets, "round_a": {
+            (run / "stages.json").write_text(json.dumps({**datasets, f"round_{cfg.round}": {
                 "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9},
                 "takeovers": datasets["takeovers"]}}))
     return planted
+
+
+def planted_grid(planted: dict[tuple[str, int], dict], seeds: list[int], variant: str, policy: str) -> np.ndarray:
+    """(seeds, trials) of `policy`'s planted scores in `variant`'s runs, the paper's trials then the extended."""
+    return np.array([[*planted[variant, s]["trials"][policy]["paper"]["scores"],
+                      *planted[variant, s]["trials"][policy]["extended"]["scores"]] for s in seeds], float)
 
 
 def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paired_differences(tmp_path):
@@ -655,9 +670,7 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     rows = {r["variant"]: r for r in results["rows"]}
     assert list(rows) == ["default", "stats", "more"]
 
-    def grid(variant: str, policy: str) -> np.ndarray:
-        return np.array([[*planted[variant, s]["trials"][policy]["paper"]["scores"],
-                          *planted[variant, s]["trials"][policy]["extended"]["scores"]] for s in cfg.seeds], float)
+    grid = partial(planted_grid, planted, cfg.seeds)
 
     d = grid("stats", "pi_IT_a") - grid("default", "pi_I_20")
     assert results["pi_I"]["pi_I_20"]["scores"] == grid("default", "pi_I_20").tolist()  # every difference recomputes
@@ -674,6 +687,30 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert labels["takeovers"]["state_gap"] > labels["new_demos"]["state_gap"]
     assert labels["takeovers"]["actions_outside_range"] > 0 == labels["new_demos"]["actions_outside_range"]
     assert labels["reopens_gripper"] is None  # the synthetic episodes have no gripper
+
+
+def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tmp_path):
+    """--round=b: the rows score π_IT^b (a variant of round b's training alone reuses π_IT^a and round b's
+    takeovers), against π_I^20 / 40 / 60 and the default's π_IT^b, with round b's operator seconds."""
+    variants = {"default": Variant(), "per_round": Variant(["--takeover_share_per=round"])}
+    cfg = DiagnosisConfig(seeds=[5, 6], round="b", variants=variants, output_dir=tmp_path)
+    assert cfg.variants["per_round"].policy == "pi_IT_b"
+    assert f"--repo_prefix=local/diag_{tmp_path.name}_s6_per_round" in cfg.command("per_round", 6)
+    planted = plant_diagnosis(cfg, tmp_path / "data")
+    text = Diagnosis(cfg).write().read_text()
+    rows = {r["variant"]: r for r in json.loads((tmp_path / "report" / "results.json").read_text())["rows"]}
+
+    grid = partial(planted_grid, planted, cfg.seeds)
+
+    d = grid("per_round", "pi_IT_b") - grid("default", "pi_I_60")
+    assert rows["per_round"]["minus_pi_I_60"]["diff"] == pytest.approx(d.mean())
+    assert rows["per_round"]["minus_default"]["diff"] == pytest.approx(
+        (grid("per_round", "pi_IT_b") - grid("default", "pi_IT_b")).mean())
+    assert rows["per_round"]["operator_s"] == [45.0, 46.0]
+    header = next(line for line in text.splitlines() if line.startswith("| variant"))
+    assert "− π_I^60 | − default π_IT^b |" in header
+    assert header.count("|") == next(line for line in text.splitlines() if line.startswith("| per_round")).count("|")
+    assert "new demonstrations (D_I^3 beyond D_I^2)" in text
 
 
 @pytest.mark.slow

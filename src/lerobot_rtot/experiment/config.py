@@ -21,6 +21,7 @@ from .stages import away_from
 
 ROUND_INITS = ("scratch", "driver")
 ROUND_TRIAL_CHOICES = ("all", "failing")
+SHARE_PER = ("union", "round")
 
 
 def operator_settings() -> list[str]:
@@ -66,6 +67,10 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
     # the finishing operator's long takeovers, drawn as often as their frames, crowd out the demonstrations
     # (docs/results/takeover_diagnosis/)
     takeover_share: float | None = 0.25
+    # how that share meets later rounds: union (one share for all the union's takeovers, whatever their count) or
+    # round (each round's takeovers take the share of the draw and the data before keep their proportions, so
+    # π_IT^r draws 1 - (1 - share)^r from takeovers: π_IT^a 0.25, π_IT^b 0.4375)
+    takeover_share_per: str = "union"
     round_init: str = "scratch"  # π_IT^r from a fresh initialization, or from its round's driver's weights (driver)
     # a detector that asks the rounds' operator to take over (rtot-record --ood_request_takeover): an estimator
     # (mcd, oas, ...) or a policy score (denoising_loss, chunk_spread), fitted for each round's driver on its
@@ -129,6 +134,7 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
         if self.takeover_overtime_s < 0:
             raise ValueError(f"--takeover_overtime_s={self.takeover_overtime_s} must be >= 0 seconds (0: none)")
         check_choice("--round_init", self.round_init, ROUND_INITS)
+        check_choice("--takeover_share_per", self.takeover_share_per, SHARE_PER)
         check_choice("--round_trials", self.round_trials, ROUND_TRIAL_CHOICES)
         check_choices("--operator (the simulated operator's settings)", self.operator, operator_settings())
         SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
@@ -168,6 +174,12 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
         values = {name: getattr(op, name) for name in operator_settings()}
         values["patience_s"] = op.patience_for(TASKS[self.task])
         return away_from(values, op.NEUTRAL)
+
+    def share_for(self, rounds: int) -> float | None:
+        """The share of takeover samples for a policy trained on `rounds` rounds' takeovers (None: as recorded)."""
+        if self.takeover_share is None or self.takeover_share_per == "union":
+            return self.takeover_share
+        return round(1 - (1 - self.takeover_share) ** rounds, 6)
 
     @property
     def round_start(self) -> int:

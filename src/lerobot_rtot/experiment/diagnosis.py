@@ -1,9 +1,10 @@
 """Why takeovers help or hurt: controlled variants of one round, each changing one thing against the default.
 
-Every variant is an `rtot-experiment` run of the same lane, seed and round a with its own flags; all but the
+Every variant is an `rtot-experiment` run of the same lane, seed and rounds with its own flags; all but the
 default reuse the default run's stages (`--reuse`), so a variant redoes only what its flags change: a training
-flag only π_IT^a and its evaluation, an operator setting the round's takeovers too, an extra subset only that
-π_I. Evaluations are seeded per trial (common random numbers), so every policy of a seed meets the same noise
+flag only the π_IT it reaches and their evaluations, an operator setting the round's takeovers too, an extra
+subset only that π_I. The table scores one round's π_IT (`--round`) against every π_I of the default run.
+Evaluations are seeded per trial (common random numbers), so every policy of a seed meets the same noise
 on the same trial and a paired difference is paired in the noise too. The table pools seeds and resamples
 seeds, then trials, as the report over seeds does.
 """
@@ -38,7 +39,7 @@ DEFAULT = "default"
 @dataclass
 class Variant:
     flags: list[str] = field(default_factory=list)  # rtot-experiment flags beside the shared ones
-    policy: str = "pi_IT_a"  # the policy the row scores (pi_I_<n> for a control with more demonstrations)
+    policy: str = ""  # the policy the row scores (default: the round's π_IT; pi_I_<n>: more demonstrations)
     tests: str = ""  # the hypothesis, for the table
 
 
@@ -47,6 +48,7 @@ class DiagnosisConfig:
     experiment: str = "state"  # the experiment preset (configs/experiment/) or file every variant starts from
     task: str = "pen_in_box"
     seeds: list[int] = field(default_factory=lambda: [1000, 1001])
+    round: str = "a"  # the round whose π_IT the rows score and whose takeovers they count
     flags: list[str] = field(default_factory=list)  # rtot-experiment flags every variant shares
     variants: dict[str, Variant] = field(default_factory=lambda: {DEFAULT: Variant()})
     only: list[str] = field(default_factory=list)  # run these variants (and the default they reuse); [] = all
@@ -61,6 +63,12 @@ class DiagnosisConfig:
         check_choices("--only", self.only, self.variants)
         if not self.seeds or self.workers < 1:
             raise ValueError("--seeds needs a seed and --workers at least 1")
+        for v in self.variants.values():
+            v.policy = v.policy or self.policy
+
+    @property
+    def policy(self) -> str:
+        return f"pi_IT_{self.round}"
 
     def run_dir(self, variant: str, seed: int) -> Path:
         return self.output_dir / f"seed_{seed}" / variant
@@ -72,7 +80,7 @@ class DiagnosisConfig:
         return [str(Path(sys.executable).parent / "rtot-experiment"), f"--config_path={self.experiment}",
                 f"--task={self.task}", f"--seed={seed}", *self.flags, *self.variants[variant].flags,
                 "--eval_workers=1", "--train_workers=1", f"--output_dir={self.run_dir(variant, seed)}",
-                f"--repo_prefix=local/diag_{self.task}_s{seed}{name}", *reuse]
+                f"--repo_prefix=local/diag_{self.output_dir.name}_s{seed}{name}", *reuse]
 
 
 def run_variants(cfg: DiagnosisConfig) -> None:
@@ -98,6 +106,12 @@ def run_variants(cfg: DiagnosisConfig) -> None:
             list(pool.map(run, wave))
 
 
+def label(policy: str) -> str:
+    """pi_I_20 -> π_I^20, pi_IT_a -> π_IT^a: the paper's name of a run's policy."""
+    kind, _, n = policy.removeprefix("pi_").partition("_")
+    return f"π_{kind}^{n}"
+
+
 def scores(results: dict[str, Any], policy: str) -> np.ndarray:
     """A policy's score on every trial of the run, the paper's then the extended ones."""
     trials = results["trials"][policy]
@@ -117,6 +131,8 @@ class Diagnosis:
             raise FileNotFoundError(f"the default runs are not all there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, "
                                     "...): run the diagnosis without --report_only first")
         self.runs = {v: {s: self._load(v, s) for s in cfg.seeds} for v in self.names}
+        trials = self.runs[DEFAULT][cfg.seeds[0]]["trials"]
+        self.initial = sorted((p for p in trials if p.startswith("pi_I_")), key=lambda p: int(p.removeprefix("pi_I_")))
 
     def _report(self, variant: str, seed: int) -> Path:
         return self.cfg.run_dir(variant, seed) / "report" / "results.json"
@@ -128,7 +144,8 @@ class Diagnosis:
         return results
 
     def labels(self, seed: int) -> dict[str, Any]:
-        """The default round's takeover labels against D_I^20, beside D_I^40's other 20 demonstrations."""
+        """The default run's takeover labels (its round's) against D_I^<first subset>, beside the demonstrations
+        beyond it (`initial`, `demos`: their counts)."""
         stages = self.runs[DEFAULT][seed]["stages"]
         first = int(next(k for k in stages if k.startswith("subset_")).removeprefix("subset_"))
 
@@ -137,7 +154,12 @@ class Diagnosis:
 
         full = load(stages["collect"])
         new = load(stages["collect"], episodes=list(range(first, full.meta.total_episodes)))
-        return label_consistency(load(stages[f"subset_{first}"]), load(stages["round_a"]["takeovers"]), new)
+        labels = label_consistency(load(stages[f"subset_{first}"]), load(stages[self.round_stage]["takeovers"]), new)
+        return {**labels, "initial": first, "demos": full.meta.total_episodes}
+
+    @property
+    def round_stage(self) -> str:
+        return f"round_{self.cfg.round}"
 
     def grid(self, variant: str, policy: str) -> np.ndarray:
         """(seeds, trials) scores of `policy` in `variant`'s runs."""
@@ -149,23 +171,22 @@ class Diagnosis:
         row: dict[str, Any] = {"variant": name, "tests": v.tests, "flags": v.flags, "policy": v.policy,
                                "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
                                "scores": mine.tolist()}
-        against = {"pi_I_20": self.grid(name, "pi_I_20"), "pi_I_40": self.grid(name, "pi_I_40"),
-                   "default": self.grid(DEFAULT, "pi_IT_a")}
+        against = {**{p: self.grid(name, p) for p in self.initial}, "default": self.grid(DEFAULT, self.cfg.policy)}
         for ref, theirs in against.items():
             d = mine - theirs
             row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
         if v.policy.startswith("pi_IT"):
-            row["operator_s"] = [r["operator_seconds"]["D_T^a"] for r in runs.values()]
-            collected = [r["stages"].get("round_a", {}).get("collected", {}) for r in runs.values()]
+            row["operator_s"] = [r["operator_seconds"][f"D_T^{self.cfg.round}"] for r in runs.values()]
+            collected = [r["stages"].get(self.round_stage, {}).get("collected", {}) for r in runs.values()]
             row["kept"] = [c.get("episodes") for c in collected]
             row["discarded"] = [c.get("discarded") for c in collected]
             row["rollouts"] = [c.get("rollouts") for c in collected]
         return row
 
     def results(self) -> dict[str, Any]:
-        first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"]["pi_I_20"]
-        grids = {p: self.grid(DEFAULT, p) for p in ("pi_I_20", "pi_I_40")}
-        return {"task": self.cfg.task, "seeds": self.cfg.seeds,
+        first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"][self.initial[0]]
+        grids = {p: self.grid(DEFAULT, p) for p in self.initial}
+        return {"task": self.cfg.task, "seeds": self.cfg.seeds, "round": self.cfg.round,
                 "pi_I": {p: {"per_seed": g.mean(axis=1).tolist(), "scores": g.tolist()} for p, g in grids.items()},
                 "trial_seeds": {split: first[split]["seeds"] for split in SPLITS},
                 "rows": [self.row(n) for n in self.names],
@@ -185,30 +206,33 @@ class Diagnosis:
         def each(xs: list, f: str = "{}") -> str:
             return " / ".join("—" if x is None else f.format(x) for x in xs)
 
-        pis = ", ".join(f"{p.replace('pi_I_', 'π_I^')} {each([fmt(m) for m in v['per_seed']])}"
+        minus = " | ".join(f"− {label(p)}" for p in self.initial)
+        pis = ", ".join(f"{label(p)} {each([fmt(m) for m in v['per_seed']])}"
                         for p, v in res["pi_I"].items())
         lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.cfg.seeds))}", "",
                  f"Each row one training (per seed) evaluated on the same {n} trials (the paper's and the extended "
                  f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
                  f"then trials, in {unit.difference}. Per seed: {pis}.", "",
-                 "| variant | tests | policy | score (per seed) | − π_I^20 | − π_I^40 | − default π_IT^a | operator s "
-                 "| kept / discarded presses | rollouts |",
-                 "|---|---|---|---|---|---|---|---|---|---|"]
+                 f"| variant | tests | policy | score (per seed) | {minus} | − default {label(self.cfg.policy)} "
+                 f"| operator s | kept / discarded presses | rollouts |",
+                 "|---|---|---|---|" + "---|" * (len(self.initial) + 4)]
         for r in res["rows"]:
             op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{k} / {d}" for k, d in zip(r["kept"], r["discarded"],
                   strict=True)), each(r["rollouts"])) if "operator_s" in r else ("—", "—", "—")
             lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
-                         f"({each([fmt(m) for m in r['per_seed']])}) | {ci(r['minus_pi_I_20'])} | "
-                         f"{ci(r['minus_pi_I_40'])} | {ci(r['minus_default'])} | {' | '.join(op)} |")
-        lines += ["", "Label consistency (the default round): each frame matched to its nearest D_I^20 frame in the "
+                         f"({each([fmt(m) for m in r['per_seed']])}) | "
+                         f"{' | '.join(ci(r[f'minus_{p}']) for p in [*self.initial, 'default'])} | {' | '.join(op)} |")
+        counts = res["label_consistency"][self.cfg.seeds[0]]
+        first, demos = f"D_I^{counts['initial']}", f"D_I^{counts['demos']}"
+        lines += ["", f"Label consistency (the default round): each frame matched to its nearest {first} frame in the "
                   "policy's scaled view; medians of the state and action gaps, and the action gap at states as near "
                   "as new demonstrations' median (per seed).", "",
                   "| frames of | state gap | action gap | action gap at near states (share near) | actions outside "
-                  "D_I^20's range |", "|---|---|---|---|---|"]
-        for kind, label in (("new_demos", "new demonstrations (D_I^40 beyond D_I^20)"),
-                            ("takeovers", "takeovers' operator frames (D_T^a)")):
+                  f"{first}'s range |", "|---|---|---|---|---|"]
+        for kind, what in (("new_demos", f"new demonstrations ({demos} beyond {first})"),
+                            ("takeovers", f"takeovers' operator frames (D_T^{self.cfg.round})")):
             rows = [res["label_consistency"][s][kind] for s in self.cfg.seeds]
-            lines.append(f"| {label} | {each([r['state_gap'] for r in rows], '{:.3f}')} | "
+            lines.append(f"| {what} | {each([r['state_gap'] for r in rows], '{:.3f}')} | "
                          f"{each([r['action_gap'] for r in rows], '{:.3f}')} | "
                          f"{each([r['action_gap_near'] for r in rows], '{:.3f}')} "
                          f"({each([100 * r['near_share'] for r in rows], '{:.0f} %')}) | "

@@ -76,15 +76,15 @@ class Protocol:
         repo_id = f"{self.cfg.repo_prefix}_{name}"
         return DatasetRef(repo_id, self.cfg.hub / repo_id)
 
-    def train_args(self, name: str, takeovers: bool = True) -> list[str]:
-        """`takeovers`: the data holds takeover context frames. π_I's holds none, so it trains under the default
+    def train_args(self, name: str, rounds: int = 1) -> list[str]:
+        """`rounds`: how many rounds' takeovers the data holds. π_I's holds none (0), so it trains under the default
         --context=mask whatever the run's: the same flags, the same stage, one an ablation of the context reuses."""
         c = self.cfg
         steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
         camera = [] if c.state_only else [f"--camera={c.camera}"]
-        context = c.context if takeovers else "mask"
-        share = [f"--takeover_share={c.takeover_share}"] if c.takeover_share is not None else []
-        extra = [*share, *c.round_train_args] if takeovers else []
+        context = c.context if rounds else "mask"
+        share = [f"--takeover_share={s}"] if (s := c.share_for(rounds)) is not None else []
+        extra = [*share, *c.round_train_args] if rounds else []
         return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args,
                 *extra]
 
@@ -98,8 +98,8 @@ class Protocol:
             write_text(own, self.train_text)
         return own
 
-    def train_inputs(self, name: str, data_key: str, takeovers: bool = True) -> dict[str, Any]:
-        return {"data": data_key, "config": self.train_text, "args": self.train_args(name, takeovers)}
+    def train_inputs(self, name: str, data_key: str, rounds: int = 1) -> dict[str, Any]:
+        return {"data": data_key, "config": self.train_text, "args": self.train_args(name, rounds)}
 
     # stages ---------------------------------------------------------------------------------------------------
 
@@ -177,13 +177,13 @@ class Protocol:
                 **_as_dict(subset(dataset_ref(full), ref, first=n, overwrite=True)), "episodes": n})
         return out
 
-    def train(self, name: str, label: str, demos: int, data: dict[str, Any], takeovers: bool = False,
+    def train(self, name: str, label: str, demos: int, data: dict[str, Any], rounds: int = 0,
               init: TrainedPolicy | None = None) -> TrainedPolicy:
-        """`takeovers`: `data` holds a round's takeovers (π_IT: the run's context mode and round flags apply);
+        """`rounds`: `data` holds that many rounds' takeovers (π_IT: the run's context mode and round flags apply);
         `init`: start from that policy's weights (LeRobot's fine-tuning, `--policy.path`), not from scratch."""
         out, side_by_side = self.cfg.output_dir / "train" / name, self.cfg.train_workers > 1
-        args = [*self.train_args(name, takeovers), *([f"--policy.path={init.path}"] if init else [])]
-        inputs = {**self.train_inputs(name, data["key"], takeovers), **({"init": init.key} if init else {})}
+        args = [*self.train_args(name, rounds), *([f"--policy.path={init.path}"] if init else [])]
+        inputs = {**self.train_inputs(name, data["key"], rounds), **({"init": init.key} if init else {})}
         result = self.stages.run(f"train_{name}", inputs, lambda resume: {"policy": str(train_policy(
             dataset_ref(data), out, self.train_file, *args, threads=1 if side_by_side else None,
             log=out.with_name(f"{name}.log") if side_by_side else None))})
@@ -233,7 +233,7 @@ class Protocol:
                                                                  detector and detector["key"]), run)
         init = driver if c.round_init == "driver" else None
         taken = c.takeovers if trials is None else result["collected"]["episodes"]  # failing trials: what they gave
-        return self.train(name, f"π_IT^{r}", driver.demos + taken, result, takeovers=True, init=init), result
+        return self.train(name, f"π_IT^{r}", driver.demos + taken, result, rounds=index + 1, init=init), result
 
     def eval_jobs(self, policies: list[TrainedPolicy]) -> list[tuple[TrainedPolicy, str, int]]:
         """Each policy on the paper's trials and on the extended ones: (policy, split, trials)."""

@@ -1,0 +1,19 @@
+# Why pen-in-box's second round does not pay (docs/results/pen_in_box_state/round_b/: π_IT^b 20 points below
+# π_I^60 on the seeds that confirmed it): the state lane's rounds a and b at today's defaults on two diagnosis
+# seeds, π_IT^b's training changed per variant, scored against π_I^20 / 40 / 60 on the same 50 trials.
+#   rtot-diagnose --config_path=configs/diagnosis/pen_round_b.yaml
+# Results: docs/results/takeover_diagnosis/pen_round_b/
+experiment: state
+task: pen_in_box
+seeds: [1000, 1001]
+round: b
+# π_I^10 and π_I^30 left out for time: no row reads them
+flags: ["--subsets=[20, 40]"]
+output_dir: outputs/diagnosis/pen_round_b
+variants:
+  default:
+    tests: "the protocol as it is: a quarter of π_IT^b's samples from the union's 40 takeovers, as π_IT^a's from 20"
+  share_per_round:
+    # π_IT^a's flags are the default's, so π_IT^a and round b's takeovers are reused: only π_IT^b trains again
+    tests: "balance: each round's takeovers a quarter of the draw, the data before keeping its proportions (0.4375)"
+    flags: ["--takeover_share_per=round"]
