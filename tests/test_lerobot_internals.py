@@ -28,6 +28,13 @@ def test_the_denoiser_samples_chunks_from_a_given_noise_and_generator():
     assert "self.diffusion = DiffusionModel(" in inspect.getsource(DiffusionPolicy.__init__)
 
 
+def test_the_policy_plans_through_the_denoisers_sampler_which_watch_plans_wraps():
+    """`plan_loss` reads the chunk the policy plans: `generate_actions` samples it through the instance's
+    `conditional_sample`, its conditioning passed by keyword."""
+    assert "self.conditional_sample(batch_size, global_cond=global_cond" in inspect.getsource(
+        DiffusionModel.generate_actions)
+
+
 def test_a_frames_bytes_are_counted_by_its_arrays():
     small = lerobot_internals.frame_bytes({"observation.state": np.zeros(8, np.float32), "task": "t"})
     large = lerobot_internals.frame_bytes({"observation.state": np.zeros(8, np.float32), "task": "t",

@@ -17,7 +17,7 @@ from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
 from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
-from lerobot_rtot.ood.policy_scores import ChunkSpreadDetector, DenoisingLossDetector, PolicyScorer
+from lerobot_rtot.ood.policy_scores import POLICY_DETECTORS, ChunkSpreadDetector, DenoisingLossDetector, PolicyScorer
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
@@ -286,7 +286,7 @@ def test_a_detector_is_loaded_by_the_kind_its_folder_names(tmp_path):
     assert isinstance(load_detector(tmp_path / "d"), MahalanobisDetector)  # written before kinds
     (tmp_path / "d" / "detector.json").write_text(json.dumps({**meta, "kind": "loss"}))
     with pytest.raises(ValueError, match=r"'loss' detector; known kinds: \['chunk_spread', 'denoising_loss', "
-                                         r"'mahalanobis'\]"):
+                                         r"'mahalanobis', 'plan_loss'\]"):
         load_detector(tmp_path / "d")
     with pytest.raises(FileNotFoundError, match=r"detector\.json is missing"):
         load_detector(tmp_path / "nothing")
@@ -367,7 +367,7 @@ def test_the_policys_denoising_loss_rises_off_its_data(state_policy):
     assert np.mean(loss_out[:, None] > loss_in[None]) > 0.75  # the AUROC of in against out
     assert np.median(loss_out) > 3 * np.median(loss_in)
     with pytest.raises(ValueError, match="at least 2"):
-        PolicyScorer(state_policy, samples=1)
+        ChunkSpreadDetector("ckpt", 2, samples=1)
 
 
 def test_policy_scores_are_seeded_shared_saved_and_bound(state_policy, tmp_path):
@@ -421,6 +421,38 @@ def test_the_runner_scores_where_the_policy_plans_and_acts_as_without_it(tiny_po
     # one robot: each plan scored alone, as the same frames scored one at a time offline (a batch draws its
     # chunks' step noise for all its rows at once, so a frame's draw depends on its batch)
     np.testing.assert_allclose(live[::4], [det.distance(v) for v in x[:10:4]], rtol=1e-3)
+
+
+def test_the_live_plan_loss_scores_the_chunk_the_policy_planned_at_no_plan_of_its_own(tiny_policy):
+    """`plan_loss` live re-noises the chunk the policy has just sampled for the same conditioning: one sampling
+    per plan, the policy's own (`denoising_loss` adds its `samples` more), and the policy acts as without it."""
+    data, ckpt = tiny_policy
+    ds = data.load()
+    frames = [{"observation.state": ds[i]["observation.state"].numpy(),
+               CAM: (ds[i][CAM].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)} for i in range(10)]
+    dim = PolicyEmbedder.load(ckpt).embed_dataset(data.repo_id, data.path)[0].shape[1]
+
+    def run(kind=None):
+        runner = PolicyRunner(ckpt, ds.features, task="t", robot_type="mock", noise_seed=3)
+        calls = []
+        sample = runner.policy.diffusion.conditional_sample
+        runner.policy.diffusion.conditional_sample = lambda *a, **kw: calls.append(1) or sample(*a, **kw)
+        if kind is not None:
+            runner.attach_detector(POLICY_DETECTORS[kind].for_policy(runner.policy, str(ckpt), dim))
+        runner.start_episode(0)
+        out = [(runner.act(f), runner.ood_distance) for f in frames]
+        return [a for a, _ in out], np.array([d for _, d in out]), len(calls), runner
+
+    plain, _, plans, _ = run()
+    actions, live, calls, runner = run("plan_loss")
+    assert actions == plain and plans == calls == 3  # ticks 0, 4, 8: the policy's plans and nothing more
+    assert run("denoising_loss")[2] == 3 * 2  # each plan, then one sampling of its 4 chunks to score it
+    assert np.isfinite(live).all() and (live > 0).all()
+    scorer = runner.detector._scorer
+    cond, _ = scorer._plan  # the last plan's (tick 8): no sampling of the score's own, so every plan matched
+    assert scorer.scores(cond)["denoising_loss"].item() == pytest.approx(live[-1])
+    scorer._plan = None  # offline: one chunk sampled as the policy would, a different draw of the same score
+    assert scorer.scores(cond)["denoising_loss"].item() != pytest.approx(live[-1])
 
 
 def test_algorithm1_scores_each_policys_own_rollouts_with_its_own_scores(tiny_policy, tmp_path):

@@ -25,6 +25,21 @@ def denoiser(policy: Any) -> Any:
     return policy.diffusion
 
 
+def watch_plans(policy: Any, seen: Callable[[Any, Any], None]) -> None:
+    """From now on every chunk `policy` samples is handed to `seen(global_cond, chunk)` as well: (B, D) and
+    (B, horizon, action_dim), normalized (the denoiser's `conditional_sample`, wrapped on this instance, which
+    `generate_actions` calls where the policy plans)."""
+    model = denoiser(policy)
+    sample = model.conditional_sample
+
+    def sampled(batch_size: int, global_cond: Any = None, **kw: Any) -> Any:
+        chunk = sample(batch_size, global_cond=global_cond, **kw)
+        seen(global_cond, chunk)
+        return chunk
+
+    model.conditional_sample = sampled
+
+
 def observation_queues(policy: Any) -> dict[str, Any]:
     """A diffusion policy's observation history, filled by `select_action` (`DiffusionPolicy._queues`)."""
     return policy._queues

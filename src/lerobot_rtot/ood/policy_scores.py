@@ -11,11 +11,14 @@ policy it was calibrated for.
   targets are the policy's own chunks: where it knows the conditioning its denoiser agrees with what it samples.
 - `chunk_spread`: the mean standard deviation across those chunks, in normalized action units: how much the
   policy's own choices for the frame disagree (a multi-modal frame spreads too; Diff-DAgger's case against it).
+- `plan_loss`: the denoising loss of one chunk. Live, it is the chunk the policy has just planned for the same
+  conditioning (`watch_plans`), so the score costs one U-Net call per plan instead of `samples` more plans;
+  offline (calibration, analysis) one chunk is sampled, as the policy would.
 
-A score costs `samples` plans of the policy, so it is taken where the policy plans (`stride`: every
-`n_action_steps` frames), not every frame. Every draw is seeded (`seed`): the same frames in the same batches
-score the same (the sampler draws its step noise for a whole batch at once, so a frame's draw depends on its
-batch; either is an estimate from `samples` chunks).
+A score costs `samples` plans of the policy (`plan_loss` live: none), so it is taken where the policy plans
+(`stride`: every `n_action_steps` frames), not every frame. Every draw is seeded (`seed`): the same frames in
+the same batches score the same (the sampler draws its step noise for a whole batch at once, so a frame's draw
+depends on its batch; either is an estimate from `samples` chunks).
 """
 
 from __future__ import annotations
@@ -30,28 +33,46 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from ..lerobot_internals import denoiser
+from ..lerobot_internals import denoiser, watch_plans
 from .detector import META, Detector, register
 
-SCORES = ("denoising_loss", "chunk_spread")
+OUTPUTS = ("denoising_loss", "chunk_spread")  # what a scorer computes from one set of chunks
 
 
 @dataclass
 class PolicyScorer:
     """Both scores of a batch of conditionings from one set of sampled chunks (`policy`: a LeRobot diffusion
-    policy; `noise_levels`: fractions of its training timesteps)."""
+    policy; `noise_levels`: fractions of its training timesteps). With one sample the chunk is the policy's own
+    plan where it has just planned for the same conditionings (the spread of one chunk is undefined: NaN)."""
 
     policy: Any
     samples: int = 4
     noise_levels: tuple[float, ...] = (0.1, 0.3, 0.6)
     seed: int = 0
     _last: tuple[bytes, dict[str, np.ndarray]] | None = field(default=None, init=False, repr=False)
+    _plan: tuple[torch.Tensor, torch.Tensor] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.samples < 2:
-            raise ValueError(f"samples={self.samples}: the spread of the sampled chunks needs at least 2")
+        if self.samples < 1:
+            raise ValueError(f"samples={self.samples}: score at least one chunk")
         if not self.noise_levels or not all(0 <= level <= 1 for level in self.noise_levels):
             raise ValueError(f"noise_levels={self.noise_levels}: give fractions of the training timesteps in [0, 1]")
+        if self.samples == 1:
+            watch_plans(self.policy, self._planned)
+
+    def _planned(self, cond: torch.Tensor, chunk: torch.Tensor) -> None:
+        self._plan = cond, chunk
+
+    def _chunks(self, cond: torch.Tensor, g: torch.Generator) -> torch.Tensor:
+        """(B * samples, horizon, action_dim): the policy's last plan where it was for `cond`, else sampled."""
+        model, b, k = denoiser(self.policy), len(cond), self.samples
+        if k == 1 and self._plan is not None and self._plan[0].shape == cond.shape and torch.equal(self._plan[0],
+                                                                                                    cond):
+            return self._plan[1]
+        horizon, action_dim = model.config.horizon, model.config.action_feature.shape[0]
+        prior = torch.randn((k, horizon, action_dim), generator=g, device=cond.device, dtype=cond.dtype)
+        return model.conditional_sample(b * k, global_cond=cond.repeat_interleave(k, 0),
+                                        noise=prior.repeat(b, 1, 1), generator=g)
 
     @torch.no_grad()
     def scores(self, cond: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -60,9 +81,8 @@ class PolicyScorer:
         b, k, n_levels = len(cond), self.samples, len(self.noise_levels)
         horizon, action_dim = model.config.horizon, model.config.action_feature.shape[0]
         g = torch.Generator(device=cond.device).manual_seed(self.seed)
-        prior = torch.randn((k, horizon, action_dim), generator=g, device=cond.device, dtype=cond.dtype)
         cond_k = cond.repeat_interleave(k, 0)
-        chunks = model.conditional_sample(b * k, global_cond=cond_k, noise=prior.repeat(b, 1, 1), generator=g)
+        chunks = self._chunks(cond, g)
         steps = model.noise_scheduler.config.num_train_timesteps
         t = torch.tensor([round(level * (steps - 1)) for level in self.noise_levels], device=cond.device)
         eps = torch.randn((n_levels, horizon, action_dim), generator=g, device=cond.device, dtype=cond.dtype)
@@ -72,7 +92,8 @@ class PolicyScorer:
                           global_cond=cond_k.repeat_interleave(n_levels, 0))
         target = noise if model.config.prediction_type == "epsilon" else clean
         loss = (pred - target).pow(2).mean(dim=(1, 2)).view(b, k * n_levels).mean(1)
-        spread = chunks.view(b, k, horizon, action_dim).std(dim=1).mean(dim=(1, 2))
+        spread = (chunks.view(b, k, horizon, action_dim).std(dim=1).mean(dim=(1, 2)) if k > 1
+                  else torch.full((b,), float("nan"), device=cond.device))
         return {"denoising_loss": loss, "chunk_spread": spread}
 
     def score_array(self, x: np.ndarray, batch_size: int = 256) -> dict[str, np.ndarray]:
@@ -84,7 +105,7 @@ class PolicyScorer:
             device = next(self.policy.parameters()).device
             parts = [self.scores(torch.as_tensor(x[i:i + batch_size], device=device))
                      for i in range(0, len(x), batch_size)]
-            self._last = key, {s: np.concatenate([p[s].double().cpu().numpy() for p in parts]) for s in SCORES}
+            self._last = key, {s: np.concatenate([p[s].double().cpu().numpy() for p in parts]) for s in OUTPUTS}
         return self._last[1]
 
 
@@ -99,9 +120,11 @@ def shared_scorer(policy: Any, samples: int, noise_levels: tuple[float, ...], se
 
 @dataclass
 class PolicyScoreDetector(Detector):
-    """One of the policy's own scores as a detector (`kind`: which); `bind` it to its policy before scoring."""
+    """One of the policy's own scores as a detector (`kind`: which; `reads`: the scorer's output it is);
+    `bind` it to its policy before scoring."""
 
     kind: ClassVar[str]
+    reads: ClassVar[str]
     policy_path: str  # the policy it was calibrated for (a saved detector holds no weights)
     embedding_dim: int
     stride: int = 1  # frames between scores: the policy's n_action_steps, where it plans
@@ -132,7 +155,7 @@ class PolicyScoreDetector(Detector):
                                "(PolicyRunner.attach_detector does)")
         x = np.asarray(x, np.float32)
         self.check_dim(x)
-        d = self._scorer.score_array(np.atleast_2d(x))[self.kind]
+        d = self._scorer.score_array(np.atleast_2d(x))[self.reads]
         return float(d[0]) if x.ndim == 1 else d
 
     def save(self, path: Path) -> Path:
@@ -153,13 +176,28 @@ class PolicyScoreDetector(Detector):
 @dataclass
 class DenoisingLossDetector(PolicyScoreDetector):
     kind: ClassVar[str] = "denoising_loss"
+    reads: ClassVar[str] = "denoising_loss"
 
 
 @register
 @dataclass
 class ChunkSpreadDetector(PolicyScoreDetector):
     kind: ClassVar[str] = "chunk_spread"
+    reads: ClassVar[str] = "chunk_spread"
+
+    def __post_init__(self) -> None:
+        if self.samples < 2:
+            raise ValueError(f"samples={self.samples}: the spread of the sampled chunks needs at least 2")
 
 
-POLICY_DETECTORS: dict[str, type[PolicyScoreDetector]] = {c.kind: c for c in (DenoisingLossDetector,
-                                                                              ChunkSpreadDetector)}
+@register
+@dataclass
+class PlanLossDetector(PolicyScoreDetector):
+    kind: ClassVar[str] = "plan_loss"
+    reads: ClassVar[str] = "denoising_loss"
+    samples: int = 1  # the chunk the policy plans (live), or one sampled as it would (offline)
+
+
+POLICY_DETECTORS: dict[str, type[PolicyScoreDetector]] = {
+    c.kind: c for c in (DenoisingLossDetector, ChunkSpreadDetector, PlanLossDetector)}
+SCORES = tuple(POLICY_DETECTORS)

@@ -27,8 +27,8 @@ class OodConfig:
     models: list[ModelSpec] = field(default_factory=list)  # [{name, policy, repo_id, root}]: a detector each
     rollouts: list[RolloutSpec] = field(default_factory=list)  # [{repo_id, root, name?}]: frames to score
     estimators: list[str] = field(default_factory=lambda: ["mcd"])  # mcd | sklearn_mcd | empirical | oas | ledoit_wolf
-    # the policy's own scores (denoising_loss | chunk_spread): each rollout under the model it names as `policy`,
-    # where it plans; each scored frame costs a few of its plans
+    # the policy's own scores (denoising_loss | chunk_spread | plan_loss): each rollout under the model it names as
+    # `policy`, where it plans; each scored frame costs a few of its plans (plan_loss one, live the policy's own)
     policy_scores: list[str] = field(default_factory=list)
     alpha: float = 0.05  # the calibrated threshold's false-alarm rate on in-distribution frames
     ridge: float = 0.0  # added to the covariance diagonal (for fewer frames than dimensions)
