@@ -637,7 +637,8 @@ def plant_diagnosis(cfg: DiagnosisConfig, data: Path) -> dict[tuple[str, int], d
             (run / "report").mkdir(parents=True)
             (run / "report" / "results.json").write_text(json.dumps(planted[variant, seed]))
             (run / "stages.json").write_text(json.dumps({**datasets, f"round_{cfg.round}": {
-                "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9},
+                "key": "k", "seconds": 1.0, "collected": {"episodes": 20, "discarded": seed, "rollouts": 9,
+                                                          **({"policy_s": 60.0 * seed} if cfg.round == "b" else {})},
                 "takeovers": datasets["takeovers"]}}))
     return planted
 
@@ -681,7 +682,8 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert rows["default"]["minus_default"]["diff"] == 0.0
     assert rows["more"]["mean"] == pytest.approx(grid("more", "pi_I_27").mean()) and "operator_s" not in rows["more"]
     assert rows["stats"]["operator_s"] == [45.0, 46.0] and rows["stats"]["discarded"] == [5, 6]
-    assert "| stats |" in text and "20 / 5 · 20 / 6" in text and "| more |" in text
+    assert "| stats |" in text and "20 / 5 · 20 / 6 | — / — |" in text and "| more |" in text  # rounds before
+    # the policy's seconds were counted have no rate
     labels = results["label_consistency"]["5"]  # synthetic takeovers: state (3, e, i), demos (1, e, i)
     assert labels["takeovers"]["frames"] == 20 - 2 * 3 and labels["new_demos"]["frames"] == 10
     assert labels["takeovers"]["state_gap"] > labels["new_demos"]["state_gap"]
@@ -707,6 +709,8 @@ def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tm
     assert rows["per_round"]["minus_default"]["diff"] == pytest.approx(
         (grid("per_round", "pi_IT_b") - grid("default", "pi_IT_b")).mean())
     assert rows["per_round"]["operator_s"] == [45.0, 46.0]
+    assert rows["per_round"]["presses_per_s"] == pytest.approx([25 / 300, 26 / 360])  # kept + discarded
+    assert "| 5.0 / 4.3 |" in text
     header = next(line for line in text.splitlines() if line.startswith("| variant"))
     assert "− π_I^60 | − default π_IT^b |" in header
     assert header.count("|") == next(line for line in text.splitlines() if line.startswith("| per_round")).count("|")

@@ -306,7 +306,7 @@ def test_a_takeover_rollout_is_its_policy_alone_until_the_first_press(state_poli
     _, ckpt = state_policy
     robot = RtotSimConfig(id="replays", camera_names=[], state="tcp", env_state=True, trial_split="paper",
                           trials=[3])
-    rtot_record(RtotRecordConfig(
+    rec = rtot_record(RtotRecordConfig(
         robot=robot, teleop=SimOperatorConfig(robot_id="replays", patience_s=0.5), policy=policy_config(ckpt),
         takeover=True, context_s=30.0, noise_seed=7, play_sounds=False,
         dataset=DatasetRecordConfig(repo_id="local/replays", root=str(tmp_path / "round"), num_episodes=1,
@@ -324,6 +324,8 @@ def test_a_takeover_rollout_is_its_policy_alone_until_the_first_press(state_poli
     round_, alone = columns("round"), columns("alone")
     before = (round_["episode_index"] == 0) & round_["context"]  # the policy's frames before the first press
     assert read_episode_meta(tmp_path / "round")[0]["trial"]["seed"] == 1_000_003 and before.sum() >= 3
+    # the operator finishes the trial once in, so the policy drove exactly the frames before the press
+    assert rec.episodes == 1 and rec.policy_s == pytest.approx(before.sum() / 10)
     for key in ("observation.state", "action"):
         np.testing.assert_array_equal(round_[key][before], alone[key][:before.sum()])
 

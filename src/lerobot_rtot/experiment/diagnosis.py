@@ -181,6 +181,9 @@ class Diagnosis:
             row["kept"] = [c.get("episodes") for c in collected]
             row["discarded"] = [c.get("discarded") for c in collected]
             row["rollouts"] = [c.get("rollouts") for c in collected]
+            # presses (kept or not) per second the policy drove: the rate a control at random is matched to
+            row["presses_per_s"] = [(c["episodes"] + c["discarded"]) / c["policy_s"] if c.get("policy_s") else None
+                                    for c in collected]
         return row
 
     def results(self) -> dict[str, Any]:
@@ -214,11 +217,12 @@ class Diagnosis:
                  f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
                  f"then trials, in {unit.difference}. Per seed: {pis}.", "",
                  f"| variant | tests | policy | score (per seed) | {minus} | − default {label(self.cfg.policy)} "
-                 f"| operator s | kept / discarded presses | rollouts |",
-                 "|---|---|---|---|" + "---|" * (len(self.initial) + 4)]
+                 f"| operator s | kept / discarded presses | presses per policy minute | rollouts |",
+                 "|---|---|---|---|" + "---|" * (len(self.initial) + 5)]
         for r in res["rows"]:
             op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{k} / {d}" for k, d in zip(r["kept"], r["discarded"],
-                  strict=True)), each(r["rollouts"])) if "operator_s" in r else ("—", "—", "—")
+                  strict=True)), each([p and 60 * p for p in r["presses_per_s"]], "{:.1f}"), each(r["rollouts"])
+                  ) if "operator_s" in r else ("—",) * 4
             lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
                          f"({each([fmt(m) for m in r['per_seed']])}) | "
                          f"{' | '.join(ci(r[f'minus_{p}']) for p in [*self.initial, 'default'])} | {' | '.join(op)} |")

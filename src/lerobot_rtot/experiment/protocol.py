@@ -225,7 +225,8 @@ class Protocol:
                                "on those", r, got, rollouts, driver.label, c.takeovers, r)
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)
             merged = push_local(dataset_ref(done["merge"]), c.hub, overwrite=True)
-            collected = {k: done["collect"][k] for k in ("episodes", "rollouts", "discarded")}
+            collected = {**{k: done["collect"][k] for k in ("episodes", "rollouts", "discarded")},
+                         "policy_s": done["collect"].get("policy_s")}  # a collect from before it was counted: None
             return {"takeovers": _as_dict(takeovers), **_as_dict(merged), "lineage": str(out / "lineage.json"),
                     "collected": collected}
 

@@ -127,7 +127,8 @@ def connect(*devices: Robot | Teleoperator) -> None:
 @dataclass
 class Recorded:
     """What a recording left: `episodes` saved episodes of `frames` frames in all, in `root` (removed if none),
-    from `rollouts` rollouts; `discarded` takeovers were shorter than the minimum, or unfinished."""
+    from `rollouts` rollouts; `discarded` takeovers were shorter than the minimum, or unfinished; the policy
+    drove `policy_s` seconds."""
 
     repo_id: str
     root: Path
@@ -135,6 +136,7 @@ class Recorded:
     frames: int
     rollouts: int = 0
     discarded: int = 0
+    policy_s: float = 0.0
 
 
 def rtot_record(cfg: RtotRecordConfig) -> Recorded:
@@ -231,7 +233,7 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
         shutil.rmtree(writer.root, ignore_errors=True)
     return Recorded(cfg.dataset.repo_id, writer.root, recorder.stats.saved,
                     sum(e.context_frames + e.operator_frames for e in recorder.stats.kept), rollout,
-                    recorder.stats.discarded)
+                    recorder.stats.discarded, recorder.stats.policy_frames / cfg.dataset.fps)
 
 
 def push_to_hub(rec: Recorded, dcfg: DatasetRecordConfig) -> None:

@@ -37,6 +37,7 @@ class RecorderStats:
     saved: int = 0  # on disk
     discarded: int = 0  # shorter than the minimum, or unfinished where those are not kept
     dropped: int = 0  # cut short by a shutdown or a lost teleop
+    policy_frames: int = 0  # ticks the policy drove: what a rate of takeovers per second it drives counts over
 
 
 # LeRobot 0.6.1's streaming encoder computes no image statistics for a one-frame video, and the episode
@@ -74,6 +75,7 @@ class TakeoverRecorder:
 
     def policy_frame(self, frame: dict[str, np.ndarray], policy_action: np.ndarray,
                      ood_distance: float = float("nan")) -> None:
+        self.stats.policy_frames += 1
         if self.capacity == 0:
             return
         extra = rtot_frame(self.n_actions, intervention=False, context=True, policy_action=policy_action,

@@ -91,7 +91,7 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
             raise RuntimeError(f"no takeover in {cfg.dataset.num_episodes} rollouts: nothing to merge; allow more "
                                "rollouts (--dataset.num_episodes) or check the operator")
         rnd.finish("collect", t0, repo_id=takeovers.repo_id, root=takeovers.path, episodes=rec.episodes,
-                   frames=rec.frames, rollouts=rec.rollouts, discarded=rec.discarded)
+                   frames=rec.frames, rollouts=rec.rollouts, discarded=rec.discarded, policy_s=rec.policy_s)
     if not rnd.done("merge"):
         t0 = time.perf_counter()
         merge([base, takeovers], merged, overwrite=True)

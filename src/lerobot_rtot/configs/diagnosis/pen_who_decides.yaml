@@ -1,0 +1,24 @@
+# Who decides when to take over (issue 31, item 3): pen-in-box's round a on the same π_I^20 and trials three ways,
+# the operator's own judgement (today), the requests of the policy's own live score and only those, and requests
+# at random at the rate the score asked (takeovers per second the policy drove, measured in its round).
+#   rtot-diagnose --config_path=configs/diagnosis/pen_who_decides.yaml
+# Results: docs/results/takeover_diagnosis/pen_who_decides/
+experiment: state
+task: pen_in_box
+seeds: [1000, 1001]
+round: a
+# the default run is the rounds' run of configs/diagnosis/pen_round_b.yaml (the same flags); the variants stop
+# after round a
+flags: ["--subsets=[20, 40]"]
+output_dir: outputs/diagnosis/pen_who_decides
+variants:
+  default:
+    tests: "the operator's own judgement: setbacks, stalls, drift (today)"
+  score_asks:
+    # plan_loss: the denoising loss of the chunk the policy plans, the one policy score whose live cost fits a
+    # 10 fps tick (docs/results/pen_in_box_state/round_b/)
+    tests: "the policy's own score asks (plan_loss over its calibrated threshold), the operator only then"
+    flags: ["--rounds=[a]", "--round_detector=plan_loss", "--operator={own_judgement: false}"]
+  random_asks:
+    tests: "requests at random, at the rate the score asked"
+    flags: ["--rounds=[a]", "--operator={own_judgement: false, random_requests_per_s: RATE}"]
