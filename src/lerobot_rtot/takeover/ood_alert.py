@@ -27,11 +27,12 @@ class OodAlert:
         over = math.isfinite(distance) and distance > self.threshold
         if over and not self.active:
             self.count += 1
-            logger.warning("OOD: distance %.1f over %.1f at %.1f s — the policy is off its training data",
+            # %.3g: a Mahalanobis distance reads in tens, a denoising loss in hundredths
+            logger.warning("OOD: score %.3g over %.3g at %.1f s — the policy is off its training data",
                            distance, self.threshold, t)
             self.sound.play()
             if self.request_takeover is not None:
-                self.request_takeover(f"ood distance {distance:.1f}")
+                self.request_takeover(f"ood score {distance:.3g}")
         self.active = over
         return over
 
