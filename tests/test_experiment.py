@@ -625,9 +625,9 @@ def plant_diagnosis(cfg: DiagnosisConfig, data: Path) -> dict[tuple[str, int], d
         "takeovers": {"repo_id": takeovers.repo_id, "root": str(takeovers.path)}}
     planted: dict[tuple[str, int], dict] = {}
     initial = ["pi_I_20", "pi_I_40", *(["pi_I_60"] if cfg.round == "b" else [])]
-    for variant, v in cfg.variants.items():
+    for variant in cfg.variants:
         for seed in cfg.seeds:
-            policies = {*initial, "pi_IT_a", cfg.policy, v.policy}
+            policies = {*initial, "pi_IT_a", cfg.policy_of(variant)}
             trials = {p: {split: {"seeds": list(range(k)), "scores": rng.binomial(1, 0.5, k).tolist()}
                           for split, k in (("paper", 10), ("extended", 40))} for p in sorted(policies)}
             for p in initial:
@@ -664,12 +664,18 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
         DiagnosisConfig(only=["nothing"])
     planted = plant_diagnosis(cfg, tmp_path / "data")
     cfg.variants["unfinished"] = Variant(["--x=1"])
-    (cfg.run_dir("unfinished", 5) / "report").mkdir(parents=True)  # one seed of two: left out of the table
-    (cfg.run_dir("unfinished", 5) / "report" / "results.json").write_text(json.dumps(planted["default", 5]))
+    (cfg.run_dir("unfinished", 5) / "report").mkdir(parents=True)  # one seed of two: tabled over that seed
+    (cfg.run_dir("unfinished", 5) / "report" / "results.json").write_text(json.dumps(planted["stats", 5]))
+    cfg.variants["unstarted"] = Variant(["--x=2"])  # no seed: not in the table
     text = Diagnosis(cfg).write().read_text()
     results = json.loads((tmp_path / "report" / "results.json").read_text())
     rows = {r["variant"]: r for r in results["rows"]}
-    assert list(rows) == ["default", "stats", "more"]
+    assert list(rows) == ["default", "stats", "more", "unfinished"]
+    one = rows["unfinished"]  # paired with the default on its own seed
+    assert one["seeds"] == [5] and one["per_seed"] == [rows["stats"]["per_seed"][0]]
+    assert one["minus_default"]["diff"] == pytest.approx(
+        (planted_grid(planted, [5], "stats", "pi_IT_a") - planted_grid(planted, [5], "default", "pi_IT_a")).mean())
+    assert "seed 5 only) |" in text and "| — / — |" in text
 
     grid = partial(planted_grid, planted, cfg.seeds)
 
@@ -696,7 +702,7 @@ def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tm
     takeovers), against π_I^20 / 40 / 60 and the default's π_IT^b, with round b's operator seconds."""
     variants = {"default": Variant(), "per_round": Variant(["--takeover_share_per=round"])}
     cfg = DiagnosisConfig(seeds=[5, 6], round="b", variants=variants, output_dir=tmp_path)
-    assert cfg.variants["per_round"].policy == "pi_IT_b"
+    assert cfg.policy_of("per_round") == "pi_IT_b"
     assert f"--repo_prefix=local/diag_{tmp_path.name}_s6_per_round" in cfg.command("per_round", 6)
     planted = plant_diagnosis(cfg, tmp_path / "data")
     text = Diagnosis(cfg).write().read_text()

@@ -63,12 +63,14 @@ class DiagnosisConfig:
         check_choices("--only", self.only, self.variants)
         if not self.seeds or self.workers < 1:
             raise ValueError("--seeds needs a seed and --workers at least 1")
-        for v in self.variants.values():
-            v.policy = v.policy or self.policy
 
     @property
     def policy(self) -> str:
+        """The round's π_IT: what a row scores unless its variant names another policy."""
         return f"pi_IT_{self.round}"
+
+    def policy_of(self, variant: str) -> str:
+        return self.variants[variant].policy or self.policy
 
     def run_dir(self, variant: str, seed: int) -> Path:
         return self.output_dir / f"seed_{seed}" / variant
@@ -123,14 +125,16 @@ class Diagnosis:
         self.cfg = cfg
         self.rng = np.random.default_rng(cfg.seeds[0])
         done = {v: [s for s in cfg.seeds if self._report(v, s).is_file()] for v in cfg.variants}
-        if missing := [f"{v} (seed {', '.join(str(s) for s in cfg.seeds if s not in have)})"
-                       for v, have in done.items() if have != cfg.seeds]:
-            logger.warning("not in the table, their runs unfinished: %s", "; ".join(missing))
-        self.names = [v for v, have in done.items() if have == cfg.seeds]
-        if DEFAULT not in self.names:
+        if done[DEFAULT] != cfg.seeds:
             raise FileNotFoundError(f"the default runs are not all there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, "
                                     "...): run the diagnosis without --report_only first")
-        self.runs = {v: {s: self._load(v, s) for s in cfg.seeds} for v in self.names}
+        if fewer := [f"{v} (seed {', '.join(map(str, have)) or 'none'})" for v, have in done.items()
+                     if have != cfg.seeds]:
+            logger.warning("run on fewer seeds, each tabled over its own (none: not in the table): %s",
+                           "; ".join(fewer))
+        # a variant on fewer seeds (a way first tried on one seed) is paired with the default on those
+        self.names = [v for v, have in done.items() if have]
+        self.runs = {v: {s: self._load(v, s) for s in done[v]} for v in self.names}
         trials = self.runs[DEFAULT][cfg.seeds[0]]["trials"]
         self.initial = sorted((p for p in trials if p.startswith("pi_I_")), key=lambda p: int(p.removeprefix("pi_I_")))
 
@@ -161,21 +165,23 @@ class Diagnosis:
     def round_stage(self) -> str:
         return f"round_{self.cfg.round}"
 
-    def grid(self, variant: str, policy: str) -> np.ndarray:
-        """(seeds, trials) scores of `policy` in `variant`'s runs."""
-        return np.stack([scores(self.runs[variant][s], policy) for s in self.cfg.seeds])
+    def grid(self, variant: str, policy: str, seeds: list[int] | None = None) -> np.ndarray:
+        """(seeds, trials) scores of `policy` in `variant`'s runs (of `seeds`; default: all the diagnosis')."""
+        return np.stack([scores(self.runs[variant][s], policy) for s in seeds or self.cfg.seeds])
 
     def row(self, name: str) -> dict[str, Any]:
-        v, runs = self.cfg.variants[name], self.runs[name]
-        mine = self.grid(name, v.policy)
-        row: dict[str, Any] = {"variant": name, "tests": v.tests, "flags": v.flags, "policy": v.policy,
-                               "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
+        v, runs, policy = self.cfg.variants[name], self.runs[name], self.cfg.policy_of(name)
+        seeds = list(runs)
+        mine = self.grid(name, policy, seeds)
+        row: dict[str, Any] = {"variant": name, "tests": v.tests, "flags": v.flags, "policy": policy,
+                               "seeds": seeds, "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
                                "scores": mine.tolist()}
-        against = {**{p: self.grid(name, p) for p in self.initial}, "default": self.grid(DEFAULT, self.cfg.policy)}
+        against = {**{p: self.grid(name, p, seeds) for p in self.initial},
+                   "default": self.grid(DEFAULT, self.cfg.policy, seeds)}
         for ref, theirs in against.items():
             d = mine - theirs
             row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
-        if v.policy.startswith("pi_IT"):
+        if policy.startswith("pi_IT"):
             row["operator_s"] = [r["operator_seconds"][f"D_T^{self.cfg.round}"] for r in runs.values()]
             collected = [r["stages"].get(self.round_stage, {}).get("collected", {}) for r in runs.values()]
             row["kept"] = [c.get("episodes") for c in collected]
@@ -220,11 +226,12 @@ class Diagnosis:
                  f"| operator s | kept / discarded presses | presses per policy minute | rollouts |",
                  "|---|---|---|---|" + "---|" * (len(self.initial) + 5)]
         for r in res["rows"]:
-            op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{k} / {d}" for k, d in zip(r["kept"], r["discarded"],
-                  strict=True)), each([p and 60 * p for p in r["presses_per_s"]], "{:.1f}"), each(r["rollouts"])
-                  ) if "operator_s" in r else ("—",) * 4
+            op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{each([k])} / {each([d])}" for k, d in zip(
+                  r["kept"], r["discarded"], strict=True)), each([p and 60 * p for p in r["presses_per_s"]], "{:.1f}"),
+                  each(r["rollouts"])) if "operator_s" in r else ("—",) * 4
+            only = f", seed {', '.join(map(str, r['seeds']))} only" if r["seeds"] != self.cfg.seeds else ""
             lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
-                         f"({each([fmt(m) for m in r['per_seed']])}) | "
+                         f"({each([fmt(m) for m in r['per_seed']])}{only}) | "
                          f"{' | '.join(ci(r[f'minus_{p}']) for p in [*self.initial, 'default'])} | {' | '.join(op)} |")
         counts = res["label_consistency"][self.cfg.seeds[0]]
         first, demos = f"D_I^{counts['initial']}", f"D_I^{counts['demos']}"

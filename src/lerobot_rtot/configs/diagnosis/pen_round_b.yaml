@@ -17,3 +17,7 @@ variants:
     # π_IT^a's flags are the default's, so π_IT^a and round b's takeovers are reused: only π_IT^b trains again
     tests: "balance: each round's takeovers a quarter of the draw, the data before keeping its proportions (0.4375)"
     flags: ["--takeover_share_per=round"]
+  share_10:
+    # both rounds' π_IT change, so round b is collected again behind the new π_IT^a
+    tests: "balance: a tenth of both rounds' samples from takeovers (are takeover samples worth less than D_I^20's?)"
+    flags: ["--takeover_share=0.1"]

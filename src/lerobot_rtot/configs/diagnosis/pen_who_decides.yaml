@@ -5,7 +5,7 @@
 # Results: docs/results/takeover_diagnosis/pen_who_decides/
 experiment: state
 task: pen_in_box
-seeds: [1000, 1001]
+seeds: [1000]  # the issue's first seed; the best way then on a second
 round: a
 # the default run is the rounds' run of configs/diagnosis/pen_round_b.yaml (the same flags); the variants stop
 # after round a
@@ -20,5 +20,6 @@ variants:
     tests: "the policy's own score asks (plan_loss over its calibrated threshold), the operator only then"
     flags: ["--rounds=[a]", "--round_detector=plan_loss", "--operator={own_judgement: false}"]
   random_asks:
+    # score_asks' round on seed 1000: 20 presses (0 discarded) in 78.6 s the policy drove, 0.254 per second
     tests: "requests at random, at the rate the score asked"
-    flags: ["--rounds=[a]", "--operator={own_judgement: false, random_requests_per_s: RATE}"]
+    flags: ["--rounds=[a]", "--operator={own_judgement: false, random_requests_per_s: 0.254}"]
