@@ -497,7 +497,7 @@ def test_ood_distances_are_recorded_and_alert_on_crossing(tmp_path):
     assert not ood[f[INTERVENTION][:, 0]].any() and not measured[f[INTERVENTION][:, 0]].any()
     # over 3.5 from tick 4 on: an alert; the takeover answers it; the policy, back at tick 9 and still over,
     # alerts again
-    assert alert.count == 2 and ["4.0" in requests[0], "9.0" in requests[1]] == [True, True]
+    assert alert.count == 2 and requests == ["ood score 4", "ood score 9"]
 
 
 def test_ood_alert_plays_a_chime_through_the_audio_player_without_blocking(tmp_path, monkeypatch):

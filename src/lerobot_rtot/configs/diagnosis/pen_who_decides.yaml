@@ -5,7 +5,7 @@
 # Results: docs/results/takeover_diagnosis/pen_who_decides/
 experiment: state
 task: pen_in_box
-seeds: [1000]  # the issue's first seed; the best way then on a second
+seeds: [1000, 1001]  # every way on 1000 (the issue's), the best of them then on 1001 too
 round: a
 # the default run is the rounds' run of configs/diagnosis/pen_round_b.yaml (the same flags); the variants stop
 # after round a
