@@ -63,16 +63,16 @@ class PolicyScorer:
     def _planned(self, cond: torch.Tensor, chunk: torch.Tensor) -> None:
         self._plan = cond, chunk
 
-    def _chunks(self, cond: torch.Tensor, g: torch.Generator) -> torch.Tensor:
-        """(B * samples, horizon, action_dim): the policy's last plan where it was for `cond`, else sampled."""
-        model, b, k = denoiser(self.policy), len(cond), self.samples
-        if k == 1 and self._plan is not None and self._plan[0].shape == cond.shape and torch.equal(self._plan[0],
-                                                                                                    cond):
-            return self._plan[1]
-        horizon, action_dim = model.config.horizon, model.config.action_feature.shape[0]
-        prior = torch.randn((k, horizon, action_dim), generator=g, device=cond.device, dtype=cond.dtype)
-        return model.conditional_sample(b * k, global_cond=cond.repeat_interleave(k, 0),
-                                        noise=prior.repeat(b, 1, 1), generator=g)
+    def _chunks(self, cond_k: torch.Tensor, prior_shape: tuple[int, int, int], g: torch.Generator) -> torch.Tensor:
+        """(B * samples, horizon, action_dim) for `cond_k` (each conditioning repeated `samples` times): the
+        policy's last plan where it was for these conditionings, else sampled from a seeded prior."""
+        plan = self._plan
+        if self.samples == 1 and plan is not None and plan[0].shape == cond_k.shape and torch.equal(plan[0], cond_k):
+            return plan[1]
+        prior = torch.randn(prior_shape, generator=g, device=cond_k.device, dtype=cond_k.dtype)
+        return denoiser(self.policy).conditional_sample(len(cond_k), global_cond=cond_k,
+                                                        noise=prior.repeat(len(cond_k) // self.samples, 1, 1),
+                                                        generator=g)
 
     @torch.no_grad()
     def scores(self, cond: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -82,7 +82,7 @@ class PolicyScorer:
         horizon, action_dim = model.config.horizon, model.config.action_feature.shape[0]
         g = torch.Generator(device=cond.device).manual_seed(self.seed)
         cond_k = cond.repeat_interleave(k, 0)
-        chunks = self._chunks(cond, g)
+        chunks = self._chunks(cond_k, (k, horizon, action_dim), g)
         steps = model.noise_scheduler.config.num_train_timesteps
         t = torch.tensor([round(level * (steps - 1)) for level in self.noise_levels], device=cond.device)
         eps = torch.randn((n_levels, horizon, action_dim), generator=g, device=cond.device, dtype=cond.dtype)
