@@ -83,7 +83,7 @@ class Protocol:
         steps = [f"--steps={c.train_steps}", f"--save_freq={c.train_steps}"] if c.train_steps else []
         camera = [] if c.state_only else [f"--camera={c.camera}"]
         context = c.context if rounds else "mask"
-        share = [f"--takeover_share={s}"] if (s := c.share_for(rounds)) is not None else []
+        share = [f"--takeover_share={s}"] if rounds and (s := c.share_for(rounds)) is not None else []
         extra = [*share, *c.round_train_args] if rounds else []
         return [f"--job_name={name}", f"--seed={c.seed}", f"--context={context}", *steps, *camera, *c.train_args,
                 *extra]
