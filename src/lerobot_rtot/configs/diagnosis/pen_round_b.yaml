@@ -21,3 +21,12 @@ variants:
     # both rounds' π_IT change, so round b is collected again behind the new π_IT^a
     tests: "balance: a tenth of both rounds' samples from takeovers (are takeover samples worth less than D_I^20's?)"
     flags: ["--takeover_share=0.1"]
+  score_asks:
+    # round a is pen_who_decides.yaml's score_asks (the same flags and stages: its run folder copied here, so only
+    # round b runs); round b's takeovers asked for the same way, behind that π_IT^a
+    tests: "who decides, both rounds: the policy's own score asks (plan_loss over its threshold), the operator only then"
+    flags: ["--round_detector=plan_loss", "--operator={own_judgement: false}"]
+  random_asks:
+    # round a is pen_who_decides.yaml's random_asks (copied where it ran), at the score's seed-1000 rate there
+    tests: "who decides, both rounds: requests at random at the score's round-a rate on seed 1000 (0.254 per s)"
+    flags: ["--operator={own_judgement: false, random_requests_per_s: 0.254}"]
