@@ -19,11 +19,20 @@ from lerobot.datasets import LeRobotDataset, LeRobotDatasetMetadata
 from commands import readme_command
 from lerobot_rtot.datasets import DatasetRef, subset
 from lerobot_rtot.episode_meta import append_episode_meta, read_episode_meta
-from lerobot_rtot.experiment import ExperimentConfig, Report, SeedsReport, run_protocol, run_scale_check, seed_results
+from lerobot_rtot.experiment import (
+    ExperimentConfig,
+    Report,
+    SeedsReport,
+    diagnosis,
+    run_protocol,
+    run_scale_check,
+    seed_results,
+)
 from lerobot_rtot.experiment import config as experiment_config
 from lerobot_rtot.experiment.diagnosis import Diagnosis, DiagnosisConfig, Variant
 from lerobot_rtot.experiment.grasps import grasp_outcomes, missing_parts, takeover_folds, undone_grasps
 from lerobot_rtot.experiment.label_consistency import reopened_grasps
+from lerobot_rtot.experiment.pen_grasps import takeover_openings
 from lerobot_rtot.experiment.protocol import Protocol, TrainedPolicy
 from lerobot_rtot.experiment.report import bootstrap_ci, standard_pairs
 from lerobot_rtot.experiment.stages import Stages, fingerprint
@@ -721,6 +730,17 @@ def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tm
     assert "− π_I^60 | − default π_IT^b |" in header
     assert header.count("|") == next(line for line in text.splitlines() if line.startswith("| per_round")).count("|")
     assert "new demonstrations (D_I^3 beyond D_I^2)" in text
+    assert "takeovers begin" not in text  # the synthetic takeovers hold no pen: nothing to read
+
+
+def test_a_diagnosis_tables_how_each_rows_takeovers_begin_per_seed(tmp_path, monkeypatch):
+    """Each row's round takeovers, read per seed by the task's reading (here one that counts their episodes)."""
+    cfg = DiagnosisConfig(seeds=[5, 6], variants={"default": Variant(), "x": Variant(["--x=1"])}, output_dir=tmp_path)
+    plant_diagnosis(cfg, tmp_path / "data")
+    monkeypatch.setitem(diagnosis.OPENINGS, "pen_in_box", lambda ds: {
+        "takeovers": ds.meta.total_episodes, "early": 1, "late": ds.meta.total_episodes - 1})
+    text = Diagnosis(cfg).write().read_text()
+    assert "| variant | takeovers | early | late |" in text and "| x | 2 / 2 | 1 / 1 | 1 / 1 |" in text
 
 
 @pytest.mark.slow
@@ -755,6 +775,36 @@ def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
         ds.save_episode()
     ds.finalize()
     assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 4)
+
+
+def test_how_pen_takeovers_begin_is_read_from_the_context_and_the_first_operator_frame(tmp_path):
+    """Five takeovers: the pen carried in the context, then lost; a grasp closed beside the pen with the hand risen
+    8 cm; one closed 1 cm above it; one open; one the operator never drove (not a takeover)."""
+    names = list(TASKS["pen_in_box"].env_state_names)
+    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
+             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    ds = LeRobotDataset.create("local/pen", fps=10, features=feats, root=tmp_path / "p", use_videos=False)
+    pen = np.array([0.0, -0.1, 0.008])
+    takeovers = ((0.1, (0, -0.1, 0.2), 1.0, True), (0.008, (0.01, -0.1, 0.088), 1.0, True),
+                 (0.008, (0.01, -0.1, 0.018), 1.0, True), (0.008, (0, -0.1, 0.1), 0.0, True),
+                 (0.008, (0, -0.1, 0.1), 1.0, False))
+    for context_pen_z, tool, grip, operator in takeovers:
+        for z, drives in ((context_pen_z, False), (0.008, operator)):
+            at = dict(zip(("pen.x", "pen.y", "pen.z"), (pen[0], pen[1], z), strict=True))
+            at |= {f"pen.d{c}": at[f"pen.{c}"] - t for c, t in zip("xyz", tool, strict=True)}
+            env = np.array([at.get(n.removesuffix(".pos"), 0.0) for n in names], np.float32)
+            ds.add_frame({"observation.state": np.array([*tool, grip], np.float32),
+                          "observation.environment_state": env, "action": np.array([grip], np.float32),
+                          "intervention": np.array([drives]), "task": "t"})
+        ds.save_episode()
+    ds.finalize()
+    assert takeover_openings(LeRobotDataset("local/pen", root=tmp_path / "p")) == {
+        "takeovers": 4, "dropped": 1, "risen_without": 1, "closed_low": 1, "open": 1}
+    with pytest.raises(ValueError, match=re.escape("--robot.env_state=true")):
+        ref = make(tmp_path / "s", 0, [5], camera=False)
+        takeover_openings(LeRobotDataset(ref.repo_id, root=ref.root))
 
 
 @pytest.mark.parametrize("tool_z", [0.2, None])

@@ -28,12 +28,16 @@ from ..atomic import write_json, write_text
 from ..choices import check_choices
 from ..ledger import Ledger
 from ..sim.catalog import task_facts
+from .grasps import undone_grasps
 from .label_consistency import label_consistency
+from .pen_grasps import takeover_openings
 from .protocol import SPLITS
 from .report import bootstrap_ci
 
 logger = logging.getLogger(__name__)
 DEFAULT = "default"
+# how a round's takeovers begin, per task that has a reading: counts by kind, with "takeovers" the total
+OPENINGS = {"pen_in_box": takeover_openings, "trousers_fold": undone_grasps}
 
 
 @dataclass
@@ -190,7 +194,21 @@ class Diagnosis:
             # presses (kept or not) per second the policy drove: the rate a control at random is matched to
             row["presses_per_s"] = [(c["episodes"] + c["discarded"]) / c["policy_s"] if c.get("policy_s") else None
                                     for c in collected]
+            if (openings := self.openings(runs.values())) is not None:
+                row["openings"] = openings
         return row
+
+    def openings(self, runs: Any) -> list[dict[str, int]] | None:
+        """How each run's round takeovers begin, where the task has a reading and the takeovers hold what it reads
+        (the state lane's environment state)."""
+        takeovers = [r["stages"].get(self.round_stage, {}).get("takeovers") for r in runs]
+        if (read := OPENINGS.get(self.cfg.task)) is None or None in takeovers:
+            return None
+        try:
+            return [read(LeRobotDataset(t["repo_id"], root=t["root"])) for t in takeovers]
+        except ValueError as e:
+            logger.info("how the takeovers begin is not tabled: %s", e)
+            return None
 
     def results(self) -> dict[str, Any]:
         first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"][self.initial[0]]
@@ -253,5 +271,13 @@ class Diagnosis:
             shares = each([None if r is None else 100 * r for r in reopened], "{:.0f} %")
             lines += ["", "Takeovers that begin with the gripper closed and open it within 0.5 s (a grasp undone "
                       f"at once; the demonstrations open only to let go): {shares}."]
+        if opened := [r for r in res["rows"] if "openings" in r]:
+            kinds = [k for k in opened[0]["openings"][0] if k != "takeovers"]
+            lines += ["", f"How each row's round-{self.cfg.round} takeovers begin, at the operator's first frame "
+                      f"(per seed; `{OPENINGS[self.cfg.task].__module__}`):", "",
+                      f"| variant | takeovers | {' | '.join(k.replace('_', ' ') for k in kinds)} |",
+                      "|---|---|" + "---|" * len(kinds)]
+            lines += [f"| {r['variant']} | {each([o['takeovers'] for o in r['openings']])} | "
+                      f"{' | '.join(each([o[k] for o in r['openings']]) for k in kinds)} |" for r in opened]
         write_text(out / "table.md", "\n".join(lines) + "\n")
         return out / "table.md"
