@@ -23,3 +23,9 @@ variants:
     # score_asks' round on seed 1000: 20 presses (0 discarded) in 78.6 s the policy drove, 0.254 per second
     tests: "requests at random, at the rate the score asked"
     flags: ["--rounds=[a]", "--operator={own_judgement: false, random_requests_per_s: 0.254}"]
+  op_at_miss:
+    # the operator's takeovers begin after a missed grasp has risen without the pen (experiment/pen_grasps: 33 of
+    # the default rounds' 80 on these seeds) or while it sits closed beside it: one that takes over an empty grasp
+    # when it is seen (0.5 s, trousers' setting; that did not pay there) labels the regrasp at the miss
+    tests: "the operator's own judgement, and an empty grasp taken over when seen (0.5 s closed on nothing)"
+    flags: ["--rounds=[a]", "--operator={empty_grasp_s: 0.5}"]
