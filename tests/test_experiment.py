@@ -734,12 +734,15 @@ def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tm
 
 
 def test_a_diagnosis_tables_how_each_rows_takeovers_begin_per_seed(tmp_path, monkeypatch):
-    """Each row's round takeovers, read per seed by the task's reading (here one that counts their episodes)."""
+    """Each row's round takeovers, read per seed by the task's reading (here one that counts their episodes); the
+    table where --report_dir says."""
     cfg = DiagnosisConfig(seeds=[5, 6], variants={"default": Variant(), "x": Variant(["--x=1"])}, output_dir=tmp_path)
     plant_diagnosis(cfg, tmp_path / "data")
     monkeypatch.setitem(diagnosis.OPENINGS, "pen_in_box", lambda ds: {
         "takeovers": ds.meta.total_episodes, "early": 1, "late": ds.meta.total_episodes - 1})
+    cfg.report_dir = tmp_path / "round_a"
     text = Diagnosis(cfg).write().read_text()
+    assert (tmp_path / "round_a" / "results.json").is_file() and not (tmp_path / "report").exists()
     assert "| variant | takeovers | early | late |" in text and "| x | 2 / 2 | 1 / 1 | 1 / 1 |" in text
 
 

@@ -58,6 +58,8 @@ class DiagnosisConfig:
     only: list[str] = field(default_factory=list)  # run these variants (and the default they reuse); [] = all
     workers: int = 2  # runs side by side, each trains with one torch thread (2 cores: two runs at once)
     output_dir: Path = Path("outputs/diagnosis/pen_in_box")  # seed_<s>/<variant>/, logs/, report/
+    # where the table goes (default: <output_dir>/report): one per round of the same runs (--round=a beside b)
+    report_dir: Path | None = None
     report_only: bool = False  # run nothing: the table from the runs already there
     bootstrap: int = 2000  # resamples for the intervals (seeds, then trials)
 
@@ -220,7 +222,7 @@ class Diagnosis:
                 "label_consistency": {s: self.labels(s) for s in self.cfg.seeds}}
 
     def write(self) -> Path:
-        out = self.cfg.output_dir / "report"
+        out = self.cfg.report_dir or self.cfg.output_dir / "report"
         res = self.results()
         write_json(out / "results.json", res, indent=2)
         unit = task_facts(self.cfg.task).score

@@ -5,7 +5,8 @@
     rtot-diagnose --config_path=configs/diagnosis/pen_in_box.yaml --report_only=true   # the table, nothing run
 
 Each variant is an rtot-experiment run (its command and log in <output_dir>/logs/) reusing the default run's
-stages; the table lands in <output_dir>/report/ (table.md, results.json with every trial's score).
+stages; the table lands in <output_dir>/report/ (table.md, results.json with every trial's score), or in
+--report_dir: the same runs tabled for another round (--round=a) beside the config's.
 """
 
 import logging
