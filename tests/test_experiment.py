@@ -714,8 +714,13 @@ def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tm
     assert cfg.policy_of("per_round") == "pi_IT_b"
     assert f"--repo_prefix=local/diag_{tmp_path.name}_s6_per_round" in cfg.command("per_round", 6)
     planted = plant_diagnosis(cfg, tmp_path / "data")
+    cfg.variants["round_a_only"] = Variant(["--rounds=[a]"])  # stopped after round a: no π_IT^b to table
+    (cfg.run_dir("round_a_only", 5) / "report").mkdir(parents=True)
+    trials = {p: t for p, t in planted["per_round", 5]["trials"].items() if p != "pi_IT_b"}
+    (cfg.run_dir("round_a_only", 5) / "report" / "results.json").write_text(json.dumps({"trials": trials}))
     text = Diagnosis(cfg).write().read_text()
     rows = {r["variant"]: r for r in json.loads((tmp_path / "report" / "results.json").read_text())["rows"]}
+    assert list(rows) == ["default", "per_round"]
 
     grid = partial(planted_grid, planted, cfg.seeds)
 

@@ -130,7 +130,7 @@ class Diagnosis:
     def __init__(self, cfg: DiagnosisConfig) -> None:
         self.cfg = cfg
         self.rng = np.random.default_rng(cfg.seeds[0])
-        done = {v: [s for s in cfg.seeds if self._report(v, s).is_file()] for v in cfg.variants}
+        done = {v: [s for s in cfg.seeds if self._scored(v, s)] for v in cfg.variants}
         if done[DEFAULT] != cfg.seeds:
             raise FileNotFoundError(f"the default runs are not all there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, "
                                     "...): run the diagnosis without --report_only first")
@@ -143,6 +143,11 @@ class Diagnosis:
         self.runs = {v: {s: self._load(v, s) for s in done[v]} for v in self.names}
         trials = self.runs[DEFAULT][cfg.seeds[0]]["trials"]
         self.initial = sorted((p for p in trials if p.startswith("pi_I_")), key=lambda p: int(p.removeprefix("pi_I_")))
+
+    def _scored(self, variant: str, seed: int) -> bool:
+        """Whether the run's report scores the row's policy (a run stopped before that round has a report too)."""
+        report = self._report(variant, seed)
+        return report.is_file() and self.cfg.policy_of(variant) in json.loads(report.read_text())["trials"]
 
     def _report(self, variant: str, seed: int) -> Path:
         return self.cfg.run_dir(variant, seed) / "report" / "results.json"
