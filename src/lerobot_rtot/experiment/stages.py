@@ -7,7 +7,8 @@ interrupted with the same inputs is told so (`resume=True`): a takeover round go
 A run may take another run's finished stages whose inputs are the same (`reuse`): an ablation that changes only
 the takeover rounds trains and evaluates none of the policies it shares with the run it ablates.
 Independent stages may run side by side (`run_all`), each in a process of its own: evaluations are
-single-threaded, so two of them use a two-core machine's both cores.
+single-threaded, so two of them use a two-core machine's both cores. One run at a time per folder (`run.pid`):
+two runs of one folder write one ledger and one round's dataset and break each other's.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -25,6 +27,7 @@ from typing import Any
 
 from lerobot.utils.utils import init_logging
 
+from ..atomic import write_text
 from ..ledger import Ledger
 
 logger = logging.getLogger(__name__)
@@ -40,8 +43,33 @@ def fingerprint(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: alive
+        pass
+    return True
+
+
+def claim(out: Path) -> None:
+    """Make this process the one run of `out`; a clear error while another live process is (a killed run's pid
+    is dead: its folder is free to resume)."""
+    pidfile = Path(out) / "run.pid"
+    try:
+        pid = int(pidfile.read_text())
+    except (FileNotFoundError, ValueError):
+        pid = None
+    if pid is not None and pid != os.getpid() and _alive(pid):
+        raise RuntimeError(f"another run (pid {pid}) is writing {out}: wait for it to end, or give this one "
+                           "another --output_dir")
+    write_text(pidfile, str(os.getpid()))
+
+
 class Stages:
     def __init__(self, out: Path, reuse: Path | None = None) -> None:
+        claim(out)
         self.ledger = Ledger(Path(out) / "stages.json")
         self.log = self.ledger.steps
         self.reused = Ledger(Path(reuse) / "stages.json").steps if reuse else {}  # the other run's, read only
