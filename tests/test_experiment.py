@@ -53,13 +53,14 @@ POLICIES = ["pi_I_2", "pi_I_3", "pi_IT_a", "pi_I_4", "pi_IT_b"]  # the paper's t
 def test_a_second_live_run_of_one_folder_is_refused_and_a_killed_ones_folder_resumes(tmp_path):
     """Two runs of one output folder broke each other's round (a dataset created twice); kill -9 frees it."""
     out = tmp_path / "run"
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from lerobot_rtot.experiment.stages import "
-                               "Stages; Stages(sys.argv[1]); print('ready', flush=True); time.sleep(600)", str(out)],
+    code = ("import sys, time; from lerobot_rtot.experiment.stages import Stages; "
+            "Stages(sys.argv[1]).run('a', {}, lambda resume: {}); print('ready', flush=True); time.sleep(600)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(out)],
                               stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "ready"
         with pytest.raises(RuntimeError, match=f"another run \\(pid {holder.pid}\\) is writing .*--output_dir"):
-            Stages(out)
+            Stages(out).run("b", {}, lambda resume: {})
     finally:
         holder.kill()
         holder.wait()

@@ -69,7 +69,8 @@ def claim(out: Path) -> None:
 
 class Stages:
     def __init__(self, out: Path, reuse: Path | None = None) -> None:
-        claim(out)
+        # claimed at the first write: a run that writes nothing leaves no folder
+        self.out, self.claimed = Path(out), False
         self.ledger = Ledger(Path(out) / "stages.json")
         self.log = self.ledger.steps
         self.reused = Ledger(Path(reuse) / "stages.json").steps if reuse else {}  # the other run's, read only
@@ -124,6 +125,7 @@ class Stages:
             return last
         if (other := self.reused.get(name, {})).get("key") == key and "seconds" in other:
             logger.info("stage %s: done by the reused run (%.0f s), taken as it is", name, other["seconds"])
+            self._claim()
             self.ledger.mark(name, {**other, "reused": True})
             return self.log[name]
         return None
@@ -133,8 +135,14 @@ class Stages:
         last = self.log.get(name, {})
         resume = last.get("key") == key
         logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
+        self._claim()
         self.ledger.mark(name, {"key": key, "started": True})
         return resume
+
+    def _claim(self) -> None:
+        if not self.claimed:
+            claim(self.out)
+            self.claimed = True
 
     def _finish(self, name: str, key: str, result: dict[str, Any], seconds: float) -> dict[str, Any]:
         self.ran.append(name)
