@@ -100,6 +100,10 @@ def test_stages_skip_done_work_redo_changed_inputs_and_resume_interrupted_ones(t
     assert Stages(other).run("a", {"x": 2}, work("never"))["value"] == "changed"
     assert Stages(other, reuse=tmp_path / "missing").run("c", {}, work("alone"))["value"] == "alone"
     assert ("never", False) not in calls and calls[-2:] == [("own", False), ("alone", False)]
+    # a stage the reused run finishes after this one started is taken too (a variant started beside its default)
+    late = Stages(tmp_path / "beside", reuse=tmp_path)
+    Stages(tmp_path).run("d", {}, work("by the default"))
+    assert late.run("d", {}, work("never"))["value"] == "by the default"
 
 
 def _side_job(k: int, folder: Path, peers: tuple[int, ...] = (), fail: bool = False) -> dict:

@@ -73,7 +73,7 @@ class Stages:
         self.out, self.claimed = Path(out), False
         self.ledger = Ledger(Path(out) / "stages.json")
         self.log = self.ledger.steps
-        self.reused = Ledger(Path(reuse) / "stages.json").steps if reuse else {}  # the other run's, read only
+        self.reuse = Path(reuse) / "stages.json" if reuse else None  # the other run's ledger, read only
         self.ran: list[str] = []  # stages run (not skipped) by this process
 
     def run(self, name: str, inputs: dict[str, Any], fn: Callable[[bool], dict[str, Any]]) -> dict[str, Any]:
@@ -138,6 +138,12 @@ class Stages:
         self._claim()
         self.ledger.mark(name, {"key": key, "started": True})
         return resume
+
+    @property
+    def reused(self) -> dict[str, Any]:
+        """The other run's stages, read when asked: it may still be running, and finish stages this one reaches
+        later (a variant started beside its default run takes the evaluations the default finishes first)."""
+        return Ledger(self.reuse).steps if self.reuse else {}
 
     def _claim(self) -> None:
         if not self.claimed:
