@@ -808,14 +808,21 @@ def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
     assert reopened_grasps(LeRobotDataset("local/grip", root=tmp_path / "grip")) == pytest.approx(1 / 4)
 
 
+def takeover_features(task: str) -> tuple[list[str], dict]:
+    """A task's environment state names, and the features of its takeovers in the state lane's tcp layout (tool
+    position and gripper), a gripper command and who drives."""
+    names = list(TASKS[task].env_state_names)
+    return names, {
+        "observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
+        "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
+        "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
+        "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+
+
 def test_how_pen_takeovers_begin_is_read_from_the_context_and_the_first_operator_frame(tmp_path):
     """Five takeovers: the pen carried in the context, then lost; a grasp closed beside the pen with the hand risen
     8 cm; one closed 1 cm above it; one open; one the operator never drove (not a takeover)."""
-    names = list(TASKS["pen_in_box"].env_state_names)
-    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
-             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
-             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
-             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    names, feats = takeover_features("pen_in_box")
     ds = LeRobotDataset.create("local/pen", fps=10, features=feats, root=tmp_path / "p", use_videos=False)
     pen = np.array([0.0, -0.1, 0.008])
     takeovers = ((0.1, (0, -0.1, 0.2), 1.0, True), (0.008, (0.01, -0.1, 0.088), 1.0, True),
@@ -877,11 +884,7 @@ def test_grasp_outcomes_of_a_dataset_without_the_trousers_landmarks_say_what_the
 
 def test_grasps_the_operator_undid_are_told_apart_as_of_nothing_and_of_a_held_hem(tmp_path):
     """Three takeovers: the operator opens a gripper closed on nothing, one holding the left hem up, and keeps one."""
-    names = list(TASKS["trousers_fold"].env_state_names)
-    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
-             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
-             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
-             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    names, feats = takeover_features("trousers_fold")
     ds = LeRobotDataset.create("local/undone", fps=10, features=feats, root=tmp_path / "u", use_videos=False)
     tool_z = 0.2
     for hem_z, command in ((0.004, 0.0), (0.1, 0.0), (0.1, 1.0)):
@@ -903,11 +906,7 @@ def trousers_frames(root: Path, episodes: list[list[tuple[dict[str, float], floa
     """Trousers frames in the task's layout, seen from a tool at `tool`: per episode, per frame, the landmarks
     changed from the left hem lying on its waist and the right leg flat (hem at y = -0.2), the gripper, and whether
     the operator drives."""
-    names = list(TASKS["trousers_fold"].env_state_names)
-    feats = {"observation.state": {"dtype": "float32", "shape": (4,), "names": [*TCP_NAMES[:3], "gripper.pos"]},
-             "observation.environment_state": {"dtype": "float32", "shape": (len(names),), "names": names},
-             "action": {"dtype": "float32", "shape": (1,), "names": ["gripper.pos"]},
-             "intervention": {"dtype": "bool", "shape": (1,), "names": None}}
+    names, feats = takeover_features("trousers_fold")
     ds = LeRobotDataset.create("local/trousers", fps=10, features=feats, root=root, use_videos=False)
     lying = {f"{leg}.{part}.{c}": 0.0 for leg in ("left", "right") for part in ("hem", "knee") for c in "xyz"} | {
         f"{leg}.waist.{c}": 0.2 if c == "y" else 0.0 for leg in ("left", "right") for c in "xy"} | {
