@@ -21,19 +21,21 @@ RISEN_M = 0.05  # the tool this far above the pen: the hand rose without it
 OPENINGS = ("dropped", "risen_without", "closed_low", "open")
 
 
-def _column(ds: LeRobotDataset, feature: str, name: str) -> np.ndarray:
+def _columns(ds: LeRobotDataset, feature: str, *wanted: str) -> list[np.ndarray]:
+    """The named entries of `feature`, every frame, the feature read once."""
     names = ds.features.get(feature, {}).get("names") or []
-    if name not in names:
-        raise ValueError(f"{ds.root} has no {name!r} in {feature}: takeover openings are read from pen_in_box "
+    if missing := [n for n in wanted if n not in names]:
+        raise ValueError(f"{ds.root} has no {missing} in {feature}: takeover openings are read from pen_in_box "
                          "takeovers recorded with --robot.state=tcp --robot.env_state=true")
-    return np.stack(ds.hf_dataset.with_format("numpy")[feature]).reshape(ds.num_frames, -1)[:, names.index(name)]
+    values = np.stack(ds.hf_dataset.with_format("numpy")[feature]).reshape(ds.num_frames, -1)
+    return [values[:, names.index(n)] for n in wanted]
 
 
 def takeover_openings(takeovers: LeRobotDataset, closed_above: float = 0.5) -> dict[str, int]:
     """How many of a round's takeovers begin in each of `OPENINGS`, and how many there are (`takeovers`)."""
-    env = "observation.environment_state"
-    pen_z, dz = (_column(takeovers, env, f"pen.{c}.pos") for c in ("z", "dz"))
-    closed = _column(takeovers, "observation.state", "gripper.pos") > closed_above
+    pen_z, dz = _columns(takeovers, "observation.environment_state", "pen.z.pos", "pen.dz.pos")
+    (gripper,) = _columns(takeovers, "observation.state", "gripper.pos")
+    closed = gripper > closed_above
     cols = takeovers.hf_dataset.with_format("numpy")
     operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
     counts = dict.fromkeys(OPENINGS, 0)
