@@ -125,8 +125,7 @@ class Stages:
             return last
         if (other := self.reused.get(name, {})).get("key") == key and "seconds" in other:
             logger.info("stage %s: done by the reused run (%.0f s), taken as it is", name, other["seconds"])
-            self._claim()
-            self.ledger.mark(name, {**other, "reused": True})
+            self._mark(name, {**other, "reused": True})
             return self.log[name]
         return None
 
@@ -135,8 +134,7 @@ class Stages:
         last = self.log.get(name, {})
         resume = last.get("key") == key
         logger.info("stage %s: %s", name, "resuming" if resume else "inputs changed, redoing" if last else "running")
-        self._claim()
-        self.ledger.mark(name, {"key": key, "started": True})
+        self._mark(name, {"key": key, "started": True})
         return resume
 
     @property
@@ -145,10 +143,13 @@ class Stages:
         later (a variant started beside its default run takes the evaluations the default finishes first)."""
         return Ledger(self.reuse).steps if self.reuse else {}
 
-    def _claim(self) -> None:
+    def _mark(self, name: str, entry: dict[str, Any]) -> None:
+        """Every write to the ledger but a finish (which follows a `_start`) comes here: the folder is claimed at
+        the first."""
         if not self.claimed:
             claim(self.out)
             self.claimed = True
+        self.ledger.mark(name, entry)
 
     def _finish(self, name: str, key: str, result: dict[str, Any], seconds: float) -> dict[str, Any]:
         self.ran.append(name)
