@@ -10,7 +10,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lerobot_rtot"
 LAYERS = [
     # foundations: no simulator, no policy
     {"threads", "scratch", "atomic", "ledger", "lazy", "schema", "episode_meta", "shipped", "choices",
-     "lerobot_internals"},
+     "lerobot_internals", "columns"},
     {"sim"},  # MuJoCo scenes, tasks, experts
     {"robots"},  # the simulator as a LeRobot robot
     {"teleoperators", "envs", "datasets"},  # devices, the gym/lerobot-eval env, dataset tools

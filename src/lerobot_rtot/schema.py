@@ -17,6 +17,8 @@ from lerobot.robots.robot import Robot
 from lerobot.utils.constants import OBS_ENV_STATE
 from lerobot.utils.feature_utils import hw_to_dataset_features
 
+from .columns import flags
+
 if TYPE_CHECKING:
     from lerobot.datasets import LeRobotDataset
 
@@ -64,8 +66,8 @@ def context_flags(ds: LeRobotDataset) -> np.ndarray:
     name = CONTEXT if CONTEXT in ds.features else INTERVENTION if INTERVENTION in ds.features else None
     if name is None:
         return np.zeros(ds.num_frames, bool)
-    flags = np.asarray(ds.hf_dataset.select_columns([name]).with_format("numpy")[name]).reshape(-1).astype(bool)
-    return flags if name == CONTEXT else ~flags
+    marked = flags(ds, name)
+    return marked if name == CONTEXT else ~marked
 
 
 def robot_dataset_features(robot: Robot, use_videos: bool = True) -> dict[str, dict]:

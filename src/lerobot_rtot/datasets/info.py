@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..columns import column
 from ..episode_meta import read_episode_meta
 from ..schema import context_flags
 from .staging import DatasetRef
@@ -38,7 +39,7 @@ def _source(row: dict, default: str) -> str:
 def dataset_info(ref: DatasetRef) -> list[SourceSummary]:
     """One summary per source in order of first appearance, then the whole dataset as the last row."""
     ds = ref.load()
-    episode = np.asarray(ds.hf_dataset.select_columns(["episode_index"]).with_format("numpy")["episode_index"])
+    episode = column(ds, "episode_index").reshape(-1)
     context = context_flags(ds)
     meta = read_episode_meta(ref.path)
     frames = np.bincount(episode, minlength=ds.meta.total_episodes)

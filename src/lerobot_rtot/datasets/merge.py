@@ -19,6 +19,7 @@ import pyarrow.parquet as pq
 from lerobot.datasets import LeRobotDatasetMetadata, add_features, aggregate_datasets
 
 from .. import scratch
+from ..columns import column, flags
 from ..episode_meta import read_episode_meta, write_episode_meta
 from ..schema import INTERVENTION, context_flags, rtot_columns, rtot_features
 from .staging import DatasetRef, staged
@@ -60,11 +61,9 @@ def _with_rtot_columns(src: DatasetRef, meta: LeRobotDatasetMetadata, copies: Pa
     if not missing:
         return src
     ds = src.load()
-    cols = ds.hf_dataset.with_format("numpy")
     n = ds.num_frames
-    action = np.asarray(cols["action"], np.float32).reshape(n, -1)
-    operator = (np.asarray(cols[INTERVENTION]).reshape(n, 1).astype(bool) if INTERVENTION in meta.features
-                else np.ones((n, 1), bool))
+    action = column(ds, "action").astype(np.float32)
+    operator = flags(ds, INTERVENTION).reshape(n, 1) if INTERVENTION in meta.features else np.ones((n, 1), bool)
     values = rtot_columns(operator, context_flags(ds).reshape(n, 1), np.where(operator, np.float32(0.0), action),
                           np.full((n, 1), np.nan))
     logger.info("%s lacks %s: filling them in a scratch copy", src.repo_id, sorted(missing))

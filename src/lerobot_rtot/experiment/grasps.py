@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from lerobot.datasets import LeRobotDataset
 
+from ..columns import column, entries, entry_names, episode_rows, flags
 from ..episode_meta import read_episode_meta
 from ..schema import INTERVENTION
 from ..sim.tasks.trousers_fold.trousers_fold import GRASP_R, PLACE_TOL, PLACE_ZONE, TrousersFold
@@ -21,6 +22,7 @@ from .label_consistency import takeover_starts
 LIFTED_M = 0.02  # a hem this high off the table is held up
 LEGS = ("left", "right")
 OUTCOMES = ("empty", "dropped", "carried")
+RECORDED_BY = "trousers_fold episodes recorded with --robot.state=tcp --robot.env_state=true"
 
 
 def _closed_runs(closed: np.ndarray) -> list[tuple[int, int]]:
@@ -33,20 +35,16 @@ def _landmarks(ds: LeRobotDataset) -> dict[str, np.ndarray]:
     """Every frame's hem and waist coordinates on the table, by name ("left.hem.z"); a clear error without them.
     Since trousers_fold's revision 2 the environment state holds them less the tool's position (in
     `observation.state`, "left.hem.dz.pos"); datasets recorded before hold them as they are ("left.hem.z.pos")."""
-    env_names = ds.features.get("observation.environment_state", {}).get("names") or []
-    state_names = ds.features.get("observation.state", {}).get("names") or []
+    env_names, state_names = entry_names(ds, "observation.environment_state"), entry_names(ds, "observation.state")
     # each landmark's name, its offset column and the tool's coordinate that offset is taken from
     wanted = {n.removesuffix(".pos").replace(".d", "."): (n, f"ee.{n[-5]}.pos")
               for n in TrousersFold.env_state_names if ".knee." not in n}
     seen_from_tool = all(o in env_names and t in state_names for o, t in wanted.values())
-    if not seen_from_tool and not all(f"{w}.pos" in env_names for w in wanted):
-        raise ValueError(f"{ds.root} has no trousers landmarks in observation.environment_state: grasps are read "
-                         "from trousers_fold episodes recorded with --robot.state=tcp --robot.env_state=true")
-    cols = ds.hf_dataset.with_format("numpy")
-    env = np.stack(cols["observation.environment_state"]).reshape(ds.num_frames, -1)
-    if not seen_from_tool:
-        return {w: env[:, env_names.index(f"{w}.pos")] for w in wanted}
-    state = np.stack(cols["observation.state"]).reshape(ds.num_frames, -1)
+    if not seen_from_tool:  # recorded before the revision (or without landmarks: the error names the flags)
+        return dict(zip(wanted, entries(ds, "observation.environment_state", *(f"{w}.pos" for w in wanted),
+                                        recorded_by=RECORDED_BY), strict=True))
+    env = column(ds, "observation.environment_state")
+    state = column(ds, "observation.state")
     return {w: env[:, env_names.index(o)] + state[:, state_names.index(t)] for w, (o, t) in wanted.items()}
 
 
@@ -69,15 +67,13 @@ def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
 def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str, float]:
     """Grasps per episode by outcome (`OUTCOMES`), over every episode of `ds`."""
     at = _landmarks(ds)
-    cols = ds.hf_dataset.with_format("numpy")
-    action = np.stack(cols["action"]).reshape(ds.num_frames, -1)
-    closed = action[:, ds.features["action"]["names"].index(gripper)] > 0.5
+    (closing,) = entries(ds, "action", gripper, recorded_by="a robot with a gripper")
+    closed = closing > 0.5
     hem_z = np.stack([at[f"{leg}.hem.z"] for leg in LEGS], axis=1)
     gap = _hem_to_waist(at)
-    episode = np.asarray(cols["episode_index"])
     counts = dict.fromkeys(OUTCOMES, 0)
-    for e in np.unique(episode):
-        rows = np.flatnonzero(episode == e)
+    episodes = episode_rows(ds)
+    for rows in episodes:
         for first, stop in _closed_runs(closed[rows]):
             held = hem_z[rows[first:stop]].max(axis=0) > LIFTED_M
             if not held.any():
@@ -86,8 +82,7 @@ def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str
                 counts["dropped"] += 1
             else:
                 counts["carried"] += 1
-    n = len(np.unique(episode))
-    return {k: v / n for k, v in counts.items()}
+    return {k: v / len(episodes) for k, v in counts.items()}
 
 
 def takeover_folds(takeovers: LeRobotDataset) -> dict[str, int]:
@@ -95,11 +90,9 @@ def takeover_folds(takeovers: LeRobotDataset) -> dict[str, int]:
     lay there when the operator took over lie off them at the end (`unfolded`: the operator undid a fold). A takeover
     is a demonstration; one that ends unfolded teaches a policy to leave the trousers so."""
     on_waist = _hem_to_waist(_landmarks(takeovers)) < PLACE_TOL
-    cols = takeovers.hf_dataset.with_format("numpy")
-    operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
+    operator = flags(takeovers, INTERVENTION)
     counts = {"takeovers": 0, "folded": 0, "unfolded": 0}
-    for e in np.unique(episode):
-        rows = np.flatnonzero(episode == e)
+    for rows in episode_rows(takeovers):
         if not operator[rows].any():
             continue
         press, end = rows[np.argmax(operator[rows])], rows[-1]
@@ -116,20 +109,19 @@ def missing_parts(rollouts: LeRobotDataset, gripper: str = "gripper.pos") -> dic
     episode's record (`score`), so this takes an evaluation's rollouts."""
     at = _landmarks(rollouts)
     gap = _hem_to_waist(at)
-    cols = rollouts.hf_dataset.with_format("numpy")
-    names = rollouts.features["observation.state"]["names"]
-    state = np.stack(cols["observation.state"]).reshape(rollouts.num_frames, -1)
-    closed = state[:, names.index(gripper)] > 0.5
-    tool = state[:, [names.index(f"ee.{c}.pos") for c in "xyz"]]
+    grip, *tool = entries(rollouts, "observation.state", gripper, *(f"ee.{c}.pos" for c in "xyz"),
+                          recorded_by=RECORDED_BY)
+    closed, tool = grip > 0.5, np.stack(tool, axis=1)
     in_fingers = np.stack([np.linalg.norm(np.stack([at[f"{leg}.hem.{c}"] for c in "xyz"], axis=1) - tool, axis=1)
                            for leg in LEGS], axis=1) < GRASP_R
     held = closed[:, None] & in_fingers
     placed = (gap < PLACE_TOL) & ~held
-    episode, scores = np.asarray(cols["episode_index"]), read_episode_meta(rollouts.root)
+    episode, scores = column(rollouts, "episode_index").reshape(-1), read_episode_meta(rollouts.root)
     counts = {"places": 0, "short": 0, "picks": 0}
-    for e in np.unique(episode):
-        last = np.flatnonzero(episode == e)[-1]
+    episodes = episode_rows(rollouts)
+    for rows in episodes:
+        last, e = rows[-1], episode[rows[-1]]
         counts["places"] += int(2 - placed[last].sum())
         counts["short"] += int((~placed[last] & ~held[last] & (gap[last] < PLACE_ZONE)).sum())
         counts["picks"] += int(2 - (round(scores[int(e)]["score"] / 0.25) - placed[last].sum()))
-    return {k: v / len(np.unique(episode)) for k, v in counts.items()}
+    return {k: v / len(episodes) for k, v in counts.items()}

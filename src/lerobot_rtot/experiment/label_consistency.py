@@ -17,6 +17,7 @@ import numpy as np
 from lerobot.datasets import LeRobotDataset
 from sklearn.neighbors import NearestNeighbors
 
+from ..columns import column, entries, entry_names, episode_rows, flags
 from ..schema import INTERVENTION
 
 INPUTS = ("observation.state", "observation.environment_state")
@@ -24,11 +25,10 @@ INPUTS = ("observation.state", "observation.environment_state")
 
 def frames(ds: LeRobotDataset, operator_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(inputs, actions) of every frame, or of the operator's frames alone."""
-    cols = ds.hf_dataset.with_format("numpy")
-    x = np.concatenate([np.stack(cols[k]).reshape(ds.num_frames, -1) for k in INPUTS if k in ds.features], axis=1)
-    a = np.stack(cols["action"]).reshape(ds.num_frames, -1)
+    x = np.concatenate([column(ds, k) for k in INPUTS if k in ds.features], axis=1)
+    a = column(ds, "action")
     if operator_only:
-        keep = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool)
+        keep = flags(ds, INTERVENTION)
         x, a = x[keep], a[keep]
     return x.astype(np.float64), a.astype(np.float64)
 
@@ -76,14 +76,12 @@ def takeover_starts(takeovers: LeRobotDataset, gripper: str = "gripper.pos",
                     within_s: float = 0.5) -> list[tuple[int, bool]] | None:
     """Per takeover, its first operator frame's row and whether the operator undid a grasp there at once (see
     `reopened_grasps`). None without a gripper."""
-    state_names, action_names = takeovers.features["observation.state"]["names"], takeovers.features["action"]["names"]
-    if gripper not in state_names or gripper not in action_names:
+    if not all(gripper in entry_names(takeovers, f) for f in ("observation.state", "action")):
         return None
-    cols = takeovers.hf_dataset.with_format("numpy")
-    n = takeovers.num_frames
-    closed = np.stack(cols["observation.state"]).reshape(n, -1)[:, state_names.index(gripper)] > 0.5
-    opens = np.stack(cols["action"]).reshape(n, -1)[:, action_names.index(gripper)] < 0.5
-    operator, episode = np.asarray(cols[INTERVENTION]).reshape(-1).astype(bool), np.asarray(cols["episode_index"])
+    (closed,) = entries(takeovers, "observation.state", gripper, recorded_by="a robot with a gripper")
+    (opening,) = entries(takeovers, "action", gripper, recorded_by="a robot with a gripper")
+    operator = flags(takeovers, INTERVENTION)
     first = max(1, round(within_s * takeovers.fps))
-    starts = [np.flatnonzero(operator & (episode == e)) for e in np.unique(episode)]
-    return [(int(rows[0]), bool(closed[rows[0]] and opens[rows[:first]].any())) for rows in starts if len(rows)]
+    starts = [rows[operator[rows]] for rows in episode_rows(takeovers)]
+    return [(int(rows[0]), bool(closed[rows[0]] > 0.5 and (opening[rows[:first]] < 0.5).any()))
+            for rows in starts if len(rows)]

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from ..columns import flags
 from ..datasets import DatasetRef
 from ..episode_meta import read_episode_meta
 from ..ood.failure_prediction import AT_S, own_rollout_prediction
@@ -159,7 +160,7 @@ class Report:
     def operator_seconds(ref: DatasetRef) -> float:
         """Seconds the operator drove (a takeover's context frames are the policy's)."""
         ds = ref.load()
-        return float(np.asarray(ds.hf_dataset.with_format("numpy")[INTERVENTION]).sum() / ds.fps)
+        return float(flags(ds, INTERVENTION).sum() / ds.fps)
 
     def demo_refs(self) -> dict[str, DatasetRef]:
         """Each initial set, each round's takeovers, each training union: where the stages put them (a reused

@@ -17,6 +17,7 @@ from lerobot.datasets import LeRobotDataset
 from lerobot.utils.feature_utils import build_dataset_frame
 from tqdm import tqdm
 
+from ..columns import column
 from ..episode_meta import append_episode_meta, read_episode_meta
 from ..ood.detector import Detector
 from ..policy.runner import PolicyRunner
@@ -196,9 +197,8 @@ def replay_demos(robot_cfg: RtotSimConfig, repo_id: str, root: Path, keep_frames
     """Re-run every episode's recorded actions from its stored trial configuration."""
     dataset = LeRobotDataset(repo_id, root=root)
     meta = read_episode_meta(root)
-    cols = dataset.hf_dataset.select_columns(["episode_index", "action", "observation.state"]).with_format("numpy")
-    ep_index = np.asarray(cols["episode_index"])
-    actions, states = np.stack(cols["action"]), np.stack(cols["observation.state"])
+    ep_index = column(dataset, "episode_index").reshape(-1)
+    actions, states = column(dataset, "action"), column(dataset, "observation.state")
     robot = RtotSim(robot_cfg)
     robot.connect()
     out = []

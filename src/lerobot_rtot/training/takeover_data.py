@@ -21,6 +21,7 @@ from lerobot.datasets import LeRobotDataset
 from torch.utils.data import Dataset
 
 from ..choices import check_choice
+from ..columns import column
 from ..datasets.episode_stats import episodes_stats, where_constant
 from ..datasets.frame_table import FrameTable
 from ..episode_meta import read_episode_meta
@@ -47,9 +48,8 @@ class TakeoverTrainingData(Dataset):
         check_choice("normalization statistics from", stats_from, STATS_SOURCES)
         self._base = base
         self._frames = FrameTable(base) if FrameTable.fits(base) else base
-        cols = base.hf_dataset.select_columns(["index", "episode_index"]).with_format("numpy")
-        index = np.asarray(cols["index"]).astype(np.int64)
-        episode = np.asarray(cols["episode_index"]).astype(np.int64)
+        index = column(base, "index").reshape(-1).astype(np.int64)
+        episode = column(base, "episode_index").reshape(-1).astype(np.int64)
         context = context_flags(base)
         eps = base.meta.episodes
         start, stop = np.asarray(eps["dataset_from_index"]), np.asarray(eps["dataset_to_index"])
