@@ -38,6 +38,7 @@ from lerobot_rtot.experiment.report import bootstrap_ci, standard_pairs
 from lerobot_rtot.experiment.stages import Stages, fingerprint
 from lerobot_rtot.ood import load_detector
 from lerobot_rtot.scripts.train import RtotTrainConfig
+from lerobot_rtot.shipped import with_shipped_config
 from lerobot_rtot.sim.catalog import task_facts
 from lerobot_rtot.sim.features import TCP_NAMES
 from lerobot_rtot.sim.tasks import TASKS
@@ -787,6 +788,20 @@ def test_the_readmes_diagnosis_table_command_as_printed(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     table = (cfg.output_dir / "report" / "table.md").read_text()
     assert all(f"| {name} |" in table for name in cfg.variants) and "Label consistency" in table
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs" / "diagnosis").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_diagnosis_runs_variants_the_experiment_accepts(path):
+    """Each variant's command, as `rtot-diagnose` would run it, parses into a valid experiment (a typo in a flag
+    otherwise surfaces an hour into the default's run), with the variant's own flags in effect."""
+    cfg = draccus.parse(DiagnosisConfig, config_path=str(path), args=[])
+    for variant in cfg.variants:
+        argv = with_shipped_config(cfg.command(variant, cfg.seeds[0]), "experiment")
+        run = draccus.parse(ExperimentConfig, config_path=argv[1].removeprefix("--config_path="), args=argv[2:])
+        assert (run.task, run.seed, run.output_dir) == (cfg.task, cfg.seeds[0], cfg.run_dir(variant, cfg.seeds[0]))
+        assert (run.reuse is None) == (variant == "default")
+        if "--round_detector=plan_loss" in cfg.variants[variant].flags:
+            assert run.round_detector == "plan_loss" and run.operator.get("own_judgement") is False
 
 
 def test_a_takeover_that_undoes_a_grasp_is_counted(tmp_path):
