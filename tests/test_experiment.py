@@ -423,9 +423,12 @@ def test_seeds_each_get_their_own_run_and_the_pooled_report_recomputes_from_tria
                                                             ("π_IT^a", "π_IT^a of the reused run"),
                                                             ("π_IT^a", "π_I^N at its expert seconds")]
     assert comps[2]["per_seed"] == pytest.approx(ablated.mean(axis=1).tolist())
-    plant(1)  # seed 1 without the reused run's comparison
-    with pytest.raises(ValueError, match="different pairs"):
-        SeedsReport(cfg, seed_results(cfg)).write()
+    plant(1)  # seed 1 without the reused run's comparison (its reused run stopped before the round): the pair is
+    SeedsReport(cfg, seed_results(cfg)).write()  # pooled over none, and said where it is
+    comps = json.loads((tmp_path / "report" / "results.json").read_text())["comparisons"]
+    assert ("π_IT^a", "π_IT^a of the reused run") not in [(c["policy"], c["against"]) for c in comps]
+    assert "Not pooled" in (text := (tmp_path / "report" / "report.md").read_text())
+    assert "π_IT^a against π_IT^a of the reused run (seed 2, 3)" in text
     runs = {seed: plant(seed) for seed in cfg.seeds}
     runs[3]["scores"]["pi_IT_a"]["expert_s"] = 201.0  # beyond π_I^40's in one seed: the curve is not extrapolated
     runs[2]["scores"] = dict(reversed(runs[2]["scores"].items()))  # a seed lists its policies in another order
