@@ -733,6 +733,30 @@ def test_the_diagnosis_runs_each_variant_on_the_defaults_stages_and_tables_paire
     assert labels["reopens_gripper"] is None  # the synthetic episodes have no gripper
 
 
+def test_a_default_that_stopped_before_its_round_leaves_its_seed_to_the_variants_own_pi_I(tmp_path):
+    """A default run whose round collected too few takeovers has a π_I but no π_IT: a variant's rows still pair
+    with π_I on every seed (its own run's, reused from the default), and with the default where it scored."""
+    cfg = DiagnosisConfig(seeds=[5, 6], variants={"default": Variant(), "asks": Variant(["--x=1"])},
+                          output_dir=tmp_path)
+    planted = plant_diagnosis(cfg, tmp_path / "data")
+    stopped = cfg.run_dir("default", 6) / "report" / "results.json"
+    stopped.unlink()  # the default of seed 6 stopped in round a
+    text = Diagnosis(cfg).write().read_text()
+    rows = {r["variant"]: r for r in json.loads((tmp_path / "report" / "results.json").read_text())["rows"]}
+    asks = rows["asks"]
+    assert asks["seeds"] == [5, 6] and rows["default"]["seeds"] == [5]
+    grid = partial(planted_grid, planted)
+    assert asks["minus_pi_I_40"]["diff"] == pytest.approx(
+        (grid([5, 6], "asks", "pi_IT_a") - grid([5, 6], "default", "pi_I_40")).mean())
+    assert asks["minus_default"]["seeds"] == [5] and asks["minus_default"]["diff"] == pytest.approx(
+        (grid([5], "asks", "pi_IT_a") - grid([5], "default", "pi_IT_a")).mean())
+    assert "(seed 5) |" in text and "# Takeover diagnosis: pen_in_box, seeds 5, 6" in text
+    for report in (cfg.run_dir("default", 5), cfg.run_dir("asks", 5), cfg.run_dir("asks", 6)):
+        (report / "report" / "results.json").unlink()
+    with pytest.raises(FileNotFoundError, match="without --report_only"):
+        Diagnosis(cfg)
+
+
 def test_a_diagnosis_of_round_b_scores_its_pi_IT_against_every_initial_policy(tmp_path):
     """--round=b: the rows score π_IT^b (a variant of round b's training alone reuses π_IT^a and round b's
     takeovers), against π_I^20 / 40 / 60 and the default's π_IT^b, with round b's operator seconds."""

@@ -131,17 +131,19 @@ class Diagnosis:
         self.cfg = cfg
         self.rng = np.random.default_rng(cfg.seeds[0])
         done = {v: [s for s in cfg.seeds if self._scored(v, s)] for v in cfg.variants}
-        if done[DEFAULT] != cfg.seeds:
-            raise FileNotFoundError(f"the default runs are not all there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, "
-                                    "...): run the diagnosis without --report_only first")
+        if not done[DEFAULT]:
+            raise FileNotFoundError(f"no default run is there ({cfg.run_dir(DEFAULT, cfg.seeds[0])}, ...): run the "
+                                    "diagnosis without --report_only first")
         if fewer := [f"{v} (seed {', '.join(map(str, have)) or 'none'})" for v, have in done.items()
                      if have != cfg.seeds]:
             logger.warning("run on fewer seeds, each tabled over its own (none: not in the table): %s",
                            "; ".join(fewer))
-        # a variant on fewer seeds (a way first tried on one seed) is paired with the default on those
+        # a variant on fewer seeds (a way first tried on one seed) is paired with the default on those; a default
+        # that stopped before its round (it collected too few takeovers) leaves its seed to the variants' own π_I
         self.names = [v for v, have in done.items() if have]
         self.runs = {v: {s: self._load(v, s) for s in done[v]} for v in self.names}
-        trials = self.runs[DEFAULT][cfg.seeds[0]]["trials"]
+        self.seeds = [s for s in cfg.seeds if any(s in runs for runs in self.runs.values())]
+        trials = self.runs[DEFAULT][done[DEFAULT][0]]["trials"]
         self.initial = sorted((p for p in trials if p.startswith("pi_I_")), key=lambda p: int(p.removeprefix("pi_I_")))
 
     def _scored(self, variant: str, seed: int) -> bool:
@@ -176,9 +178,15 @@ class Diagnosis:
     def round_stage(self) -> str:
         return f"round_{self.cfg.round}"
 
-    def grid(self, variant: str, policy: str, seeds: list[int] | None = None) -> np.ndarray:
-        """(seeds, trials) scores of `policy` in `variant`'s runs (of `seeds`; default: all the diagnosis')."""
-        return np.stack([scores(self.runs[variant][s], policy) for s in seeds or self.cfg.seeds])
+    def grid(self, variant: str, policy: str, seeds: list[int]) -> np.ndarray:
+        """(seeds, trials) scores of `policy` in `variant`'s runs of `seeds`."""
+        return np.stack([scores(self.runs[variant][s], policy) for s in seeds])
+
+    def initial_grid(self, policy: str) -> np.ndarray:
+        """(seeds, trials) scores of a π_I over every seed, from the default's run or, where it stopped, a variant's
+        (they share the π_I and its evaluations)."""
+        return np.stack([scores(next(runs[s] for runs in self.runs.values() if s in runs), policy)
+                         for s in self.seeds])
 
     def row(self, name: str) -> dict[str, Any]:
         v, runs, policy = self.cfg.variants[name], self.runs[name], self.cfg.policy_of(name)
@@ -187,11 +195,16 @@ class Diagnosis:
         row: dict[str, Any] = {"variant": name, "tests": v.tests, "flags": v.flags, "policy": policy,
                                "seeds": seeds, "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
                                "scores": mine.tolist()}
-        against = {**{p: self.grid(name, p, seeds) for p in self.initial},
-                   "default": self.grid(DEFAULT, self.cfg.policy, seeds)}
-        for ref, theirs in against.items():
-            d = mine - theirs
-            row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng)}
+        paired = [s for s in seeds if s in self.runs[DEFAULT]]  # the seeds whose default scored its round
+        against = {**{p: (self.grid(name, p, seeds), seeds) for p in self.initial},
+                   "default": (self.grid(DEFAULT, self.cfg.policy, paired) if paired else None, paired)}
+        for ref, (theirs, over) in against.items():
+            if theirs is None:
+                row[f"minus_{ref}"] = None
+                continue
+            d = mine[[seeds.index(s) for s in over]] - theirs
+            row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng),
+                                   "seeds": over}
         if policy.startswith("pi_IT"):
             row["operator_s"] = [r["operator_seconds"][f"D_T^{self.cfg.round}"] for r in runs.values()]
             collected = [r["stages"].get(self.round_stage, {}).get("collected", {}) for r in runs.values()]
@@ -218,13 +231,13 @@ class Diagnosis:
             return None
 
     def results(self) -> dict[str, Any]:
-        first = self.runs[DEFAULT][self.cfg.seeds[0]]["trials"][self.initial[0]]
-        grids = {p: self.grid(DEFAULT, p) for p in self.initial}
-        return {"task": self.cfg.task, "seeds": self.cfg.seeds, "round": self.cfg.round,
+        first = next(iter(self.runs[DEFAULT].values()))["trials"][self.initial[0]]
+        grids = {p: self.initial_grid(p) for p in self.initial}
+        return {"task": self.cfg.task, "seeds": self.seeds, "round": self.cfg.round,
                 "pi_I": {p: {"per_seed": g.mean(axis=1).tolist(), "scores": g.tolist()} for p, g in grids.items()},
                 "trial_seeds": {split: first[split]["seeds"] for split in SPLITS},
                 "rows": [self.row(n) for n in self.names],
-                "label_consistency": {s: self.labels(s) for s in self.cfg.seeds}}
+                "label_consistency": {s: self.labels(s) for s in self.runs[DEFAULT]}}
 
     def write(self) -> Path:
         out = self.cfg.report_dir or self.cfg.output_dir / "report"
@@ -234,8 +247,12 @@ class Diagnosis:
         fmt = unit.fmt
         n = len(res["rows"][0]["scores"][0])
 
-        def ci(d: dict[str, Any]) -> str:
-            return f"{unit.number(d['diff'], signed=True)} [{', '.join(unit.number(x, signed=True) for x in d['ci'])}]"
+        def ci(d: dict[str, Any] | None, seeds: list[int]) -> str:
+            if d is None:
+                return "—"
+            only = f" (seed {', '.join(map(str, d['seeds']))})" if d["seeds"] != seeds else ""
+            return (f"{unit.number(d['diff'], signed=True)} "
+                    f"[{', '.join(unit.number(x, signed=True) for x in d['ci'])}]{only}")
 
         def each(xs: list, f: str = "{}") -> str:
             return " / ".join("—" if x is None else f.format(x) for x in xs)
@@ -243,7 +260,7 @@ class Diagnosis:
         minus = " | ".join(f"− {label(p)}" for p in self.initial)
         pis = ", ".join(f"{label(p)} {each([fmt(m) for m in v['per_seed']])}"
                         for p, v in res["pi_I"].items())
-        lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.cfg.seeds))}", "",
+        lines = [f"# Takeover diagnosis: {self.cfg.task}, seeds {', '.join(map(str, self.seeds))}", "",
                  f"Each row one training (per seed) evaluated on the same {n} trials (the paper's and the extended "
                  f"ones) with the same seeded noise; differences paired over trials, 95 % intervals resampling seeds, "
                  f"then trials, in {unit.difference}. Per seed: {pis}.", "",
@@ -254,11 +271,13 @@ class Diagnosis:
             op = (each(r["operator_s"], "{:.0f}"), " · ".join(f"{each([k])} / {each([d])}" for k, d in zip(
                   r["kept"], r["discarded"], strict=True)), each([p and 60 * p for p in r["presses_per_s"]], "{:.1f}"),
                   each(r["rollouts"])) if "operator_s" in r else ("—",) * 4
-            only = f", seed {', '.join(map(str, r['seeds']))} only" if r["seeds"] != self.cfg.seeds else ""
+            only = f", seed {', '.join(map(str, r['seeds']))} only" if r["seeds"] != self.seeds else ""
             lines.append(f"| {r['variant']} | {r['tests']} | {r['policy']} | {fmt(r['mean'])} "
                          f"({each([fmt(m) for m in r['per_seed']])}{only}) | "
-                         f"{' | '.join(ci(r[f'minus_{p}']) for p in [*self.initial, 'default'])} | {' | '.join(op)} |")
-        counts = res["label_consistency"][self.cfg.seeds[0]]
+                         f"{' | '.join(ci(r[f'minus_{p}'], r['seeds']) for p in [*self.initial, 'default'])} | "
+                         f"{' | '.join(op)} |")
+        labelled = list(res["label_consistency"])
+        counts = res["label_consistency"][labelled[0]]
         first, demos = f"D_I^{counts['initial']}", f"D_I^{counts['demos']}"
         lines += ["", f"Label consistency (the default round): each frame matched to its nearest {first} frame in the "
                   "policy's scaled view; medians of the state and action gaps, and the action gap at states as near "
@@ -267,13 +286,13 @@ class Diagnosis:
                   f"{first}'s range |", "|---|---|---|---|---|"]
         for kind, what in (("new_demos", f"new demonstrations ({demos} beyond {first})"),
                             ("takeovers", f"takeovers' operator frames (D_T^{self.cfg.round})")):
-            rows = [res["label_consistency"][s][kind] for s in self.cfg.seeds]
+            rows = [res["label_consistency"][s][kind] for s in labelled]
             lines.append(f"| {what} | {each([r['state_gap'] for r in rows], '{:.3f}')} | "
                          f"{each([r['action_gap'] for r in rows], '{:.3f}')} | "
                          f"{each([r['action_gap_near'] for r in rows], '{:.3f}')} "
                          f"({each([100 * r['near_share'] for r in rows], '{:.0f} %')}) | "
                          f"{each([100 * r['actions_outside_range'] for r in rows], '{:.1f} %')} |")
-        reopened = [res["label_consistency"][s]["reopens_gripper"] for s in self.cfg.seeds]
+        reopened = [res["label_consistency"][s]["reopens_gripper"] for s in labelled]
         if any(r is not None for r in reopened):
             shares = each([None if r is None else 100 * r for r in reopened], "{:.0f} %")
             lines += ["", "Takeovers that begin with the gripper closed and open it within 0.5 s (a grasp undone "
