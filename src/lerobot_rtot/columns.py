@@ -14,7 +14,8 @@ from lerobot.datasets import LeRobotDataset
 
 def column(ds: LeRobotDataset, key: str) -> np.ndarray:
     """Every frame's `key` in row order, one row per frame: (frames, width), whatever shape it is stored in."""
-    return np.stack(ds.hf_dataset.select_columns([key]).with_format("numpy")[key]).reshape(ds.num_frames, -1)
+    values = np.stack(ds.hf_dataset.select_columns([key]).with_format("numpy")[key])
+    return values.reshape(len(values), -1)  # the table's own rows (a dataset being written counts its metadata's)
 
 
 def flags(ds: LeRobotDataset, key: str) -> np.ndarray:
