@@ -39,7 +39,7 @@ def entries(ds: LeRobotDataset, feature: str, *wanted: str, recorded_by: str) ->
     return [values[:, names.index(n)] for n in wanted]
 
 
-def episode_rows(ds: LeRobotDataset) -> list[np.ndarray]:
-    """Each episode's rows, in episode order."""
+def episode_rows(ds: LeRobotDataset) -> dict[int, np.ndarray]:
+    """Each episode's rows by its index, in episode order."""
     episode = column(ds, "episode_index").reshape(-1)
-    return [np.flatnonzero(episode == e) for e in np.unique(episode)]
+    return {int(e): np.flatnonzero(episode == e) for e in np.unique(episode)}

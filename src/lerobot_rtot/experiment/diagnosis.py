@@ -185,8 +185,8 @@ class Diagnosis:
     def initial_grid(self, policy: str) -> np.ndarray:
         """(seeds, trials) scores of a π_I over every seed, from the default's run or, where it stopped, a variant's
         (they share the π_I and its evaluations)."""
-        return np.stack([scores(next(runs[s] for runs in self.runs.values() if s in runs), policy)
-                         for s in self.seeds])
+        return np.stack([scores(self.runs[DEFAULT].get(s) or next(runs[s] for runs in self.runs.values() if s in runs),
+                                policy) for s in self.seeds])
 
     def row(self, name: str) -> dict[str, Any]:
         v, runs, policy = self.cfg.variants[name], self.runs[name], self.cfg.policy_of(name)
@@ -196,13 +196,12 @@ class Diagnosis:
                                "seeds": seeds, "mean": float(mine.mean()), "per_seed": mine.mean(axis=1).tolist(),
                                "scores": mine.tolist()}
         paired = [s for s in seeds if s in self.runs[DEFAULT]]  # the seeds whose default scored its round
-        against = {**{p: (self.grid(name, p, seeds), seeds) for p in self.initial},
-                   "default": (self.grid(DEFAULT, self.cfg.policy, paired) if paired else None, paired)}
-        for ref, (theirs, over) in against.items():
-            if theirs is None:
+        against = {**{p: (name, p, seeds) for p in self.initial}, "default": (DEFAULT, self.cfg.policy, paired)}
+        for ref, (variant, theirs, over) in against.items():
+            if not over:
                 row[f"minus_{ref}"] = None
                 continue
-            d = mine[[seeds.index(s) for s in over]] - theirs
+            d = mine[[seeds.index(s) for s in over]] - self.grid(variant, theirs, over)
             row[f"minus_{ref}"] = {"diff": float(d.mean()), "ci": bootstrap_ci(d, self.cfg.bootstrap, self.rng),
                                    "seeds": over}
         if policy.startswith("pi_IT"):

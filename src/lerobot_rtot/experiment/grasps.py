@@ -17,7 +17,7 @@ from ..columns import column, entries, entry_names, episode_rows, flags
 from ..episode_meta import read_episode_meta
 from ..schema import INTERVENTION
 from ..sim.tasks.trousers_fold.trousers_fold import GRASP_R, PLACE_TOL, PLACE_ZONE, TrousersFold
-from .label_consistency import takeover_starts
+from .label_consistency import WITH_GRIPPER, takeover_starts
 
 LIFTED_M = 0.02  # a hem this high off the table is held up
 LEGS = ("left", "right")
@@ -67,13 +67,13 @@ def undone_grasps(takeovers: LeRobotDataset) -> dict[str, int]:
 def grasp_outcomes(ds: LeRobotDataset, gripper: str = "gripper.pos") -> dict[str, float]:
     """Grasps per episode by outcome (`OUTCOMES`), over every episode of `ds`."""
     at = _landmarks(ds)
-    (closing,) = entries(ds, "action", gripper, recorded_by="a robot with a gripper")
+    (closing,) = entries(ds, "action", gripper, recorded_by=WITH_GRIPPER)
     closed = closing > 0.5
     hem_z = np.stack([at[f"{leg}.hem.z"] for leg in LEGS], axis=1)
     gap = _hem_to_waist(at)
     counts = dict.fromkeys(OUTCOMES, 0)
     episodes = episode_rows(ds)
-    for rows in episodes:
+    for rows in episodes.values():
         for first, stop in _closed_runs(closed[rows]):
             held = hem_z[rows[first:stop]].max(axis=0) > LIFTED_M
             if not held.any():
@@ -92,7 +92,7 @@ def takeover_folds(takeovers: LeRobotDataset) -> dict[str, int]:
     on_waist = _hem_to_waist(_landmarks(takeovers)) < PLACE_TOL
     operator = flags(takeovers, INTERVENTION)
     counts = {"takeovers": 0, "folded": 0, "unfolded": 0}
-    for rows in episode_rows(takeovers):
+    for rows in episode_rows(takeovers).values():
         if not operator[rows].any():
             continue
         press, end = rows[np.argmax(operator[rows])], rows[-1]
@@ -116,12 +116,12 @@ def missing_parts(rollouts: LeRobotDataset, gripper: str = "gripper.pos") -> dic
                            for leg in LEGS], axis=1) < GRASP_R
     held = closed[:, None] & in_fingers
     placed = (gap < PLACE_TOL) & ~held
-    episode, scores = column(rollouts, "episode_index").reshape(-1), read_episode_meta(rollouts.root)
+    scores = read_episode_meta(rollouts.root)
     counts = {"places": 0, "short": 0, "picks": 0}
     episodes = episode_rows(rollouts)
-    for rows in episodes:
-        last, e = rows[-1], episode[rows[-1]]
+    for e, rows in episodes.items():
+        last = rows[-1]
         counts["places"] += int(2 - placed[last].sum())
         counts["short"] += int((~placed[last] & ~held[last] & (gap[last] < PLACE_ZONE)).sum())
-        counts["picks"] += int(2 - (round(scores[int(e)]["score"] / 0.25) - placed[last].sum()))
+        counts["picks"] += int(2 - (round(scores[e]["score"] / 0.25) - placed[last].sum()))
     return {k: v / len(episodes) for k, v in counts.items()}

@@ -21,6 +21,7 @@ from ..columns import column, entries, entry_names, episode_rows, flags
 from ..schema import INTERVENTION
 
 INPUTS = ("observation.state", "observation.environment_state")
+WITH_GRIPPER = "a robot with a gripper"  # what records the gripper's column the grasp readings need
 
 
 def frames(ds: LeRobotDataset, operator_only: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -78,10 +79,10 @@ def takeover_starts(takeovers: LeRobotDataset, gripper: str = "gripper.pos",
     `reopened_grasps`). None without a gripper."""
     if not all(gripper in entry_names(takeovers, f) for f in ("observation.state", "action")):
         return None
-    (closed,) = entries(takeovers, "observation.state", gripper, recorded_by="a robot with a gripper")
-    (opening,) = entries(takeovers, "action", gripper, recorded_by="a robot with a gripper")
+    (closed,) = entries(takeovers, "observation.state", gripper, recorded_by=WITH_GRIPPER)
+    (opening,) = entries(takeovers, "action", gripper, recorded_by=WITH_GRIPPER)
     operator = flags(takeovers, INTERVENTION)
     first = max(1, round(within_s * takeovers.fps))
-    starts = [rows[operator[rows]] for rows in episode_rows(takeovers)]
+    starts = [rows[operator[rows]] for rows in episode_rows(takeovers).values()]
     return [(int(rows[0]), bool(closed[rows[0]] > 0.5 and (opening[rows[:first]] < 0.5).any()))
             for rows in starts if len(rows)]

@@ -29,7 +29,7 @@ def takeover_openings(takeovers: LeRobotDataset, closed_above: float = 0.5) -> d
     closed = gripper > closed_above
     operator = flags(takeovers, INTERVENTION)
     counts = dict.fromkeys(OPENINGS, 0)
-    for rows in episode_rows(takeovers):
+    for rows in episode_rows(takeovers).values():
         if not (mine := rows[operator[rows]]).size:
             continue
         first = mine[0]

@@ -114,8 +114,8 @@ class SeedsReport:
                     if (d["policy"], d["against"]) not in pairs} for r in self.runs.values()]
         # a pair only some seeds compare (a seed whose reused run stopped before the round) is left to their reports
         common = [pair for pair in by_seed[0] if all(pair in own for own in by_seed)]
-        partial = {pair: [s for s, own in zip(seeds, by_seed, strict=True) if pair in own]
-                   for own in by_seed for pair in own if pair not in common}
+        some_seeds = {pair: [s for s, own in zip(seeds, by_seed, strict=True) if pair in own]
+                      for own in by_seed for pair in own if pair not in common}
         pairs |= {pair: np.array([own[pair] for own in by_seed], float) for pair in common}
         pairs |= self.against_the_curve()
         for (label, against), d in pairs.items():
@@ -124,8 +124,9 @@ class SeedsReport:
                          f"{', '.join(fmt(x) for x in d.mean(axis=1))} |")
             results["comparisons"].append({"policy": label, "against": against, "diff": d.mean(),
                                            "ci": (lo, hi), "per_seed": d.mean(axis=1).tolist()})
-        if partial:
-            left = "; ".join(f"{a} against {b} (seed {', '.join(map(str, have))})" for (a, b), have in partial.items())
+        if some_seeds:
+            left = "; ".join(f"{a} against {b} (seed {', '.join(map(str, have))})"
+                             for (a, b), have in some_seeds.items())
             logger.warning("not pooled, as not every seed's run compares them (each seed's own report has them): %s "
                            "— a seed without the run it reuses? Run that seed of it to pool them", left)
             lines += ["", f"Not pooled, as only some seeds' runs compare them (see those seeds' reports): {left}."]
