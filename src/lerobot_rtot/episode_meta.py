@@ -14,6 +14,17 @@ from typing import Any
 FILENAME = "meta/rtot_episodes.jsonl"
 
 
+def save_episode(dataset: Any, **fields: Any) -> int:
+    """Save a LeRobotDataset's buffered episode with `fields` beside it; returns its index. The one way an
+    episode is written, live (`takeover/writer.py`) or in lockstep (`recording/demos.py`). Its cameras are
+    encoded one after another: LeRobot's parallel encoding starts a process per camera per save, each
+    importing the recording program anew (spawn), seconds each against a fraction of a second of encoding."""
+    index = dataset.num_episodes
+    dataset.save_episode(parallel_encoding=False)
+    append_episode_meta(dataset.root, index, **fields)
+    return index
+
+
 def append_episode_meta(root: Path, episode_index: int, **fields: Any) -> None:
     path = Path(root) / FILENAME
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ from lerobot.utils.feature_utils import build_dataset_frame
 from tqdm import tqdm
 
 from ..columns import column
-from ..episode_meta import append_episode_meta, read_episode_meta
+from ..episode_meta import read_episode_meta, save_episode
 from ..ood.detector import Detector
 from ..policy.runner import PolicyRunner
 from ..robots.rtot_sim import RtotSim, RtotSimConfig
@@ -117,10 +117,8 @@ def _record_lockstep(robots: list[RtotSim], driver, repo_id: str, root: Path, ep
                     for frame in frames[k]:
                         dataset.add_frame(frame)
                     score = robots[k].world.evaluate()
-                    index = dataset.num_episodes
-                    dataset.save_episode(parallel_encoding=False)  # as the writer does (writer.py)
-                    append_episode_meta(root, index, source=driver.source, trial=group[k], score=score.score,
-                                        success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
+                    index = save_episode(dataset, source=driver.source, trial=group[k], score=score.score,
+                                         success=score.success, task=cfg.task, embodiment=cfg.embodiment, **meta)
                     out.append(RecordedEpisode(index, len(frames[k]), score.score, group[k], score.success))
                     bar.update()
     finally:

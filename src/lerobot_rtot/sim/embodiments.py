@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import abc
 import importlib.util
-import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -219,8 +219,23 @@ def franka_assets() -> Path:
     return path
 
 
-def _include_body(text: str) -> str:
-    return re.sub(r"</?mujocoinclude>", "", re.sub(r"<!--.*?-->", "", text, flags=re.S))
+def _include(path: Path) -> ET.Element:
+    """The `<mujocoinclude>` element of one of the Panda's files (the parser drops the comments)."""
+    return ET.parse(path).getroot()
+
+
+def _inner(element: ET.Element) -> str:
+    """`element`'s children as MJCF text, without the element itself."""
+    return "".join(ET.tostring(child, encoding="unicode") for child in element)
+
+
+def _replace(tree: ET.Element, old: ET.Element, new: ET.Element) -> None:
+    """Put `new` where `old` stands in `tree`, in its place among its siblings (the compiled model's body order)."""
+    parent = next(p for p in tree.iter() if old in list(p))
+    new.tail = old.tail
+    index = list(parent).index(old)
+    parent.remove(old)
+    parent.insert(index, new)
 
 
 class Panda(Embodiment):
@@ -237,24 +252,24 @@ class Panda(Embodiment):
     JOINT_SPEED = np.array([2.175] * 4 + [2.61] * 3)  # rad/s, Franka's joint velocity limits
 
     def fragment(self) -> Fragment:
+        """gymnasium-robotics' Panda files, edited as element trees: its `<asset>`, `<default>`, `<size>` and
+        actuators go to their sections (its compiler and option are the scene's), the tool takes the place of the
+        `end_effector` site, before the fingers, and every link compensates gravity."""
         root = franka_assets()
-        assets = _include_body((root / "assets.xml").read_text())
-        assets = re.sub(r"<(compiler|option)[^>]*/>", "", assets)
-        assets = assets.replace('file="', f'file="{root / "meshes"}/')  # absolute: the scene is a string
-        size = re.search(r"<size ([^/]*)/>", assets).group(1)
-        assets = re.sub(r"<size[^>]*/>", "", assets)
-        chain = _include_body((root / "chain.xml").read_text())
-        tool = (f'<body name="panda_tool" pos="0 0 0.252" euler="0 0 -0.785398">'
-                f'{self.tool.xml("-0.11 0 -0.11")}</body>')
-        chain = re.sub(r"<site name='end_effector'[^>]*/>", tool, chain)
-        # the real arm's controller compensates gravity; without it the position servos sag
-        chain = chain.replace('<body name="panda0_', '<body gravcomp="1" name="panda0_')
-        actuator = re.sub(r"</?actuator>", "", _include_body((root / "actuator.xml").read_text()))
-        # the asset file carries <asset> and <default> blocks; split them into their sections
-        asset_block = re.search(r"<asset>(.*?)</asset>", assets, flags=re.S).group(1)
-        default_block = re.search(r"<default>(.*)</default>", assets, flags=re.S).group(1)
-        return Fragment(asset=asset_block, default=default_block, size=size, actuator=actuator,
-                        worldbody=f'<body name="panda_base" pos="{self.BASE}">{chain}</body>')
+        assets, chain = _include(root / "assets.xml"), _include(root / "chain.xml")
+        for element in assets.iter():
+            if "file" in element.attrib:  # absolute: the scene is one string, with no meshdir
+                element.set("file", str(root / "meshes" / element.get("file")))
+        tool = ET.fromstring(f'<body name="panda_tool" pos="0 0 0.252" euler="0 0 -0.785398">'
+                             f'{self.tool.xml("-0.11 0 -0.11")}</body>')
+        _replace(chain, chain.find(".//site[@name='end_effector']"), tool)
+        for body in chain.iter("body"):  # the real arm's controller compensates gravity; without, the servos sag
+            if body.get("name", "").startswith("panda0_"):
+                body.set("gravcomp", "1")
+        size = " ".join(f'{k}="{v}"' for k, v in assets.find("size").attrib.items())
+        return Fragment(asset=_inner(assets.find("asset")), default=_inner(assets.find("default")), size=size,
+                        actuator=_inner(_include(root / "actuator.xml").find("actuator")),
+                        worldbody=f'<body name="panda_base" pos="{self.BASE}">{_inner(chain)}</body>')
 
     @property
     def grasp_body(self) -> str:
