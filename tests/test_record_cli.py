@@ -146,6 +146,49 @@ def test_a_recording_stopped_by_a_signal_keeps_every_saved_episode_and_says_so_i
     assert LeRobotDataset("local/stopped", root=root).num_episodes == saved
 
 
+def _takeover_args(policy: Path, root: Path) -> list[str]:
+    return ["rtot-record", "--takeover=true", f"--policy.path={policy}", "--teleop.type=rtot_sim_operator",
+            "--teleop.handback=progress", "--context_s=2", "--noise_seed=0", *sim_args(root, "local/resumed", 3)]
+
+
+def _episodes(root: Path) -> list[tuple]:
+    """What each takeover was: its rollout, trial, frames and start (its `episode_index` aside)."""
+    return [(m["rollout"], m["trial"]["seed"], m["context_frames"], m["operator_frames"], m["takeover_start_s"],
+             m["counts"]) for m in read_episode_meta(root).values()]
+
+
+def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(policy, tmp_path):
+    """`kill -9` right after a hand-back, then the same command with `--resume=true`: the rollouts before the
+    last saved takeover's are kept, that rollout plays again from its start (its saved takeovers taken out, not
+    kept twice), and the dataset is the uninterrupted run's, takeover for takeover, with the same counts."""
+    whole = cli(*_takeover_args(policy, tmp_path / "whole"), cwd=tmp_path)
+    root, log = tmp_path / "killed", tmp_path / "log"
+    with log.open("w") as err:
+        proc = subprocess.Popen([str(BIN / a) if i == 0 else a for i, a in enumerate(_takeover_args(policy, root))],
+                                cwd=tmp_path, env=ENV, stderr=err, stdout=subprocess.DEVNULL)
+        deadline = time.monotonic() + 300
+        # the second rollout's first hand-back, once a takeover is on disk
+        while not re.search(r"rollout 2 of 3.*hands back", text := log.read_text(), re.S) or "saved:" not in text:
+            assert proc.poll() is None and time.monotonic() < deadline, text[-3000:]
+            time.sleep(0.05)
+        proc.kill()
+        assert proc.wait(timeout=60) == -signal.SIGKILL
+    time.sleep(3)  # the writer, left alone, writes what it was sent and finalizes
+    rows = read_episode_meta(root)
+    before, last = _episodes(root), rows[max(rows)]
+    assert last["reason"] == "release"  # a hand-back: what came after it in that rollout is not saved
+    p = cli(*_takeover_args(policy, root), "--resume=true", cwd=tmp_path)
+    text = p.stdout + p.stderr
+    # that rollout plays again, with the ones after it; the episodes saved from it are taken out first
+    assert re.findall(r"Recording rollout (\d+) of 3", text)[0] == str(last["rollout"] + 1)
+    assert "plays again from its start" in text
+    resumed = _episodes(root)
+    assert resumed == _episodes(tmp_path / "whole") and resumed[:len(before)] == before
+    finalized = r"finalized: (\d+) episodes saved now, (\d+) discarded"
+    assert re.findall(finalized, text)[-1] == re.findall(finalized, whole.stdout + whole.stderr)[-1]
+    assert LeRobotDataset("local/resumed", root=root).num_episodes == len(resumed) > 0
+
+
 def test_takeover_without_a_policy_says_what_to_pass():
     with pytest.raises(ValueError, match=r"--policy\.path"):
         RtotRecordConfig(robot=RtotSimConfig(), teleop=SimExpertConfig(), takeover=True,
@@ -188,6 +231,12 @@ def test_a_round_collects_merges_retrains_and_resumes(demos, policy, tmp_path):
     cli(*args, cwd=tmp_path)
     assert (out / "dataset" / "meta" / "info.json").stat().st_mtime_ns == stamp  # collection and merge kept
     assert "train" in json.loads((out / "lineage.json").read_text())["done"] and ckpt.exists()
+    for step in ("train", "merge", "collect"):  # as if stopped while collecting: it goes on from what it saved
+        lineage["done"].pop(step, None)
+    (out / "lineage.json").write_text(json.dumps(lineage))
+    resumed = cli(*args, cwd=tmp_path)
+    assert "plays again from its start" in resumed.stderr or "Recording rollout" not in resumed.stderr
+    assert json.loads((out / "lineage.json").read_text())["done"]["collect"]["episodes"] == 1
     other = cli(*[a.replace("--round_name=a", "--round_name=b") for a in args], cwd=tmp_path, ok=False)
     assert "other inputs" in other.stderr
 

@@ -29,6 +29,7 @@ from ..takeover.trigger import TRIGGER_MODES
 from ..takeover.writer import DatasetWriter
 from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
+from .resume import ResumePoint, resume_point
 
 logger = logging.getLogger(__name__)
 
@@ -39,6 +40,9 @@ class RtotRecordConfig:
     teleop: TeleoperatorConfig
     dataset: DatasetRecordConfig
     policy: PreTrainedConfig | None = None  # --policy.path: the checkpoint that drives (with --takeover)
+    # go on with the dataset at --dataset.root (as lerobot-record's --resume): its episodes are kept, the recording
+    # goes on after the rollout it stopped in (in simulation that rollout plays again: recording/resume.py)
+    resume: bool = False
     takeover: bool = False  # the policy drives and the operator takes over; needs --policy.path
     context_s: float = 3.0  # seconds of pre-takeover frames saved with each takeover
     min_takeover_s: float = 0.5  # shorter takeovers are discarded (and said so)
@@ -96,10 +100,10 @@ def dataset_root(dcfg: DatasetRecordConfig) -> Path:
 
 
 def dataset_writer(dcfg: DatasetRecordConfig, robot: Robot, features: dict[str, dict],
-                   takeover: bool) -> DatasetWriter:
-    """The writer process for a new dataset. Images go to writer threads there, and in takeover mode videos
-    are encoded while recording, so closing an episode does not wait for a whole video."""
-    return DatasetWriter(dict(
+                   takeover: bool, resume: bool = False) -> DatasetWriter:
+    """The writer process for a new dataset (`resume`: an existing one). Images go to writer threads there, and
+    in takeover mode videos are encoded while recording, so closing an episode does not wait for a whole video."""
+    return DatasetWriter(resume=resume, create_kwargs=dict(
         repo_id=dcfg.repo_id, fps=dcfg.fps, features=features, root=dataset_root(dcfg), robot_type=robot.name,
         use_videos=dcfg.video,
         image_writer_threads=dcfg.num_image_writer_threads_per_camera * len(getattr(robot, "cameras", {})),
@@ -152,10 +156,14 @@ def rtot_record(cfg: RtotRecordConfig) -> Recorded:
     if cfg.ood_request_takeover and not hasattr(teleop, "request_takeover"):
         raise ValueError(f"--ood_request_takeover: {type(teleop).__name__} cannot take over by itself (the "
                          "simulated operator can); a person gets the alert")
-    if dataset_root(cfg.dataset).exists():
-        raise FileExistsError(f"{dataset_root(cfg.dataset)} already exists: rtot-record starts a new dataset; pass "
-                              "a new --dataset.root (datasets are joined afterwards with rtot-dataset "
-                              "--operation.type=merge)")
+    root = dataset_root(cfg.dataset)
+    if root.exists() and not cfg.resume:
+        raise FileExistsError(f"{root} already exists: rtot-record starts a new dataset; pass a new --dataset.root "
+                              "(datasets are joined afterwards with rtot-dataset --operation.type=merge), or "
+                              "--resume=true to go on with it")
+    if cfg.resume and not root.exists():
+        raise FileNotFoundError(f"--resume=true: there is no recording at {root} to go on with; check "
+                                "--dataset.root, or drop --resume to start it")
     connect(teleop, robot)  # before anything is created: a device that does not answer leaves nothing behind
     view = listener = None
     try:
@@ -181,17 +189,25 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
                     policy: PolicyRunner | None, view: LiveView | None, events: dict[str, bool]) -> Recorded:
     """The recording itself, on connected devices: rollouts (or demos) until enough are saved or Esc."""
     sim_world = getattr(robot, "world", None)  # in simulation a trial can end by itself
+    ref = DatasetRef(cfg.dataset.repo_id, dataset_root(cfg.dataset))
+    start = resume_point(ref, replays=sim_world is not None) if cfg.resume else ResumePoint()
+    if start.rollout and sim_world is not None:
+        robot.reset_episode(rollout=start.rollout)
+        if start.trial is not None and sim_world.config != start.trial:
+            raise ValueError(f"--resume=true: rollout {start.rollout} of {ref.path} was trial {start.trial}, this "
+                             f"robot's is {sim_world.config}; resume with the --robot flags it was recorded with")
+    start.apply(ref)
     alert = None
     if policy is not None and policy.detector is not None:
         alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
                          AlertSound(cfg.ood_sound))
     say = announcer(cfg.play_sounds)
-    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover)
+    writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover, resume=ref.path.exists())
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,
             "policy": str(cfg.policy.pretrained_path) if cfg.policy is not None else None}
     recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
                                 context_s=cfg.context_s if cfg.takeover else 0.0,
-                                min_operator_s=cfg.min_takeover_s, meta=meta)
+                                min_operator_s=cfg.min_takeover_s, meta=meta, stats=start.stats)
 
     def enough() -> bool:
         return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
@@ -207,10 +223,10 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
                           on_tick=view.log_tick if view is not None else None,
                           ood_alert=alert)
     with recording(recorder):
-        rollout, redo = 0, False
+        rollout, redo = start.rollout, False
         while rollout < cfg.dataset.num_episodes and not events["stop_recording"] and not enough():
             events["exit_early"] = events["rerecord_episode"] = False
-            if (rollout or redo) and hasattr(robot, "reset_episode"):
+            if (rollout > start.rollout or redo) and hasattr(robot, "reset_episode"):
                 robot.reset_episode(robot.world.config if redo else None)  # a redo replays the same trial
             trial = sim_world.config if sim_world is not None else None
             recorder.new_rollout(rollout=rollout, **({"trial": trial} if trial is not None else {}))

@@ -55,7 +55,9 @@ class TakeoverRecorder:
     """
 
     def __init__(self, writer: DatasetWriter, task: str, n_actions: int, context_s: float = 0.0,
-                 min_operator_s: float = 0.0, meta: dict[str, Any] | None = None) -> None:
+                 min_operator_s: float = 0.0, meta: dict[str, Any] | None = None,
+                 stats: RecorderStats | None = None) -> None:
+        """`stats`: what a resumed recording had counted (`recording.resume`)."""
         check_context_s(context_s)
         self.writer, self.task, self.n_actions = writer, task, n_actions
         self.next_index = writer.num_episodes
@@ -65,8 +67,9 @@ class TakeoverRecorder:
         self.min_frames = max(1, round(min_operator_s * writer.fps))
         self.meta = dict(meta or {})
         self.rollout_facts: dict[str, Any] = {}  # of the rollout under way, in each episode saved from it
-        self.stats = RecorderStats()
+        self.stats = stats or RecorderStats()
         self._kept: dict[int, SavedEpisode] = {}  # handed over, not yet on disk
+        self._reported = 0  # of the writer's `on_disk`
         self._reset()
 
     def _reset(self) -> None:
@@ -117,7 +120,8 @@ class TakeoverRecorder:
                           self._last_t + 1.0 / self.writer.fps)
         self.writer.save_episode(episode_index=ep.index, **self.meta, **self.rollout_facts,
                                  context_frames=ep.context_frames, operator_frames=ep.operator_frames,
-                                 takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, **fields)
+                                 takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, counts=self._counts(),
+                                 **fields)
         self.next_index += 1
         self.stats.kept.append(ep)
         self._kept[ep.index] = ep
@@ -137,7 +141,8 @@ class TakeoverRecorder:
     def _report(self) -> None:
         """Log what the writer has put on disk since the last report (any of its polls may have taken the news,
         the tick's or a queue put's)."""
-        for index in self.writer.on_disk[self.stats.saved:]:
+        for index in self.writer.on_disk[self._reported:]:
+            self._reported += 1
             ep = self._kept.pop(index)
             self.stats.saved += 1
             logger.info("episode %d saved: %d context + %d operator frames", ep.index, ep.context_frames,
@@ -166,9 +171,13 @@ class TakeoverRecorder:
     def new_rollout(self, **facts: Any) -> None:
         """A rollout starts: the last one's context must not open its first takeover, and each episode saved from
         it carries `facts` (which rollout it was and, in simulation, which trial), so a takeover can be traced to
-        the trial it corrected."""
+        the trial it corrected, and the counts so far, so a recording can go on at this rollout."""
         self.forget_context()
-        self.rollout_facts = facts
+        self.rollout_facts = {**facts, "rollout_counts": self._counts()}
+
+    def _counts(self) -> dict[str, int]:
+        """What a resumed recording counts on from (`recording.resume`)."""
+        return {"discarded": self.stats.discarded, "policy_frames": self.stats.policy_frames}
 
     def forget_context(self) -> None:
         """The segment was dropped, or a rollout starts: this context must not open the next takeover."""

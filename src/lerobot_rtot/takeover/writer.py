@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from ..datasets.commit import commit, drop
-from ..episode_meta import append_episode_meta
+from ..episode_meta import save_episode
 from ..lerobot_internals import episodes_loaded_by
 from ..threads import forbid_realtime, writer_cores
 from .context_buffer import ContextRing
@@ -98,25 +98,26 @@ class _Owner:
     writing a message, by the watchdog, which then finalizes and ends the process (the job loop would wait
     on the rest of that message forever)."""
 
-    def __init__(self, create_kwargs: dict[str, Any], parent: int) -> None:
+    def __init__(self, create_kwargs: dict[str, Any], parent: int, resume: bool) -> None:
         import datasets
         from lerobot.datasets import LeRobotDataset
 
         datasets.disable_progress_bars()  # a bar per save is the writer's business, not the user's
-        self.ds = LeRobotDataset.create(**create_kwargs)
         takes = inspect.signature(LeRobotDataset.resume).parameters
         self.resume = functools.partial(LeRobotDataset.resume, create_kwargs["repo_id"],
                                         **{k: v for k, v in create_kwargs.items() if k in takes and k != "repo_id"})
+        if resume:
+            with episodes_loaded_by(newest_episodes):
+                self.ds = self.resume()
+        else:
+            self.ds = LeRobotDataset.create(**create_kwargs)
         self.parent, self.lock, self.finalized = parent, threading.Lock(), False
         self.committed: dict[str, int] = {}  # the last commit's files and sizes
         self.reading_since: float | None = None  # when the current read of the queue began (`read`)
 
     def save(self, meta: dict[str, Any]) -> None:
         """Save the buffered episode into the dataset's open files; `make_durable` makes it survive a kill."""
-        # not LeRobot's parallel encoding: a process per camera per save, each importing the recording program
-        # anew (spawn): seconds each, against a fraction of a second of encoding (and the writer has one core here)
-        self.ds.save_episode(parallel_encoding=False)
-        append_episode_meta(self.ds.root, **meta)
+        save_episode(self.ds, **{k: v for k, v in meta.items() if k != "episode_index"})  # the dataset counts it
 
     def make_durable(self) -> None:
         """Make every episode saved so far survive a kill at any later moment: finalized, committed, and the
@@ -193,15 +194,15 @@ def newest_episodes(root: Path) -> Any:
         table.select([c for c in table.column_names if not c.startswith("stats/")])))
 
 
-def _serve(create_kwargs: dict[str, Any], jobs: mp.Queue, results: mp.Queue) -> None:
+def _serve(create_kwargs: dict[str, Any], resume: bool, jobs: mp.Queue, results: mp.Queue) -> None:
     forbid_realtime()  # first: every thread of the writer, the video encoders' too, inherits it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
     os.sched_setaffinity(0, writer_cores())
     try:
-        owner = _Owner(create_kwargs, os.getppid())
+        owner = _Owner(create_kwargs, os.getppid(), resume)
     except BaseException as e:
-        results.put(("error", f"creating the dataset failed: {e!r}"))
+        results.put(("error", f"{'opening' if resume else 'creating'} the dataset failed: {e!r}"))
         return
     threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
@@ -276,9 +277,10 @@ def _main_not_imported() -> Iterator[None]:
 
 
 class DatasetWriter:
-    """Creates `LeRobotDataset.create(**create_kwargs)` in a writer process and feeds it."""
+    """Creates `LeRobotDataset.create(**create_kwargs)` in a writer process and feeds it; `resume`: goes on with
+    the dataset at `create_kwargs["root"]` instead (new episodes after its own)."""
 
-    def __init__(self, create_kwargs: dict[str, Any], start_timeout_s: float = 300.0) -> None:
+    def __init__(self, create_kwargs: dict[str, Any], resume: bool = False, start_timeout_s: float = 300.0) -> None:
         ctx = mp.get_context("spawn")  # a forked child would inherit the renderer's GL context
         # LeRobot's streaming encoder drops a frame its queue has had no room for within 0.1 s, so that a
         # capture loop never waits on it; the writer is no capture loop, and a dropped frame leaves a parquet row
@@ -291,7 +293,7 @@ class DatasetWriter:
         self._jobs, self._results = ctx.Queue(), ctx.Queue()
         # not a daemon: LeRobot may encode videos in child processes of its own; if this process dies, the
         # writer notices, finalizes the dataset and exits
-        self._proc = ctx.Process(target=_serve, args=(create_kwargs, self._jobs, self._results),
+        self._proc = ctx.Process(target=_serve, args=(create_kwargs, resume, self._jobs, self._results),
                                  name="rtot-dataset-writer")
         existed = self.root.exists()
         with _main_not_imported():

@@ -1,16 +1,15 @@
 """One RTOT round: deploy a policy, collect N takeovers, merge them into its training data, retrain.
 
 Each step's result lands in the round's folder and is recorded in `lineage.json` only once complete, so a
-round run again after an interruption skips finished steps and redoes the unfinished one from its start
-(a half-collected takeover dataset or a half-trained policy is removed first). The new policy's folder gets
-a copy of the lineage, so a checkpoint says which policy and data it came from.
+round run again after an interruption skips finished steps, goes on with a stopped collection from its saved
+takeovers (`recording/resume.py`) and redoes a half-trained policy from its start. The new policy's folder
+gets a copy of the lineage, so a checkpoint says which policy and data it came from.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import shutil
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -83,10 +82,10 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
     merged = DatasetRef(cfg.merged_repo_id or f"{base.repo_id}_it_{cfg.round_name}", out / "dataset")
     train_dir = out / "train"
 
-    if not rnd.done("collect"):
+    if not rnd.done("collect"):  # a collection that was stopped goes on from its saved takeovers
         t0 = time.perf_counter()
-        shutil.rmtree(takeovers.path, ignore_errors=True)
-        rec = rtot_record(replace(cfg, dataset=replace(cfg.dataset, root=str(takeovers.path))))
+        rec = rtot_record(replace(cfg, resume=takeovers.path.exists(),
+                                  dataset=replace(cfg.dataset, root=str(takeovers.path))))
         if rec.episodes == 0:
             raise RuntimeError(f"no takeover in {cfg.dataset.num_episodes} rollouts: nothing to merge; allow more "
                                "rollouts (--dataset.num_episodes) or check the operator")

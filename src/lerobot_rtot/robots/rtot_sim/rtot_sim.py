@@ -77,8 +77,11 @@ class RtotSim(Robot):
         """Nothing to configure in simulation."""
 
     @check_if_not_connected
-    def reset_episode(self, config: dict | None = None) -> dict:
-        """Start a new trial: `config`, or the next one of `trial_split`. Returns the configuration used."""
+    def reset_episode(self, config: dict | None = None, rollout: int | None = None) -> dict:
+        """Start a new trial: `config`, or the next one of `trial_split` (`rollout`: the one of that rollout from
+        the first, for a recording that goes on). Returns the configuration used."""
+        if rollout is not None:
+            self.episode = self.config.first_trial + rollout
         if config is None:
             c = self.config
             trial = c.trials[(self.episode - c.first_trial) % len(c.trials)] if c.trials else self.episode

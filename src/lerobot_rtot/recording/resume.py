@@ -1,0 +1,84 @@
+"""Where a stopped recording goes on (`rtot-record --resume=true`, and a round's collection after a kill).
+
+Every saved episode carries its rollout, its trial (in simulation) and the recording's counts, as of the save
+and as of its rollout's start (`TakeoverRecorder.new_rollout`). A recording goes on after the rollout of its
+last saved episode, from the counts at that save. In simulation a rollout is a seeded trial that plays again
+the same, but a stopped one cannot go on from the middle (its physics state is not saved): unless its last
+episode ended the rollout, that rollout is played again from its start and the episodes saved from it are
+taken out first, so the resumed recording holds what an uninterrupted one would (not its takeovers twice).
+With a person nothing is taken out: their takeovers do not play again.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..datasets import DatasetRef, subset
+from ..datasets.commit import needs_repair, repair
+from ..episode_meta import read_episode_meta
+from ..takeover.recorder import RecorderStats, SavedEpisode
+
+logger = logging.getLogger(__name__)
+
+# an episode that ended with its rollout: nothing of that rollout is left to record
+ROLLOUT_ENDS = ("episode_end", "rollout_end", "time_limit")
+
+
+@dataclass
+class ResumePoint:
+    """Go on at `rollout` (its trial `trial` in simulation) with `stats` counted so far, once `keep` (the
+    episodes that stay) is all the dataset holds (`apply`)."""
+
+    rollout: int = 0
+    stats: RecorderStats = field(default_factory=RecorderStats)
+    keep: list[int] = field(default_factory=list)
+    trial: dict[str, Any] | None = None
+    total: int = 0  # episodes the dataset holds now
+
+    def apply(self, ref: DatasetRef) -> None:
+        """Take out the episodes of the rollout that plays again (none, with a person); a dataset left with no
+        episode is removed (LeRobot cannot go on with one: the recording starts it anew)."""
+        if not ref.path.exists() or 0 < len(self.keep) == self.total:
+            return  # a new recording, or nothing to take out
+        if self.total:
+            logger.info("taking out episodes %s of %s: their rollout %d plays again from its start",
+                        list(range(len(self.keep), self.total)), ref.path, self.rollout)
+        if self.keep:
+            subset(ref, ref, episodes=self.keep, overwrite=True)
+        else:
+            shutil.rmtree(ref.path)
+
+
+def _counts(row: dict[str, Any], key: str) -> tuple[int, int]:
+    counts = row.get(key)
+    if counts is None:
+        raise ValueError(f"episode {row['episode_index']} was recorded before recordings could be resumed (it has "
+                         f"no {key!r}): start a new dataset (another --dataset.root)")
+    return counts["discarded"], counts["policy_frames"]
+
+
+def resume_point(ref: DatasetRef, replays: bool) -> ResumePoint:
+    """Where the recording in `ref` goes on; `replays`: whether a rollout plays again the same (simulation).
+    A dataset whose writer was killed is first taken back to its last saved episode (`repair`)."""
+    if needs_repair(ref.path):
+        logger.warning("%s: its writer did not end normally; taking it back to its last saved episode (removed: "
+                       "%s)", ref.path, ", ".join(repair(ref.path)) or "nothing")
+    rows = read_episode_meta(ref.path)
+    total = ref.info().total_episodes
+    if sorted(rows) != list(range(total)):
+        raise ValueError(f"{ref.path} holds {total} episodes and RTOT facts for {len(rows)}: it was not recorded by "
+                         "rtot-record (or was edited since); start a new dataset (another --dataset.root)")
+    if not rows:
+        return ResumePoint()
+    last = rows[total - 1]
+    done = last.get("reason") in ROLLOUT_ENDS or not replays
+    rollout = last["rollout"] + done
+    keep = [i for i in range(total) if done or rows[i]["rollout"] < last["rollout"]]
+    discarded, policy_frames = _counts(last, "counts" if done else "rollout_counts")
+    kept = [SavedEpisode(i, rows[i]["context_frames"], rows[i]["operator_frames"], rows[i]["takeover_start_s"],
+                         rows[i]["takeover_stop_s"]) for i in keep]
+    stats = RecorderStats(kept=kept, saved=len(kept), discarded=discarded, policy_frames=policy_frames)
+    return ResumePoint(rollout, stats, keep, None if done else last.get("trial"), total)

@@ -1,0 +1,76 @@
+"""Where a stopped recording goes on (`recording.resume`), read from the episodes' own metadata."""
+
+import pytest
+
+from lerobot_rtot.datasets.commit import commit, needs_repair
+from lerobot_rtot.episode_meta import read_episode_meta, write_episode_meta
+from lerobot_rtot.recording.resume import resume_point
+from synthetic import make
+
+
+def counts(discarded: int, policy_frames: int) -> dict[str, int]:
+    return {"discarded": discarded, "policy_frames": policy_frames}
+
+
+@pytest.fixture
+def stopped(tmp_path):
+    """Three takeovers: one from rollout 0, then two from rollout 1, the last ended by a hand-back."""
+    ref = make(tmp_path / "ds", 1, [4, 5, 6], context=2, camera=False)
+    rows = [dict(rollout=0, reason="release", rollout_counts=counts(0, 0), counts=counts(1, 30)),
+            dict(rollout=1, reason="release", rollout_counts=counts(2, 150), counts=counts(2, 170)),
+            dict(rollout=1, reason="release", rollout_counts=counts(2, 150), counts=counts(3, 190))]
+    write_episode_meta(ref.path, [{"episode_index": i, "context_frames": 2, "operator_frames": n - 2,
+                                   "takeover_start_s": 1.0, "takeover_stop_s": 2.0, **r}
+                                  for i, (r, n) in enumerate(zip(rows, [4, 5, 6], strict=True))])
+    return ref
+
+
+def test_a_simulated_rollout_cut_after_a_hand_back_plays_again_without_its_takeovers(stopped):
+    start = resume_point(stopped, replays=True)
+    assert (start.rollout, start.keep) == (1, [0])
+    assert (start.stats.saved, start.stats.discarded, start.stats.policy_frames) == (1, 2, 150)  # as it began
+    start.apply(stopped)
+    assert stopped.info().total_episodes == 1 and list(read_episode_meta(stopped.path)) == [0]
+
+
+def test_with_a_person_every_takeover_stays_and_the_recording_goes_on_after_its_rollout(stopped):
+    start = resume_point(stopped, replays=False)
+    assert (start.rollout, start.keep, start.stats.discarded, start.stats.policy_frames) == (2, [0, 1, 2], 3, 190)
+    assert sum(e.operator_frames for e in start.stats.kept) == 2 + 3 + 4
+    start.apply(stopped)
+    assert stopped.info().total_episodes == 3
+
+
+def test_a_rollout_its_last_takeover_ended_is_not_played_again(stopped):
+    rows = list(read_episode_meta(stopped.path).values())
+    rows[-1]["reason"] = "time_limit"
+    write_episode_meta(stopped.path, rows)
+    start = resume_point(stopped, replays=True)
+    assert (start.rollout, start.keep, start.stats.policy_frames) == (2, [0, 1, 2], 190)
+
+
+def test_only_the_takeover_of_the_first_rollout_cut_leaves_no_dataset_behind(stopped):
+    rows = [{**r, "rollout": 0} for r in read_episode_meta(stopped.path).values()]
+    write_episode_meta(stopped.path, rows)
+    start = resume_point(stopped, replays=True)
+    assert (start.rollout, start.keep) == (0, [])
+    start.apply(stopped)
+    assert not stopped.path.exists()  # the recording starts it anew: LeRobot cannot go on with an empty dataset
+
+
+@pytest.mark.parametrize("damage, says", [
+    (lambda rows: rows[:-1], "RTOT facts for 2"),
+    (lambda rows: [{k: v for k, v in r.items() if k != "counts"} for r in rows], "start a new dataset"),
+])
+def test_a_dataset_that_cannot_say_where_it_stopped_is_refused_with_the_fix(stopped, damage, says):
+    write_episode_meta(stopped.path, damage(list(read_episode_meta(stopped.path).values())))
+    with pytest.raises(ValueError, match=says):
+        resume_point(stopped, replays=False)
+
+
+def test_a_recording_whose_writer_was_killed_is_repaired_before_it_goes_on(stopped):
+    commit(stopped.path)  # the writer's record after its last save, then a half-written file it left
+    torn = stopped.path / "data" / "chunk-000" / "file-999.parquet"
+    torn.write_bytes(b"PAR1 half")
+    start = resume_point(stopped, replays=True)
+    assert not torn.exists() and not needs_repair(stopped.path) and start.rollout == 1
