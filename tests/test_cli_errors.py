@@ -37,7 +37,7 @@ def test_a_recording_that_did_not_end_normally_names_repair(damaged, tmp_path):
 CASES = ["missing dataset", "damaged dataset", "missing policy", "dataset for training", "negative context",
          "no trials", "detector without its policy", "no image size", "round without its data", "token not text",
          "malformed config", "damaged training data", "damaged merge source", "unknown teleoperator", "unknown task",
-         "unknown trial split", "unknown state layout"]
+         "unknown trial split", "unknown state layout", "an operator nobody asks"]
 USAGE_ERRORS = {"unknown teleoperator"}  # argparse's, exit 2
 
 
@@ -96,6 +96,8 @@ def answers(damaged, tmp_path_factory) -> dict[str, tuple]:
                                  f"--output_dir={tmp / 'eval'}"], "--env.trial_split='nosuch' is not known"),
         "unknown state layout": (["rtot-experiment", "--state=nosuch", f"--output_dir={tmp / 'exp'}"],
                                  "--state='nosuch' is not known; choose one of ['pose', 'tcp', 'tilt']"),
+        "an operator nobody asks": (["rtot-experiment", "--operator={own_judgement: false}",
+                                     f"--output_dir={tmp / 'exp'}"], "pass --round_detector"),
     }
     got = run_commands(*(args for args, _ in cases.values()))
     return {case: (answer, named, tmp) for (case, (_, named)), answer in zip(cases.items(), got, strict=True)}

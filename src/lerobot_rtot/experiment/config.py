@@ -137,7 +137,11 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
         check_choice("--takeover_share_per", self.takeover_share_per, SHARE_PER)
         check_choice("--round_trials", self.round_trials, ROUND_TRIAL_CHOICES)
         check_choices("--operator (the simulated operator's settings)", self.operator, operator_settings())
-        SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
+        operator = SimOperatorConfig(**self.operator)  # its own checks (seconds >= 0), before anything runs
+        if not operator.own_judgement and self.round_detector is None and not operator.random_requests_per_s:
+            raise ValueError("--operator={own_judgement: false} takes over only when asked, and nothing asks: pass "
+                             "--round_detector (e.g. plan_loss), or random_requests_per_s in --operator, or "
+                             "own_judgement: true")
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"--seeds={self.seeds} repeats a seed")
         self.seeds = self.seeds or [self.seed]

@@ -10,7 +10,7 @@ experiment: state
 task: pen_in_box
 seeds: [1300, 1301]
 round: b
-flags: ["--subsets=[20, 30, 40]"]  # the default runs' (π_I^30 on the curve)
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--subsets=[20, 30, 40]"]  # the default runs' (π_I^30 on the curve)
 output_dir: outputs/diagnosis/pen_asks_confirm
 variants:
   default:

@@ -9,7 +9,7 @@ seeds: [1000, 1001]
 # π_I^40, without π_I^60 and round b, which no row reads
 # the operator (handing back at progress) and the natural share of takeover samples pinned: the defaults when
 # these rows ran, so they rerun as they ran
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={handback: progress, max_takeover_s: 12.0}",
+flags: ["--round_detector=null", "--demos=40", "--subsets=[20]", "--rounds=[a]", "--operator={own_judgement: true, handback: progress, max_takeover_s: 12.0}",
         "--takeover_share=null"]
 output_dir: outputs/diagnosis/pen_in_box
 variants:
@@ -25,7 +25,7 @@ variants:
     policy: pi_I_28
   op_finish:
     tests: "the operator: once in, finishes the trial (RaC, Diff-DAgger)"
-    flags: ["--operator={handback: finish, max_takeover_s: 20.0}"]
+    flags: ["--operator={own_judgement: true, handback: finish, max_takeover_s: 20.0}"]
   finetune:
     tests: "training: fine-tune π_I^20 on the union (its own statistics) instead of a fresh start"
     flags: ["--round_init=driver", "--round_train_args=[--normalization_stats=initial]"]
@@ -34,14 +34,14 @@ variants:
     flags: ["--round_train_args=[--takeover_share=0.5]"]
   op_once:
     tests: "the operator: one takeover per rollout"
-    flags: ["--operator={handback: progress, max_takeover_s: 12.0, takeovers_per_trial: 1}"]
+    flags: ["--operator={own_judgement: true, handback: progress, max_takeover_s: 12.0, takeovers_per_trial: 1}"]
   op_settle:
     tests: "the operator: hands back 2 s after progress, not 0.5 s"
-    flags: ["--operator={handback: progress, max_takeover_s: 12.0, settle_s: 2.0}"]
+    flags: ["--operator={own_judgement: true, handback: progress, max_takeover_s: 12.0, settle_s: 2.0}"]
   share_25:
     tests: "balance: a quarter of the samples from takeovers"
     flags: ["--round_train_args=[--takeover_share=0.25]"]
   finish_share_25:
     # op_finish's takeovers hold about half of π_IT^a's frames with their context; the default round's a quarter
     tests: "the finishing operator's takeovers at a quarter of the samples, the default round's share"
-    flags: ["--operator={handback: finish, max_takeover_s: 20.0}", "--round_train_args=[--takeover_share=0.25]"]
+    flags: ["--operator={own_judgement: true, handback: finish, max_takeover_s: 20.0}", "--round_train_args=[--takeover_share=0.25]"]

@@ -8,7 +8,7 @@ task: pen_in_box
 seeds: [1000, 1001]
 round: b
 # π_I^10 and π_I^30 left out for time: no row reads them
-flags: ["--subsets=[20, 40]"]
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--subsets=[20, 40]"]
 output_dir: outputs/diagnosis/pen_round_b
 variants:
   default:

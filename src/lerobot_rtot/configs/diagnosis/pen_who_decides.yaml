@@ -9,7 +9,7 @@ seeds: [1000, 1001]  # every way on 1000 (the issue's), the best of them then on
 round: a
 # the default run is the rounds' run of configs/diagnosis/pen_round_b.yaml (the same flags); the variants stop
 # after round a
-flags: ["--subsets=[20, 40]"]
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--subsets=[20, 40]"]
 output_dir: outputs/diagnosis/pen_who_decides
 variants:
   default:
@@ -28,4 +28,4 @@ variants:
     # the default rounds' 80 on these seeds) or while it sits closed beside it: one that takes over an empty grasp
     # when it is seen (0.5 s, trousers' setting; that did not pay there) labels the regrasp at the miss
     tests: "the operator's own judgement, and an empty grasp taken over when seen (0.5 s closed on nothing)"
-    flags: ["--rounds=[a]", "--operator={empty_grasp_s: 0.5}"]
+    flags: ["--rounds=[a]", "--operator={own_judgement: true, empty_grasp_s: 0.5}"]

@@ -7,7 +7,7 @@ experiment: state
 task: rice_scoop
 seeds: [1300, 1301]
 round: a
-flags: ["--state=tilt", "--demos=40", "--subsets=[20]", "--rounds=[a]"]  # as patience_fixed
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--state=tilt", "--demos=40", "--subsets=[20]", "--rounds=[a]"]  # as patience_fixed
 output_dir: outputs/diagnosis/rice_asks_confirm
 variants:
   default:

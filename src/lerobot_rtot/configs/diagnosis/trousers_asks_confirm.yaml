@@ -7,7 +7,7 @@ experiment: state
 task: trousers_fold
 seeds: [1200, 1201]
 round: a
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]"]  # as the diagnosis: D_I^40 the whole collection
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--demos=40", "--subsets=[20]", "--rounds=[a]"]  # as the diagnosis: D_I^40 the whole collection
 output_dir: outputs/diagnosis/trousers_asks_confirm
 variants:
   default:

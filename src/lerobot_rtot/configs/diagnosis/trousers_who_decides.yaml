@@ -8,7 +8,7 @@ experiment: state
 task: trousers_fold
 seeds: [1100]
 round: a
-flags: ["--demos=40", "--subsets=[20]", "--rounds=[a]"]  # D_I^40 the whole collection: π_I^20 and π_I^40
+flags: ["--round_detector=null", "--operator={own_judgement: true}", "--demos=40", "--subsets=[20]", "--rounds=[a]"]  # D_I^40 the whole collection: π_I^20 and π_I^40
 output_dir: outputs/diagnosis/trousers_who_decides
 variants:
   default:

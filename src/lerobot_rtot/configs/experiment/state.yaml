@@ -28,3 +28,9 @@ eval_workers: 2  # two evaluations at once: each is single-threaded, so both cor
 # beside them once π_I^20 is trained
 train_workers: 2
 estimators: [mcd, oas]
+# who decides when to take over: the policy's own live score asks (plan_loss over its threshold, fitted for each
+# round's driver), and the operator comes in then and only then; against the operator's own judgement on seeds
+# nothing was chosen on, pen +10 / +22 points (rounds a / b), trousers +12, rice level (docs/defaults.md). The
+# operator's own judgement instead: --round_detector=null --operator='{own_judgement: true}'
+round_detector: plan_loss
+operator: {own_judgement: false}
