@@ -15,9 +15,16 @@ from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
-from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, run_algorithm1
+from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, fit_detectors, run_algorithm1
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
-from lerobot_rtot.ood.policy_scores import POLICY_DETECTORS, ChunkSpreadDetector, DenoisingLossDetector, PolicyScorer
+from lerobot_rtot.ood.policy_scores import (
+    CALIBRATIONS,
+    POLICY_DETECTORS,
+    ChunkSpreadDetector,
+    DenoisingLossDetector,
+    PlanLossDetector,
+    PolicyScorer,
+)
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
@@ -453,6 +460,26 @@ def test_the_live_plan_loss_scores_the_chunk_the_policy_planned_at_no_plan_of_it
     assert scorer.scores(cond)["denoising_loss"].item() == pytest.approx(live[-1])
     scorer._plan = None  # offline: one chunk sampled as the policy would, a different draw of the same score
     assert scorer.scores(cond)["denoising_loss"].item() != pytest.approx(live[-1])
+
+
+def test_a_policy_score_is_calibrated_on_the_held_out_episodes_or_where_the_policy_plans(tiny_policy):
+    """`held_out` (the default): every frame of the held-out episode; `plans`: the frames of every episode where
+    the policy plans (each episode's first among them), where the score is taken live."""
+    data, ckpt = tiny_policy
+    spec, embedder = ModelSpec("pi", str(ckpt), data.repo_id, str(data.path)), PolicyEmbedder.load(str(ckpt))
+    x, episodes = embedder.embed_dataset(data.repo_id, data.path)
+    frame = np.arange(len(x)) - np.searchsorted(episodes, episodes)
+    dets = {c: fit_detectors(spec, embedder, [], policy_scores=["plan_loss"], alpha=0.5, calibration=c)["plan_loss"]
+            for c in CALIBRATIONS}
+    stride = dets["plans"].stride
+    frames = {"held_out": x[episodes == episodes.max()], "plans": x[frame % stride == 0]}
+    assert 1 < stride < 9 and len(frames["plans"]) == len(range(0, 12, stride)) + len(range(0, 9, stride))
+    for calibration, det in dets.items():
+        alone = PlanLossDetector.for_policy(embedder.policy, str(ckpt), x.shape[1])
+        assert det.threshold == alone.calibrate(frames[calibration], 0.5)
+        assert det.info["calibration"] == {"alpha": 0.5, "n": len(frames[calibration]), "frames": calibration}
+    with pytest.raises(ValueError, match=r"choose one of \['held_out', 'plans'\]"):
+        fit_detectors(spec, embedder, [], policy_scores=["plan_loss"], calibration="every")
 
 
 def test_algorithm1_scores_each_policys_own_rollouts_with_its_own_scores(tiny_policy, tmp_path):

@@ -11,6 +11,7 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 
 from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
+from ..ood.policy_scores import CALIBRATIONS
 from ..ood.policy_scores import SCORES as POLICY_SCORES
 from ..sim.catalog import TASK_FACTS
 from ..sim.features import CAMERAS
@@ -77,6 +78,9 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
     # training data (null: nobody asks). With --operator='{own_judgement: false}' its requests are the only
     # takeovers; {own_judgement: false, random_requests_per_s: R} with no detector is the control at random
     round_detector: str | None = None
+    # the frames a policy score that asks is calibrated on: the held-out training episodes' (held_out), or the
+    # frames where the policy plans in every training episode (plans), where it is taken live
+    round_detector_calibration: str = "held_out"
     # the simulated operator's settings in the rounds (--teleop.* of rtot_sim_operator), e.g. {settle_s: 2.0}
     operator: dict[str, Any] = field(default_factory=dict)
     # per task, how the environment state is normalized where the preset's choice does not suit it, e.g.
@@ -123,6 +127,7 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
         check_choices("--policy_scores", self.policy_scores, POLICY_SCORES)
         if self.round_detector is not None:
             check_choice("--round_detector", self.round_detector, [*ESTIMATORS, *POLICY_SCORES])
+        check_choice("--round_detector_calibration", self.round_detector_calibration, CALIBRATIONS)
         if min(self.eval_paper, self.eval_extended, self.eval_workers, self.train_workers, self.takeovers) < 1:
             raise ValueError("--eval_paper, --eval_extended, --eval_workers, --train_workers and --takeovers must "
                              "each be at least 1")

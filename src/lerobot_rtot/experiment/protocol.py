@@ -145,9 +145,11 @@ class Protocol:
         c, out = self.cfg, self.cfg.output_dir / "rounds" / f"detector_{r}"
         spec = ModelSpec(driver.name, str(driver.path), driver.dataset.repo_id, str(driver.dataset.path))
         return self.stages.run(f"detector_{r}", {"policy": driver.key, "detector": c.round_detector,
-                                                 "alpha": c.ood_alpha, "ridge": c.ood_ridge},
+                                                 "alpha": c.ood_alpha, "ridge": c.ood_ridge,
+                                                 **away_from({"calibration": c.round_detector_calibration},
+                                                             {"calibration": "held_out"})},
                                lambda resume: {"path": str(save_detector(spec, c.round_detector, out, c.ood_alpha,
-                                                                         c.ood_ridge))})
+                                                                         c.ood_ridge, c.round_detector_calibration))})
 
     def failing_trials(self, r: str, driver: TrainedPolicy, robot: RtotSimConfig) -> list[int]:
         """The trials of round `r`'s candidates its driver fails alone (one stage: an evaluation of the driver on

@@ -21,13 +21,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from ..choices import check_choice
 from ..datasets import DatasetRef
 from ..policy.embeddings import PolicyEmbedder, embed_dataset_under
 from .detector import Detector
 from .estimators import ESTIMATORS
 from .failure_prediction import own_rollout_prediction
 from .mahalanobis import MahalanobisDetector
-from .policy_scores import POLICY_DETECTORS
+from .policy_scores import CALIBRATIONS, POLICY_DETECTORS
 
 logger = logging.getLogger(__name__)
 
@@ -54,11 +55,16 @@ class RolloutSpec:
 
 def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[str], held_out: float = 0.1,
                   alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64, policy_scores: list[str] = (),
-                  max_calibration: int = 200) -> dict[str, Detector]:
+                  max_calibration: int = 200, calibration: str = "held_out") -> dict[str, Detector]:
     """One detector per estimator on the same embeddings of the model's training data (embedded once), and one
-    per policy score, calibrated on at most `max_calibration` of the held-out frames (each costs policy plans)."""
+    per policy score, calibrated on at most `max_calibration` frames (each costs policy plans): the held-out
+    episodes' frames, or (`calibration="plans"`) the frames where the policy plans in every episode, where its
+    score is taken live. A policy score fits nothing, and its policy trained on every episode: holding some out
+    holds out nothing, while scoring every frame calibrates on frames it is never asked at (a trial's opening
+    plan among them, whose loss runs high)."""
+    check_choice("calibration", calibration, CALIBRATIONS)
     x, episodes = embedder.embed_dataset(spec.repo_id, spec.root, batch_size)
-    ids = np.unique(episodes)
+    ids, first, which = np.unique(episodes, return_index=True, return_inverse=True)
     n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
     held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
     provenance = {"policy": spec.policy, "dataset": spec.repo_id, "model": spec.name}
@@ -67,23 +73,28 @@ def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[st
         out[estimator] = MahalanobisDetector.fit(x[~held], estimator, ridge, **provenance)
         if held.any():
             out[estimator].calibrate(x[held], alpha)
-    held_x = x[held][np.linspace(0, held.sum() - 1, min(held.sum(), max_calibration)).round().astype(int)]
+    frame = np.arange(len(x)) - first[which]  # within its episode (a dataset's frames come episode by episode)
     for score in policy_scores:
-        out[score] = POLICY_DETECTORS[score].for_policy(embedder.policy, spec.policy, x.shape[1],
-                                                               info=dict(provenance))
-        if len(held_x):
-            out[score].calibrate(held_x, alpha)
+        det = out[score] = POLICY_DETECTORS[score].for_policy(embedder.policy, spec.policy, x.shape[1],
+                                                                     info=dict(provenance))
+        cal = x[held] if calibration == "held_out" else x[frame % det.stride == 0]
+        if len(cal):
+            det.calibrate(cal[np.linspace(0, len(cal) - 1, min(len(cal), max_calibration)).round().astype(int)],
+                          alpha)
+            det.info["calibration"]["frames"] = calibration
     for name, det in out.items():
         logger.info("%s: %s on %d × %d embeddings, threshold %.3g", spec.name, name, *x[~held].shape, det.threshold)
     return out
 
 
-def save_detector(spec: ModelSpec, name: str, out: Path, alpha: float = 0.05, ridge: float = 0.0) -> Path:
-    """One detector for the model `spec`, fitted and calibrated as Algorithm 1's are, saved to `out`: `name` is an
-    estimator (a Mahalanobis detector) or a policy score."""
+def save_detector(spec: ModelSpec, name: str, out: Path, alpha: float = 0.05, ridge: float = 0.0,
+                  calibration: str = "held_out") -> Path:
+    """One detector for the model `spec`, fitted and calibrated as Algorithm 1's are (a policy score on the
+    frames `calibration` names: `fit_detectors`), saved to `out`: `name` is an estimator (a Mahalanobis detector)
+    or a policy score."""
     estimators, scores = ([name], []) if name in ESTIMATORS else ([], [name])
     det = fit_detectors(spec, PolicyEmbedder.load(spec.policy), estimators, alpha=alpha, ridge=ridge,
-                        policy_scores=scores)[name]
+                        policy_scores=scores, calibration=calibration)[name]
     return det.save(out)
 
 

@@ -201,3 +201,6 @@ class PlanLossDetector(PolicyScoreDetector):
 POLICY_DETECTORS: dict[str, type[PolicyScoreDetector]] = {
     c.kind: c for c in (DenoisingLossDetector, ChunkSpreadDetector, PlanLossDetector)}
 SCORES = tuple(POLICY_DETECTORS)
+# the frames a score is calibrated on (`ood.analysis.fit_detectors`): the held-out training episodes', or the
+# frames where the policy plans in every training episode
+CALIBRATIONS = ("held_out", "plans")
