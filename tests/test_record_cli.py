@@ -241,6 +241,33 @@ def test_a_round_collects_merges_retrains_and_resumes(demos, policy, tmp_path):
     assert "other inputs" in other.stderr
 
 
+def test_a_round_short_of_its_takeovers_goes_on_when_more_rollouts_are_allowed(demos, policy, tmp_path):
+    """A collection that ran out of rollouts short of its takeovers is done as far as it went; the same round
+    with more rollouts allowed goes on from what it collected and ends as the uninterrupted longer one."""
+    out = tmp_path / "round_a"
+
+    def round_args(rollouts: int, out: Path) -> list[str]:
+        return ["rtot-round", "--round_name=a", f"--policy.path={policy}", "--base_repo_id=local/demos",
+                f"--base_root={demos}", "--num_takeovers=50", "--teleop.type=rtot_sim_operator",
+                "--teleop.handback=progress", "--context_s=2", "--noise_seed=0", "--train=false",
+                f"--output_dir={out}", *sim_args(tmp_path / "unused", "local/takeovers_a", rollouts)]
+
+    cli(*round_args(1, out), cwd=tmp_path)
+    short = json.loads((out / "lineage.json").read_text())["done"]["collect"]
+    assert short["rollouts"] == 1 and 0 < short["episodes"] < 50, short
+    first = _episodes(out / "takeovers")
+    more = cli(*round_args(3, out), cwd=tmp_path)
+    assert "more rollouts are allowed now (3): the collection goes on" in more.stderr
+    done = json.loads((out / "lineage.json").read_text())["done"]
+    assert done["collect"]["rollouts"] == 3 and done["merge"]["episodes"] == 3 + done["collect"]["episodes"]
+    # it goes on at the last saved takeover's rollout (which plays again: a finished recording and a stopped one
+    # look alike in the episodes' metadata), not at the first
+    assert re.findall(r"Recording rollout (\d+) of 3", more.stderr)[0] == str(first[-1][0] + 1)
+    cli(*round_args(3, tmp_path / "whole"), cwd=tmp_path)
+    assert _episodes(out / "takeovers") == _episodes(tmp_path / "whole" / "takeovers")
+    assert _episodes(out / "takeovers")[:len(first)] == first
+
+
 def _one_line_error(p: subprocess.CompletedProcess, *says: str) -> None:
     assert p.returncode == 1 and "Traceback" not in p.stderr, p.stderr[-3000:]
     assert all(s in p.stderr for s in says), p.stderr[-3000:]

@@ -30,6 +30,13 @@ class Ledger:
             self.steps[step] = entry
             write_json(self.path, self.doc, indent=2)
 
+    def forget(self, *steps: str) -> None:
+        """Take `steps` back to not done (a step whose inputs grew, and the steps made from it)."""
+        with self._lock:
+            for step in steps:
+                self.steps.pop(step, None)
+            write_json(self.path, self.doc, indent=2)
+
     def finish(self, step: str, started: float, /, **result: Any) -> dict[str, Any]:
         """Record `step` as done: its result and the seconds since `started` (a `time.perf_counter()`)."""
         entry = {**result, "seconds": round(time.perf_counter() - started, 1)}

@@ -129,9 +129,11 @@ class Protocol:
         expert's recovery revision only from 1 on, as the task's; every setting of the operator, given or default;
         the trials it plays where they are not all (`trials`), the detector that asks for takeovers where one does
         (its stage's key); the sampling noise keyed per trial (since rounds repeat their driver's rollouts alone:
-        rounds keyed per rollout before are not reused)."""
+        rounds keyed per rollout before are not reused). Not the rollouts allowed (`--takeover_rollouts`): a
+        collection stops at its takeovers, and one that ran out of rollouts goes on from them when more are
+        allowed (`run_round`)."""
         c, recovery = self.cfg, TASKS[self.cfg.task].recovery_revision
-        return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers, "rollouts": c.takeover_rollouts,
+        return {"data": data_key, "driver": driver_key, "takeovers": c.takeovers,
                 "context_s": c.context_s, "first_trial": first_trial, "noise_seed": c.seed, "noise_per": "trial",
                 "operator": c.operator_effective, **({"recovery_revision": recovery} if recovery else {}),
                 **({"trials": trials} if trials is not None else {}),
@@ -222,7 +224,7 @@ class Protocol:
             if (got := done["collect"]["episodes"]) < c.takeovers:
                 if trials is None or not got:
                     raise RuntimeError(f"round {r}: {got} takeovers in {rollouts} rollouts, {c.takeovers} asked for; "
-                                       "raise --takeover_rollouts")
+                                       "raise --takeover_rollouts (the round goes on from the takeovers it has)")
                 logger.warning("round %s: %d takeovers in the %d trials %s fails alone, %d asked for: π_IT^%s trains "
                                "on those", r, got, rollouts, driver.label, c.takeovers, r)
             takeovers = push_local(dataset_ref(done["collect"]), c.hub, overwrite=True)

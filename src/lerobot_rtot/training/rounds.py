@@ -2,7 +2,8 @@
 
 Each step's result lands in the round's folder and is recorded in `lineage.json` only once complete, so a
 round run again after an interruption skips finished steps, goes on with a stopped collection from its saved
-takeovers (`recording/resume.py`) and redoes a half-trained policy from its start. The new policy's folder
+takeovers (`recording/resume.py`), and with one that ran out of rollouts short of its takeovers once more rollouts
+are allowed, and redoes a half-trained policy from its start. The new policy's folder
 gets a copy of the lineage, so a checkpoint says which policy and data it came from.
 """
 
@@ -82,6 +83,12 @@ def run_round(cfg: RoundConfig) -> dict[str, Any]:
     merged = DatasetRef(cfg.merged_repo_id or f"{base.repo_id}_it_{cfg.round_name}", out / "dataset")
     train_dir = out / "train"
 
+    short = rnd.ledger.steps.get("collect")
+    if short and short["episodes"] < cfg.num_takeovers and short["rollouts"] < cfg.dataset.num_episodes:
+        logger.info("round %s: %d of %d takeovers in %d rollouts; more rollouts are allowed now (%d): the collection "
+                    "goes on", cfg.round_name, short["episodes"], cfg.num_takeovers, short["rollouts"],
+                    cfg.dataset.num_episodes)
+        rnd.ledger.forget("collect", "merge", "train")
     if not rnd.done("collect"):  # a collection that was stopped goes on from its saved takeovers
         t0 = time.perf_counter()
         rec = rtot_record(replace(cfg, resume=takeovers.path.exists(),
