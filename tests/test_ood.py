@@ -15,7 +15,7 @@ from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
-from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, fit_detectors, run_algorithm1
+from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, fit_detectors, held_out_episodes, run_algorithm1
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
 from lerobot_rtot.ood.policy_scores import (
     CALIBRATIONS,
@@ -460,6 +460,17 @@ def test_the_live_plan_loss_scores_the_chunk_the_policy_planned_at_no_plan_of_it
     assert scorer.scores(cond)["denoising_loss"].item() == pytest.approx(live[-1])
     scorer._plan = None  # offline: one chunk sampled as the policy would, a different draw of the same score
     assert scorer.scores(cond)["denoising_loss"].item() != pytest.approx(live[-1])
+
+
+def test_held_out_episodes_hold_a_merged_datasets_sources_in_their_proportions():
+    """A round's dataset lists D_I's demonstrations first, then each round's takeovers: the held-out share is
+    spread over them (every k-th episode back from the last), not the last episodes, all takeovers."""
+    ids = np.arange(60)  # D_I^20, then D_T^a (20-39), then D_T^b (40-59)
+    held = held_out_episodes(ids, 0.1)
+    assert sorted(held) == [9, 19, 29, 39, 49, 59]
+    assert [np.sum((held >= lo) & (held < lo + 20)) for lo in (0, 20, 40)] == [2, 2, 2]
+    assert list(held_out_episodes(np.arange(2), 0.1)) == [1] and not len(held_out_episodes(np.arange(1), 0.1))
+    assert len(held_out_episodes(np.arange(45), 0.1)) == 5 and len(set(held_out_episodes(np.arange(45), 0.1))) == 5
 
 
 def test_a_policy_score_is_calibrated_on_the_held_out_episodes_or_where_the_policy_plans(tiny_policy):

@@ -33,6 +33,9 @@ from .config import ExperimentConfig
 from .stages import Stages, away_from
 
 logger = logging.getLogger(__name__)
+# how detectors hold out their calibration episodes (`ood.analysis.held_out_episodes`), in the keys of the stages
+# that fit them: detectors and rounds fitted on the last episodes (before it was named) are not reused
+HELD_OUT = "every_kth"
 SPLITS = ("paper", "extended")
 ROUND_TRIALS = 10_000  # round r draws its rollouts from train trials r·10 000 on: none of D_I's configurations
 
@@ -147,7 +150,7 @@ class Protocol:
         c, out = self.cfg, self.cfg.output_dir / "rounds" / f"detector_{r}"
         spec = ModelSpec(driver.name, str(driver.path), driver.dataset.repo_id, str(driver.dataset.path))
         return self.stages.run(f"detector_{r}", {"policy": driver.key, "detector": c.round_detector,
-                                                 "alpha": c.ood_alpha, "ridge": c.ood_ridge,
+                                                 "alpha": c.ood_alpha, "ridge": c.ood_ridge, "held_out": HELD_OUT,
                                                  **away_from({"calibration": c.round_detector_calibration},
                                                              {"calibration": "held_out"})},
                                lambda resume: {"path": str(save_detector(spec, c.round_detector, out, c.ood_alpha,
@@ -269,7 +272,7 @@ class Protocol:
             return {"dir": str(out)}
 
         inputs = {"policies": [p.key for p in policies], "evals": sorted(e["key"] for e in evals.values()),
-                  "estimators": c.estimators, "alpha": c.ood_alpha, "ridge": c.ood_ridge}
+                  "estimators": c.estimators, "alpha": c.ood_alpha, "ridge": c.ood_ridge, "held_out": HELD_OUT}
         if c.policy_scores:  # a run without them keeps the key it had before they existed
             inputs["policy_scores"] = c.policy_scores
         return self.stages.run("ood", inputs, run)

@@ -1,8 +1,10 @@
 """The paper's Algorithm 1, offline: fit a detector per (policy, its training data), score every frame of every
 rollout under every policy, keep the distances, draw them.
 
-Each model's detector is fitted on its own training embeddings (all but the last `held_out` share of episodes)
-and its threshold calibrated on those held-out episodes (split conformal). Distances go to
+Each model's detector is fitted on its own training embeddings (all but a `held_out` share of episodes, every
+k-th one counted back from the last, so that a merged dataset's held-out episodes hold its demonstrations and
+each round's takeovers in their proportions) and its threshold calibrated on those held-out episodes (split
+conformal). Distances go to
 `distances.parquet` (model, rollout, episode, frame, t, distance, threshold); figures are PNGs: violins per
 model, and per trial the distance over time under every model with the camera frames at its peaks.
 """
@@ -53,6 +55,17 @@ class RolloutSpec:
         return self.name or self.repo_id
 
 
+def held_out_episodes(ids: np.ndarray, share: float) -> np.ndarray:
+    """A `share` of the episodes `ids` (at least one, all but one at most), every k-th counted back from the
+    last. Not the last ones: a merged dataset lists its demonstrations first and each round's takeovers after
+    them, and takeovers begin where the driver's own score was high, so calibrating on them alone set round b's
+    threshold 2.8 times round a's on rice (no takeover asked for in 77 rollouts) and 1.2 times on trousers."""
+    if len(ids) < 2:
+        return ids[:0]
+    n = min(len(ids) - 1, max(1, math.ceil(share * len(ids))))
+    return ids[len(ids) - 1 - np.arange(n) * (len(ids) // n)]
+
+
 def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[str], held_out: float = 0.1,
                   alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64, policy_scores: list[str] = (),
                   max_calibration: int = 200, calibration: str = "held_out") -> dict[str, Detector]:
@@ -65,8 +78,7 @@ def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[st
     check_choice("calibration", calibration, CALIBRATIONS)
     x, episodes = embedder.embed_dataset(spec.repo_id, spec.root, batch_size)
     ids, first, which = np.unique(episodes, return_index=True, return_inverse=True)
-    n_held = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids)))) if len(ids) > 1 else 0
-    held = np.isin(episodes, ids[len(ids) - n_held:]) if n_held else np.zeros(len(x), bool)
+    held = np.isin(episodes, held_out_episodes(ids, held_out))
     provenance = {"policy": spec.policy, "dataset": spec.repo_id, "model": spec.name}
     out: dict[str, Detector] = {}
     for estimator in estimators:
