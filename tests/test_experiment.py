@@ -619,6 +619,9 @@ def test_takeovers_the_detector_asks_for_where_the_operator_judges_nothing(smoke
     out, args, _ = smoke
     config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),
                            args=[*args[1:], "--rounds=[a]", "--round_detector=denoising_loss",
+                                 # the median of the held-out scores, which a smoke policy's four rollouts cross
+                                 # (at 5 % they asked for nothing on this machine, at 7dee30e too)
+                                 "--ood_alpha=0.5",
                                  "--operator={own_judgement: false}", f"--output_dir={out / 'asked'}",
                                  f"--reuse={out / 'run'}"])
     proto = run_protocol(config)[0]
