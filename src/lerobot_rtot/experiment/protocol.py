@@ -20,7 +20,7 @@ from lerobot.configs.dataset import DatasetRecordConfig
 
 from ..atomic import write_json, write_text
 from ..datasets import DatasetRef, push_local, subset
-from ..ood.analysis import ModelSpec, RolloutSpec, run_algorithm1, save_detector
+from ..ood.analysis import HELD_OUT, ModelSpec, RolloutSpec, run_algorithm1, save_detector
 from ..policy.checkpoint import policy_config
 from ..recording.demos import record_expert_demos, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
@@ -33,9 +33,6 @@ from .config import ExperimentConfig
 from .stages import Stages, away_from
 
 logger = logging.getLogger(__name__)
-# how detectors hold out their calibration episodes (`ood.analysis.held_out_episodes`), in the keys of the stages
-# that fit them: detectors and rounds fitted on the last episodes (before it was named) are not reused
-HELD_OUT = "every_kth"
 SPLITS = ("paper", "extended")
 ROUND_TRIALS = 10_000  # round r draws its rollouts from train trials r·10 000 on: none of D_I's configurations
 

@@ -55,6 +55,11 @@ class RolloutSpec:
         return self.name or self.repo_id
 
 
+# the split `held_out_episodes` makes, named in the keys of the stages that fit detectors (experiment/protocol.py):
+# those fitted on the last episodes, before it was named, are not reused
+HELD_OUT = "every_kth"
+
+
 def held_out_episodes(ids: np.ndarray, share: float) -> np.ndarray:
     """A `share` of the episodes `ids` (at least one, all but one at most), every k-th counted back from the
     last. Not the last ones: a merged dataset lists its demonstrations first and each round's takeovers after
