@@ -862,16 +862,29 @@ def test_saves_queued_behind_one_another_share_a_durable_step_and_are_all_acknow
     assert [tuple(s) for s in state] == [(e, i) for e in range(20) for i in range(4)]
 
 
-def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path, monkeypatch):
+SAVES_ONE_BY_ONE = CHILD_WRITER + """
+writer = child_writer(Path(sys.argv[1]), "local/cache")
+for e in range(4):
+    for i in range(6):
+        writer.add_frame(frame(e, i))
+    writer.save_episode(episode_index=e)
+    while len(writer.on_disk) <= e:  # durable before the next: each save resumes the dataset
+        writer.poll()
+        time.sleep(0.05)
+writer.close()
+"""
+
+
+def test_the_writers_saves_leave_no_copies_in_the_datasets_cache(tmp_path):
     """Each save resumes the dataset; LeRobot's resume caches an Arrow copy of every episode's metadata, which grew
-    in the user's cache as the square of the episodes: the writer's resume leaves none."""
-    home_cache = tmp_path / "hf_datasets_cache"
-    monkeypatch.setenv("HF_DATASETS_CACHE", str(home_cache))  # the writer process is started with it
-    robot = MockRobot()
-    ds, features = make_dataset(tmp_path, robot)
-    rec = TakeoverRecorder(ds, "t", 1, context_s=0.5)
-    trig = pattern(*[(False, 3), (True, 3)] * 4, (False, 2))
-    with recording(rec):
-        drive(robot, rec, features, trig, CountingPolicy(robot))
-    assert rec.stats.saved == 4 and LeRobotDataset("local/mock", root=tmp_path / "ds").num_episodes == 4
+    in the user's cache as the square of the episodes: the writer's resume leaves none. A recorder of its own,
+    started with the cache set as a user sets it (the writer's `datasets` reads it when it is first imported)."""
+    import os
+    import subprocess
+
+    home_cache, root = tmp_path / "hf_datasets_cache", tmp_path / "ds"
+    done = subprocess.run([sys.executable, "-c", SAVES_ONE_BY_ONE, str(root)], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, "HF_DATASETS_CACHE": str(home_cache)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert LeRobotDataset("local/cache", root=root).num_episodes == 4
     assert not list(home_cache.glob("**/*.arrow"))

@@ -9,7 +9,15 @@ put. The writer also holds the pre-takeover context (context_buffer.py): policy 
 press that turns them into an episode's first frames sends a marker, not the frames. The writer ignores Ctrl-C (the
 terminal sends it to the whole process group): the recording session decides what an interrupt means and then
 closes the writer, which finalizes. If the recording process dies outright, the writer still writes every episode
-it was sent, then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes."""
+it was sent, then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes.
+
+Writers are forked from a server process (multiprocessing's forkserver) that the first writer of a process starts
+with LeRobot's dataset modules imported: a freshly spawned writer spent seconds importing torch and `datasets`
+(4–6 s on 2 cores) before the dataset was open; forked from the server, the next one is ready in a tenth of a
+second. The server is a fresh interpreter, not a fork of the recorder, so no renderer's GL context is inherited,
+and it exits after the recorder and its writers. A writer is given the recorder's environment as it is when the
+writer starts; settings a library reads once at import (the `datasets` cache folder) are the server's, from the
+first writer on."""
 
 from __future__ import annotations
 
@@ -43,6 +51,9 @@ READ_S, HALF_MESSAGE_S = 0.5, 2.0
 # durable step (finalize, commit, resume: most of a save's cost) for at most this long; at any human pace each
 # save has its own.
 BATCH_S = 0.5
+# What the server the writers are forked from imports once (a module it cannot import is skipped, as
+# multiprocessing does): this module and what a writer opens the dataset with.
+PRELOAD = ["lerobot_rtot.takeover.writer", "lerobot.datasets", "datasets", "pyarrow.parquet"]
 # The control loop comes first: the writer (and the video encoders it starts, which inherit both) runs niced,
 # on the cores the loop's thread pools leave (threads.py), so it never preempts the loop.
 WRITER_NICENESS = 10
@@ -98,7 +109,7 @@ class _Owner:
     writing a message, by the watchdog, which then finalizes and ends the process (the job loop would wait
     on the rest of that message forever)."""
 
-    def __init__(self, create_kwargs: dict[str, Any], parent: int, resume: bool) -> None:
+    def __init__(self, create_kwargs: dict[str, Any], recorder: mp.process.BaseProcess, resume: bool) -> None:
         import datasets
         from lerobot.datasets import LeRobotDataset
 
@@ -111,7 +122,7 @@ class _Owner:
                 self.ds = self.resume()
         else:
             self.ds = LeRobotDataset.create(**create_kwargs)
-        self.parent, self.lock, self.finalized = parent, threading.Lock(), False
+        self.recorder, self.lock, self.finalized = recorder, threading.Lock(), False
         self.committed: dict[str, int] = {}  # the last commit's files and sizes
         self.reading_since: float | None = None  # when the current read of the queue began (`read`)
 
@@ -153,7 +164,9 @@ class _Owner:
             self.reading_since = None
 
     def recorder_alive(self) -> bool:
-        return os.getppid() == self.parent
+        """The process that started the writer, by its sentinel (a pipe the recorder holds open): not the
+        writer's parent process, which is the fork server, and the server lives on while any writer does."""
+        return self.recorder.is_alive()
 
     def finalize(self) -> str | None:
         with self.lock:
@@ -194,13 +207,16 @@ def newest_episodes(root: Path) -> Any:
         table.select([c for c in table.column_names if not c.startswith("stats/")])))
 
 
-def _serve(create_kwargs: dict[str, Any], resume: bool, jobs: mp.Queue, results: mp.Queue) -> None:
+def _serve(create_kwargs: dict[str, Any], resume: bool, environ: dict[str, str], jobs: mp.Queue,
+           results: mp.Queue) -> None:
+    os.environ.clear()  # the recorder's, not the fork server's (read when the server started)
+    os.environ.update(environ)
     forbid_realtime()  # first: every thread of the writer, the video encoders' too, inherits it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(WRITER_NICENESS)
     os.sched_setaffinity(0, writer_cores())
     try:
-        owner = _Owner(create_kwargs, os.getppid(), resume)
+        owner = _Owner(create_kwargs, mp.parent_process(), resume)
     except BaseException as e:
         results.put(("error", f"{'opening' if resume else 'creating'} the dataset failed: {e!r}"))
         return
@@ -263,9 +279,10 @@ def _queued(jobs: mp.Queue, owner: _Owner) -> list[Job]:
 
 @contextlib.contextmanager
 def _main_not_imported() -> Iterator[None]:
-    """Start processes that do not import this program's `__main__`: a spawned child imports it first (for
-    targets defined there; the writer's is not), and a recording CLI's main pulls in torch's policies,
-    scikit-learn and rerun: seconds before the writer is ready, and again in every process LeRobot starts from it."""
+    """Start processes that do not import this program's `__main__`: a child of spawn or of the fork server
+    imports it first (for targets defined there; the writer's is not), and a recording CLI's main pulls in torch's
+    policies, scikit-learn and rerun: seconds before the writer is ready, and again in every process LeRobot starts
+    from it."""
     main = sys.modules["__main__"]
     saved = {k: main.__dict__.pop(k) for k in ("__file__", "__spec__") if k in main.__dict__}
     main.__spec__ = None
@@ -281,7 +298,8 @@ class DatasetWriter:
     the dataset at `create_kwargs["root"]` instead (new episodes after its own)."""
 
     def __init__(self, create_kwargs: dict[str, Any], resume: bool = False, start_timeout_s: float = 300.0) -> None:
-        ctx = mp.get_context("spawn")  # a forked child would inherit the renderer's GL context
+        ctx = mp.get_context("forkserver")  # not fork: a child forked from the recorder inherits its GL context
+        ctx.set_forkserver_preload(PRELOAD)
         # LeRobot's streaming encoder drops a frame its queue has had no room for within 0.1 s, so that a
         # capture loop never waits on it; the writer is no capture loop, and a dropped frame leaves a parquet row
         # without its video frame (the dataset fails to load at that index). Unbounded here: a busy machine
@@ -293,7 +311,8 @@ class DatasetWriter:
         self._jobs, self._results = ctx.Queue(), ctx.Queue()
         # not a daemon: LeRobot may encode videos in child processes of its own; if this process dies, the
         # writer notices, finalizes the dataset and exits
-        self._proc = ctx.Process(target=_serve, args=(create_kwargs, resume, self._jobs, self._results),
+        self._proc = ctx.Process(target=_serve, args=(create_kwargs, resume, dict(os.environ), self._jobs,
+                                                      self._results),
                                  name="rtot-dataset-writer")
         existed = self.root.exists()
         with _main_not_imported():
