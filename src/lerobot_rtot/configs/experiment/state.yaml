@@ -14,7 +14,10 @@ subsets: [10, 20, 30, 40]
 round_from: 20
 rounds: [a, b]
 takeovers: 20
-takeover_rollouts: 100
+# rollouts a round may play to collect them: at the held-out split of ba2413a the asking threshold is met less
+# often (pen seed 1300's round b: 16 takeovers in 100 rollouts; rice seed 1300's round a: 7 in 65); a round that
+# finds its takeovers sooner plays no more, and the number is not in the round's key
+takeover_rollouts: 200
 train_config: state
 train_steps: 3000  # the scale check's pick on pen-in-box (6 000: 94 %, above the band; 1 500: 14 %); docs/results/README.md
 # every task's environment state min-max normalized, as the preset does: the trousers' landmarks seen from the tool
