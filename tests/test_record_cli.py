@@ -128,12 +128,13 @@ def test_a_recording_stopped_by_a_signal_keeps_every_saved_episode_and_says_so_i
     root, log = tmp_path / "demos", tmp_path / "log"
     with log.open("w") as err:
         proc = subprocess.Popen([str(BIN / "rtot-record"), "--teleop.type=rtot_sim_expert", "--robot.camera_names=[]",
-                                 *sim_args(root, "local/stopped", 400)], cwd=tmp_path, env=ENV, stderr=err,
+                                 *sim_args(root, "local/stopped", 2000)], cwd=tmp_path, env=ENV, stderr=err,
                                 stdout=subprocess.DEVNULL)
         deadline = time.monotonic() + 300
-        # three finished, most still queued; of 400, so that on a busy machine the signal still lands mid-recording
-        # (of 8, and of 40 beside three busy processes, the recording had finished before it arrived)
-        while "Recording episode 4 of 400" not in log.read_text():
+        # three finished, most still queued; of 2000, so that on a busy machine the signal still lands mid-recording
+        # (of 8, of 40 beside three busy processes, and of 400 beside three once the writer started in 0.1 s, the
+        # recording had finished before it arrived; the signal ends it long before the 2000th)
+        while "Recording episode 4 of 2000" not in log.read_text():
             assert proc.poll() is None and time.monotonic() < deadline, log.read_text()[-3000:]
             time.sleep(0.2)
         proc.send_signal(sig)
