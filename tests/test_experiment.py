@@ -535,11 +535,15 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
     total = np.asarray(meta.episodes["length"]).sum() / meta.fps
     assert results["demo_seconds"]["D_I^4"] == pytest.approx(list(np.asarray(meta.episodes["length"]) / meta.fps))
     assert re.search(rf"\| D_I\^4 \| 4 \| {total:.1f} \|", text)
-    # each round's collection, from its stage and its takeovers' own facts: one takeover, from one trial
+    # each round's collection, from its stage and its takeovers' own facts: one takeover, from one trial, and how
+    # it ended (its episode's reason) in the column for it
     for d, r in zip(results["rounds"], ("a", "b"), strict=True):
         collected = stages[f"round_{r}"]["collected"]
         assert (d["round"], d["rollouts"], d["episodes"], d["trials"]) == (r, collected["rollouts"], 1, 1)
-        assert f"| {r} | {collected['rollouts']} | 1 | {collected['discarded']} | 1 | — |" in text
+        (reason,) = [m["reason"] for m in read_episode_meta(Path(stages[f"round_{r}"]["takeovers"]["root"])).values()]
+        assert d["ended"] == {k: int(k == reason) for k in ("release", "rollout_end", "time_limit")}
+        ended = " / ".join(str(d["ended"][k]) for k in ("release", "rollout_end", "time_limit"))
+        assert f"| {r} | {collected['rollouts']} | 1 | {collected['discarded']} | {ended} | 1 | — |" in text
     # the expert drove every initial frame; a takeover's context frames are the policy's
     assert results["operator_seconds"]["D_I^4"] == pytest.approx(total)
     assert 0 < results["operator_seconds"]["D_T^a"] < sum(results["demo_seconds"]["D_T^a"])

@@ -32,7 +32,7 @@ from lerobot_rtot.takeover.alert_sound import AlertSound
 from lerobot_rtot.takeover.context_buffer import context_capacity
 from lerobot_rtot.takeover.loop import LoopOptions, LoopStats, Processors, TeleopLost, intervening, run_loop
 from lerobot_rtot.takeover.ood_alert import OodAlert
-from lerobot_rtot.takeover.recorder import TakeoverRecorder
+from lerobot_rtot.takeover.recorder import Ending, TakeoverRecorder
 from lerobot_rtot.takeover.session import recording
 from lerobot_rtot.takeover.trigger import Edge, Trigger
 from lerobot_rtot.takeover.writer import DatasetWriter
@@ -294,7 +294,7 @@ def test_trigger_gated_demo_has_no_idle_ticks(tmp_path):
     trig = pattern((False, 3), (True, 5), (False, 4), (True, 6), (False, 2))
     with recording(rec):
         stats = drive(robot, rec, features, trig, takeover=False)
-        rec.end(reason="episode_end")
+        rec.end(Ending.EPISODE_END)
     f = frames(tmp_path / "ds")
     assert f["observation.state"][:, 0].astype(int).tolist() == [*range(3, 8), *range(12, 18)]
     assert f[INTERVENTION].all() and not f[CONTEXT].any() and len(set(f["episode_index"])) == 1

@@ -23,10 +23,13 @@ from ..episode_meta import read_episode_meta
 from ..ood.failure_prediction import AT_S, own_rollout_prediction
 from ..schema import INTERVENTION
 from ..sim.catalog import ScoreUnit, task_facts
+from ..takeover.recorder import Ending
 from .config import ExperimentConfig
 from .protocol import SPLITS, Protocol, TrainedPolicy, dataset_ref, eval_rollouts
 
 logger = logging.getLogger(__name__)
+
+ENDINGS = (Ending.RELEASE, Ending.ROLLOUT_END, Ending.TIME_LIMIT)  # how a takeover can end, as a round's table says
 
 PAPER_ORDER = ("π_I^20", "π_I^40", "π_IT^a", "π_I^60", "π_IT^b")
 PAPER_DEMO_TIME = "the paper (rice): D_IT^b 465.6 s vs D_I^60 869.0 s, 46 % shorter"
@@ -174,15 +177,19 @@ class Report:
         return refs
 
     def rounds(self) -> list[dict[str, Any]]:
-        """Each round's collection: rollouts played, takeovers kept and discarded, how many trials the kept ones
-        came from (one failing rollout rescued again and again shows here), and, where the round played only the
-        trials its driver fails alone, how many of the candidates those were."""
+        """Each round's collection: rollouts played, takeovers kept and discarded, how the kept ones ended (handed
+        back, the trial done under the operator, or cut by the clock mid-correction: one such takeover cost a
+        trousers round 15 points), how many trials they came from (one failing rollout rescued again and again
+        shows here), and, where the round played only the trials its driver fails alone, how many of the
+        candidates those were."""
         log, out = self.proto.stages.log, []
         for r in self.cfg.rounds:
             stage, alone = log[f"round_{r}"], log.get(f"alone_{r}")
             meta = read_episode_meta(dataset_ref(stage["takeovers"]).path).values()
             seeds = {m["trial"]["seed"] for m in meta if "trial" in m}  # rounds from before takeovers named theirs
+            ended = {k.value: sum(m.get("reason") == k for m in meta) for k in ENDINGS}
             out.append({"round": r, **stage.get("collected", {}), "trials": len(seeds) if seeds else None,
+                        "ended": ended if sum(ended.values()) else None,
                         **({"alone_failed": sum(not ok for ok in alone["successes"]),
                             "alone_candidates": len(alone["successes"])} if alone else {})})
         return out
@@ -303,13 +310,15 @@ class Report:
         lines += ["", "(operator: the seconds the operator drove; the rest of a takeover is its pre-takeover context, "
                   "the policy's frames)"]
         if r["rounds"]:
-            lines += ["", "| round | rollouts | takeovers kept | discarded | trials they came from | trials its driver "
-                      "fails alone |", "|---|---|---|---|---|---|"]
+            lines += ["", "| round | rollouts | takeovers kept | discarded | kept, ended: handed back / trial done / "
+                      "cut by the clock | trials they came from | trials its driver fails alone |",
+                      "|---|---|---|---|---|---|---|"]
             for d in r["rounds"]:
                 alone = (f"{d['alone_failed']} of {d['alone_candidates']} (the round plays those)"
                          if "alone_failed" in d else "—")
+                ended = " / ".join(str(d["ended"][k.value]) for k in ENDINGS) if d.get("ended") else "—"
                 lines.append(f"| {d['round']} | {d.get('rollouts', '—')} | {d.get('episodes', '—')} | "
-                             f"{d.get('discarded', '—')} | {d['trials'] or '—'} | {alone} |")
+                             f"{d.get('discarded', '—')} | {ended} | {d['trials'] or '—'} | {alone} |")
         lines += ["", "## Per trial", "", "![](trials.png)", "", "## Out of distribution (Algorithm 1)", "",
                   f"Each policy's detector (`{c.estimators[0]}`, threshold at {100 * (1 - c.ood_alpha):.0f} % of "
                   "held-out training frames) on every policy's paper-trial rollouts:", ""]

@@ -23,7 +23,7 @@ from ..schema import robot_dataset_features
 from ..takeover.alert_sound import AlertSound, announcer
 from ..takeover.loop import LoopOptions, run_loop
 from ..takeover.ood_alert import OodAlert
-from ..takeover.recorder import TakeoverRecorder
+from ..takeover.recorder import Ending, TakeoverRecorder
 from ..takeover.session import recording
 from ..takeover.trigger import TRIGGER_MODES
 from ..takeover.writer import DatasetWriter
@@ -242,7 +242,7 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
                 recorder.drop("re-recording this episode (←)")
                 continue
             if not cfg.takeover:
-                recorder.end(reason="episode_end")
+                recorder.end(Ending.EPISODE_END)
             rollout += 1
     say("Stop recording")
     if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing

@@ -19,12 +19,12 @@ from typing import Any
 from ..datasets import DatasetRef, subset
 from ..datasets.commit import needs_repair, repair
 from ..episode_meta import read_episode_meta
-from ..takeover.recorder import RecorderStats, SavedEpisode
+from ..takeover.recorder import Ending, RecorderStats, SavedEpisode
 
 logger = logging.getLogger(__name__)
 
 # an episode that ended with its rollout: nothing of that rollout is left to record
-ROLLOUT_ENDS = ("episode_end", "rollout_end", "time_limit")
+ROLLOUT_ENDS = (Ending.EPISODE_END, Ending.ROLLOUT_END, Ending.TIME_LIMIT)
 
 
 @dataclass

@@ -38,7 +38,7 @@ from lerobot.utils.robot_utils import precise_sleep
 
 from ..policy.runner import PolicyRunner
 from .ood_alert import OodAlert
-from .recorder import TakeoverRecorder
+from .recorder import Ending, TakeoverRecorder
 from .trigger import Edge, Trigger
 
 
@@ -94,7 +94,7 @@ class LoopOptions:
     fps: int
     max_ticks: int
     # each release ends an episode (context + takeover); else the ticks held across the whole run form one
-    # trigger-gated demonstration, ended by the caller with `recorder.end()`
+    # trigger-gated demonstration, ended by the caller with `recorder.end(Ending.EPISODE_END)`
     takeover: bool = True
     trigger_mode: str = "hold"  # hold | toggle (a fresh trigger each run: a run starts released)
     # a release ends the run (RaC: the operator recovers, finishes the task, and the scene is reset) instead of
@@ -153,7 +153,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
                 teleop.enable_torque()  # the leader holds still until the next takeover
             if takeover and o.release_ends_rollout:
                 proc.send(robot, hold_action(last_sent or operator_action), obs)
-                recorder.end(reason="release")
+                recorder.end(Ending.RELEASE)
                 break
         elif edge is Edge.PRESS:
             stats.presses += 1
@@ -183,7 +183,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
             stats.idle_ticks += 1
             who = "idle"
         if edge is Edge.RELEASE and takeover:
-            recorder.end(reason="release")  # after the policy's first command: the save must not delay it
+            recorder.end(Ending.RELEASE)  # after the policy's first command: the save must not delay it
         last_sent = sent
         stats.ticks += 1
         stats.controller.append(who)
@@ -202,7 +202,7 @@ def run_loop(robot: Robot, teleop: Teleoperator, recorder: TakeoverRecorder, fea
         tick += 1
     if takeover and trigger.engaged:  # the rollout ended under the operator's hand
         if stopped or o.keep_unfinished:
-            recorder.end(reason="rollout_end" if stopped else "time_limit")
+            recorder.end(Ending.ROLLOUT_END if stopped else Ending.TIME_LIMIT)
         else:
             recorder.discard("cut by the time limit while the operator drove (--keep_unfinished_takeovers=false)")
         trigger.force_release()

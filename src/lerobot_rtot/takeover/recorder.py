@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,16 @@ from .context_buffer import check_context_s, context_capacity
 from .writer import DatasetWriter
 
 logger = logging.getLogger(__name__)
+
+
+class Ending(StrEnum):
+    """How an episode ended, saved as its metadata's `reason`: what a round's report counts and what a resumed
+    recording reads to know whether the rollout it came from was over."""
+
+    RELEASE = "release"  # the operator let go: the policy drives on
+    ROLLOUT_END = "rollout_end"  # the rollout ended under the operator's hand (in simulation: the trial done)
+    TIME_LIMIT = "time_limit"  # the trial's time limit cut it while the operator drove: a correction unfinished
+    EPISODE_END = "episode_end"  # a demonstration recorded to its end (no policy)
 
 
 @dataclass
@@ -108,8 +119,9 @@ class TakeoverRecorder:
         self.operator_frames += 1
         self._last_t = t
 
-    def end(self, **fields: Any) -> SavedEpisode | None:
-        """Close the current segment: save it as an episode (with `fields` in its metadata) or discard it."""
+    def end(self, reason: Ending, **fields: Any) -> SavedEpisode | None:
+        """Close the current segment: save it as an episode (with `reason` and `fields` in its metadata) or discard
+        it."""
         if not self.active:
             return None
         if self.operator_frames < self.min_frames or self.context_frames + self.operator_frames < MIN_EPISODE_FRAMES:
@@ -121,7 +133,7 @@ class TakeoverRecorder:
         self.writer.save_episode(episode_index=ep.index, **self.meta, **self.rollout_facts,
                                  context_frames=ep.context_frames, operator_frames=ep.operator_frames,
                                  takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, counts=self._counts(),
-                                 **fields)
+                                 reason=str(reason), **fields)
         self.next_index += 1
         self.stats.kept.append(ep)
         self._kept[ep.index] = ep
