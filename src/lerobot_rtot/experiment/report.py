@@ -178,10 +178,10 @@ class Report:
 
     def rounds(self) -> list[dict[str, Any]]:
         """Each round's collection: rollouts played, takeovers kept and discarded, how the kept ones ended (handed
-        back, the trial done under the operator, or cut by the clock mid-correction: one such takeover cost a
-        trousers round 15 points), how many trials they came from (one failing rollout rescued again and again
-        shows here), and, where the round played only the trials its driver fails alone, how many of the
-        candidates those were."""
+        back, the trial done under the operator, or cut by the clock mid-correction: what
+        `--keep_unfinished_takeovers` and `--takeover_overtime_s` act on), how many trials they came from (one
+        failing rollout rescued again and again shows here), and, where the round played only the trials its
+        driver fails alone, how many of the candidates those were."""
         log, out = self.proto.stages.log, []
         for r in self.cfg.rounds:
             stage, alone = log[f"round_{r}"], log.get(f"alone_{r}")
