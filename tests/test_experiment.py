@@ -541,8 +541,9 @@ def test_report_holds_the_stored_evaluation_numbers_and_its_figures(smoke):
         collected = stages[f"round_{r}"]["collected"]
         assert (d["round"], d["rollouts"], d["episodes"], d["trials"]) == (r, collected["rollouts"], 1, 1)
         (reason,) = [m["reason"] for m in read_episode_meta(Path(stages[f"round_{r}"]["takeovers"]["root"])).values()]
-        assert d["ended"] == {k: int(k == reason) for k in ("release", "rollout_end", "time_limit")}
-        ended = " / ".join(str(d["ended"][k]) for k in ("release", "rollout_end", "time_limit"))
+        endings = ("release", "rollout_end", "time_limit")  # the table's order: handed back / trial done / clock
+        assert d["ended"] == {k: int(k == reason) for k in endings}
+        ended = " / ".join(str(d["ended"][k]) for k in endings)
         assert f"| {r} | {collected['rollouts']} | 1 | {collected['discarded']} | {ended} | 1 | — |" in text
     # the expert drove every initial frame; a takeover's context frames are the policy's
     assert results["operator_seconds"]["D_I^4"] == pytest.approx(total)
