@@ -158,23 +158,31 @@ def _episodes(root: Path) -> list[tuple]:
              m["counts"]) for m in read_episode_meta(root).values()]
 
 
+def _kill_once(args: list[str], cwd: Path, when) -> None:
+    """Run `args`, `kill -9` it once its log satisfies `when`, and give its writer, left alone, the time to write
+    what it was sent and finalize."""
+    log = cwd / "log"
+    with log.open("w") as err:
+        proc = subprocess.Popen([str(BIN / args[0]), *args[1:]], cwd=cwd, env=ENV, stderr=err,
+                                stdout=subprocess.DEVNULL)
+        deadline = time.monotonic() + 300
+        while not when(text := log.read_text()):
+            assert proc.poll() is None and time.monotonic() < deadline, text[-3000:]
+            time.sleep(0.05)
+        proc.kill()
+        assert proc.wait(timeout=60) == -signal.SIGKILL
+    time.sleep(3)
+
+
 def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(policy, tmp_path):
     """`kill -9` right after a hand-back, then the same command with `--resume=true`: the rollouts before the
     last saved takeover's are kept, that rollout plays again from its start (its saved takeovers taken out, not
     kept twice), and the dataset is the uninterrupted run's, takeover for takeover, with the same counts."""
     whole = cli(*_takeover_args(policy, tmp_path / "whole"), cwd=tmp_path)
-    root, log = tmp_path / "killed", tmp_path / "log"
-    with log.open("w") as err:
-        proc = subprocess.Popen([str(BIN / a) if i == 0 else a for i, a in enumerate(_takeover_args(policy, root))],
-                                cwd=tmp_path, env=ENV, stderr=err, stdout=subprocess.DEVNULL)
-        deadline = time.monotonic() + 300
-        # the second rollout's first hand-back, once a takeover is on disk
-        while not re.search(r"rollout 2 of 3.*hands back", text := log.read_text(), re.S) or "saved:" not in text:
-            assert proc.poll() is None and time.monotonic() < deadline, text[-3000:]
-            time.sleep(0.05)
-        proc.kill()
-        assert proc.wait(timeout=60) == -signal.SIGKILL
-    time.sleep(3)  # the writer, left alone, writes what it was sent and finalizes
+    root = tmp_path / "killed"
+    # the second rollout's first hand-back, once a takeover is on disk
+    _kill_once(_takeover_args(policy, root), tmp_path,
+               lambda text: re.search(r"rollout 2 of 3.*hands back", text, re.S) and "saved:" in text)
     rows = read_episode_meta(root)
     before, last = _episodes(root), rows[max(rows)]
     assert last["reason"] == "release"  # a hand-back: what came after it in that rollout is not saved
@@ -188,6 +196,18 @@ def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(
     finalized = r"finalized: (\d+) episodes saved now, (\d+) discarded"
     assert re.findall(finalized, text)[-1] == re.findall(finalized, whole.stdout + whole.stderr)[-1]
     assert LeRobotDataset("local/resumed", root=root).num_episodes == len(resumed) > 0
+
+
+def test_rollouts_that_saved_nothing_are_not_played_again_by_a_resume(policy, tmp_path):
+    """Rollouts without a takeover leave no episode to go on from (a round that asks rarely runs ten of them
+    per takeover): `kill -9` in the third rollout of a recording whose operator never takes over, and the same
+    command with `--resume=true` goes on at the third rollout, not the first."""
+    root = tmp_path / "quiet"
+    args = [*_takeover_args(policy, root), "--teleop.own_judgement=false"]
+    _kill_once(args, tmp_path, lambda text: "Recording rollout 3 of 3" in text)
+    p = cli(*args, "--resume=true", cwd=tmp_path)
+    assert re.findall(r"Recording rollout (\d+) of 3", p.stderr) == ["3"], p.stderr[-3000:]
+    assert "no takeover saved in 3 rollouts" in p.stderr
 
 
 def test_takeover_without_a_policy_says_what_to_pass():
@@ -261,9 +281,9 @@ def test_a_round_short_of_its_takeovers_goes_on_when_more_rollouts_are_allowed(d
     assert "more rollouts are allowed now (3): the collection goes on" in more.stderr
     done = json.loads((out / "lineage.json").read_text())["done"]
     assert done["collect"]["rollouts"] == 3 and done["merge"]["episodes"] == 3 + done["collect"]["episodes"]
-    # it goes on at the last saved takeover's rollout (which plays again: a finished recording and a stopped one
-    # look alike in the episodes' metadata), not at the first
-    assert re.findall(r"Recording rollout (\d+) of 3", more.stderr)[0] == str(first[-1][0] + 1)
+    # it goes on after the rollout it finished (the recorder noted it), not at its last saved takeover's, which
+    # would play again
+    assert re.findall(r"Recording rollout (\d+) of 3", more.stderr)[0] == "2" and "plays again" not in more.stderr
     cli(*round_args(3, tmp_path / "whole"), cwd=tmp_path)
     assert _episodes(out / "takeovers") == _episodes(tmp_path / "whole" / "takeovers")
     assert _episodes(out / "takeovers")[:len(first)] == first

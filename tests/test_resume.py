@@ -4,7 +4,8 @@ import pytest
 
 from lerobot_rtot.datasets.commit import commit, needs_repair
 from lerobot_rtot.episode_meta import read_episode_meta, write_episode_meta
-from lerobot_rtot.recording.resume import resume_point
+from lerobot_rtot.recording.resume import note_rollouts, resume_point
+from lerobot_rtot.takeover.recorder import RecorderStats, SavedEpisode
 from synthetic import make
 
 
@@ -56,6 +57,31 @@ def test_only_the_takeover_of_the_first_rollout_cut_leaves_no_dataset_behind(sto
     assert (start.rollout, start.keep) == (0, [])
     start.apply(stopped)
     assert not stopped.path.exists()  # the recording starts it anew: LeRobot cannot go on with an empty dataset
+
+
+def finished(rollouts: int, episodes: int, discarded: int, policy_frames: int) -> tuple:
+    """What the recorder notes at a rollout's end: `episodes` handed to the writer by then."""
+    kept = [SavedEpisode(i, 2, 2, 1.0, 2.0) for i in range(episodes)]
+    return rollouts, RecorderStats(kept=kept, discarded=discarded, policy_frames=policy_frames)
+
+
+def test_rollouts_finished_after_the_last_takeover_are_not_played_again(stopped):
+    note_rollouts(stopped.path, *finished(5, 3, 3, 600))  # rollout 1 went on after its hand-back, then 2-4
+    start = resume_point(stopped, replays=True)
+    assert (start.rollout, start.keep, start.stats.discarded, start.stats.policy_frames) == (5, [0, 1, 2], 3, 600)
+    assert start.trial is None and start.stats.saved == 3
+
+
+def test_a_note_counting_episodes_the_writer_never_saved_is_not_trusted(stopped):
+    note_rollouts(stopped.path, *finished(5, 4, 3, 600))  # a fourth takeover was handed over, then lost
+    assert resume_point(stopped, replays=True).rollout == 1  # the last saved one's rollout plays again
+
+
+def test_the_rollouts_note_is_kept_by_a_repair(stopped):
+    commit(stopped.path)
+    note_rollouts(stopped.path, *finished(5, 3, 3, 600))  # rewritten after the commit: not the writer's file
+    (stopped.path / "data" / "chunk-000" / "file-999.parquet").write_bytes(b"PAR1 half")
+    assert resume_point(stopped, replays=True).rollout == 5
 
 
 @pytest.mark.parametrize("damage, says", [

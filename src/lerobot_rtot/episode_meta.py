@@ -12,6 +12,8 @@ from pathlib import Path
 from typing import Any
 
 FILENAME = "meta/rtot_episodes.jsonl"
+# the recording's own note of its finished rollouts (`recording.resume`): the recorder's, not the writer's
+ROLLOUTS = "meta/rtot_rollouts.json"
 
 
 def save_episode(dataset: Any, **fields: Any) -> int:

@@ -17,18 +17,21 @@ import shutil
 from pathlib import Path
 
 from ..atomic import write_json
+from ..episode_meta import ROLLOUTS
 
 logger = logging.getLogger(__name__)
 
 RECORD = "meta/rtot_commit.json"
+# not the writer's: the record itself, and the recorder's note of its finished rollouts (it outlives a repair)
+UNCOMMITTED = (RECORD, ROLLOUTS)
 # rewritten in place by every finalize (or by us, per episode): restored from their copies
 COPIED = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/rtot_episodes.jsonl")
 
 
 def _files(root: Path, known: dict[str, int] | None = None) -> dict[str, int]:
-    """Every file under `root` but the record, with its size; a file in `known` (the last commit's) keeps its
-    size unread, as committed files are never rewritten but for the COPIED ones. Listed by `os.walk`: a pathlib
-    walk with a stat per file took 0.5 s by 500 episodes, longer than the save it commits."""
+    """Every file under `root` but the UNCOMMITTED ones, with its size; a file in `known` (the last commit's)
+    keeps its size unread, as committed files are never rewritten but for the COPIED ones. Listed by `os.walk`: a
+    pathlib walk with a stat per file took 0.5 s by 500 episodes, longer than the save it commits."""
     known = {} if known is None else known
     out = {}
     for folder, subfolders, names in os.walk(root):
@@ -36,7 +39,7 @@ def _files(root: Path, known: dict[str, int] | None = None) -> dict[str, int]:
         prefix = Path(folder).relative_to(root).as_posix() + "/"
         for name in sorted(names):
             rel = name if prefix == "./" else prefix + name
-            if rel != RECORD:
+            if rel.removesuffix(".tmp") not in UNCOMMITTED:  # nor their half-written copies (atomic.write_text)
                 size = known.get(rel) if rel not in COPIED else None
                 out[rel] = size if size is not None else os.stat(os.path.join(folder, name)).st_size
     return out

@@ -29,7 +29,7 @@ from ..takeover.trigger import TRIGGER_MODES
 from ..takeover.writer import DatasetWriter
 from ..teleoperators.keyboard import KeyboardTwist
 from ..viz.live import LiveView
-from .resume import ResumePoint, resume_point
+from .resume import ResumePoint, note_rollouts, resume_point
 
 logger = logging.getLogger(__name__)
 
@@ -208,6 +208,7 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
     recorder = TakeoverRecorder(writer, cfg.dataset.single_task, len(robot.action_features),
                                 context_s=cfg.context_s if cfg.takeover else 0.0,
                                 min_operator_s=cfg.min_takeover_s, meta=meta, stats=start.stats)
+    note_rollouts(writer.root, start.rollout, recorder.stats)  # what a taken-out rollout's episodes leave
 
     def enough() -> bool:
         return cfg.takeover and 0 < cfg.num_takeovers <= len(recorder.stats.kept)
@@ -244,6 +245,8 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
             if not cfg.takeover:
                 recorder.end(Ending.EPISODE_END)
             rollout += 1
+            if not (enough() or events["stop_recording"]):  # one the stop cut short plays again, as before
+                note_rollouts(writer.root, rollout, recorder.stats)
     say("Stop recording")
     if recorder.stats.saved == 0:  # an empty dataset is not one LeRobot loads: leave nothing
         shutil.rmtree(writer.root, ignore_errors=True)

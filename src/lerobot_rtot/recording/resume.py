@@ -7,18 +7,26 @@ the same, but a stopped one cannot go on from the middle (its physics state is n
 episode ended the rollout, that rollout is played again from its start and the episodes saved from it are
 taken out first, so the resumed recording holds what an uninterrupted one would (not its takeovers twice).
 With a person nothing is taken out: their takeovers do not play again.
+
+Rollouts that saved nothing leave no episode to go on from, so the recorder also notes each finished rollout
+(`ROLLOUTS`, with the counts and the episodes handed to the writer by then): where every one of those episodes
+is on disk, the recording goes on after the last finished rollout, not after the last saved episode's. A
+simulated round that asks rarely (one takeover per ten rollouts) then replays none of the rollouts it finished.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import shutil
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from ..atomic import write_json
 from ..datasets import DatasetRef, subset
 from ..datasets.commit import needs_repair, repair
-from ..episode_meta import read_episode_meta
+from ..episode_meta import ROLLOUTS, read_episode_meta
 from ..takeover.recorder import Ending, RecorderStats, SavedEpisode
 
 logger = logging.getLogger(__name__)
@@ -60,6 +68,13 @@ def _counts(row: dict[str, Any], key: str) -> tuple[int, int]:
     return counts["discarded"], counts["policy_frames"]
 
 
+def note_rollouts(root: Path, rollouts: int, stats: RecorderStats) -> None:
+    """The first `rollouts` rollouts are finished, with `stats` counted; noted once the writer has made the
+    dataset (before, there is nothing to go on with, and a folder of ours would stop it being created)."""
+    if (root / "meta" / "info.json").is_file():
+        write_json(root / ROLLOUTS, {"rollouts": rollouts, "episodes": len(stats.kept), **stats.counts()})
+
+
 def resume_point(ref: DatasetRef, replays: bool) -> ResumePoint:
     """Where the recording in `ref` goes on; `replays`: whether a rollout plays again the same (simulation).
     A dataset whose writer was killed is first taken back to its last saved episode (`repair`)."""
@@ -71,14 +86,19 @@ def resume_point(ref: DatasetRef, replays: bool) -> ResumePoint:
     if sorted(rows) != list(range(total)):
         raise ValueError(f"{ref.path} holds {total} episodes and RTOT facts for {len(rows)}: it was not recorded by "
                          "rtot-record (or was edited since); start a new dataset (another --dataset.root)")
-    if not rows:
+    noted = json.loads(path.read_text()) if (path := ref.path / ROLLOUTS).is_file() else None
+    if noted is not None and noted["episodes"] == total:  # every episode handed by then is on disk, none after
+        rollout, keep, trial = noted["rollouts"], list(range(total)), None
+        discarded, policy_frames = noted["discarded"], noted["policy_frames"]
+    elif not rows:
         return ResumePoint()
-    last = rows[total - 1]
-    done = last.get("reason") in ROLLOUT_ENDS or not replays
-    rollout = last["rollout"] + done
-    keep = [i for i in range(total) if done or rows[i]["rollout"] < last["rollout"]]
-    discarded, policy_frames = _counts(last, "counts" if done else "rollout_counts")
+    else:
+        last = rows[total - 1]
+        done = last.get("reason") in ROLLOUT_ENDS or not replays
+        rollout, trial = last["rollout"] + done, None if done else last.get("trial")
+        keep = [i for i in range(total) if done or rows[i]["rollout"] < last["rollout"]]
+        discarded, policy_frames = _counts(last, "counts" if done else "rollout_counts")
     kept = [SavedEpisode(i, rows[i]["context_frames"], rows[i]["operator_frames"], rows[i]["takeover_start_s"],
                          rows[i]["takeover_stop_s"]) for i in keep]
     stats = RecorderStats(kept=kept, saved=len(kept), discarded=discarded, policy_frames=policy_frames)
-    return ResumePoint(rollout, stats, keep, None if done else last.get("trial"), total)
+    return ResumePoint(rollout, stats, keep, trial, total)

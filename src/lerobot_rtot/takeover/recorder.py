@@ -50,6 +50,10 @@ class RecorderStats:
     dropped: int = 0  # cut short by a shutdown or a lost teleop
     policy_frames: int = 0  # ticks the policy drove: what a rate of takeovers per second it drives counts over
 
+    def counts(self) -> dict[str, int]:
+        """What a resumed recording counts on from (`recording.resume`)."""
+        return {"discarded": self.discarded, "policy_frames": self.policy_frames}
+
 
 # LeRobot 0.6.1's streaming encoder computes no image statistics for a one-frame video, and the episode
 # metadata then fails to write (for every later episode too): a one-frame episode is never saved.
@@ -132,7 +136,7 @@ class TakeoverRecorder:
                           self._last_t + 1.0 / self.writer.fps)
         self.writer.save_episode(episode_index=ep.index, **self.meta, **self.rollout_facts,
                                  context_frames=ep.context_frames, operator_frames=ep.operator_frames,
-                                 takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, counts=self._counts(),
+                                 takeover_start_s=ep.start_s, takeover_stop_s=ep.stop_s, counts=self.stats.counts(),
                                  reason=str(reason), **fields)
         self.next_index += 1
         self.stats.kept.append(ep)
@@ -185,11 +189,7 @@ class TakeoverRecorder:
         it carries `facts` (which rollout it was and, in simulation, which trial), so a takeover can be traced to
         the trial it corrected, and the counts so far, so a recording can go on at this rollout."""
         self.forget_context()
-        self.rollout_facts = {**facts, "rollout_counts": self._counts()}
-
-    def _counts(self) -> dict[str, int]:
-        """What a resumed recording counts on from (`recording.resume`)."""
-        return {"discarded": self.stats.discarded, "policy_frames": self.stats.policy_frames}
+        self.rollout_facts = {**facts, "rollout_counts": self.stats.counts()}
 
     def forget_context(self) -> None:
         """The segment was dropped, or a rollout starts: this context must not open the next takeover."""
