@@ -1,12 +1,15 @@
-"""Algorithm 1's embedding pass, frames/s: a camera-less dataset read from memory (`FrameTable`) against
-`LeRobotDataset`'s own items, under the same state-lane policy, with the embeddings compared.
+"""Algorithm 1's embedding pass, frames/s, against the straightforward way in the same run: LeRobot's own items
+with the policy's observation history, each window through the policy's conditioning. The product's pass
+(`embed_dataset_under`) encodes each frame once, as a history of one step, and puts every frame's embedding
+together from its history's steps; a camera-less dataset is also read from memory (`FrameTable`). The
+embeddings are compared frame for frame.
 
-Records pen-in-box expert demos in the state lane (`tcp` state + environment state, no cameras), trains a
-state policy for a few steps (its skill does not matter, only the cost of its encoder), then embeds every
-frame both ways, one after the other in this process (torch's default pool of two threads, nothing beside it).
-The experiment's `ood` stage embeds every training set and every rollout this way; trousers' took 30 min.
+Records pen-in-box expert demos in the lane asked for (`state`: `tcp` state + environment state, no cameras;
+`camera`: the wrist camera at 96 px, the visuomotor lane), trains its preset for a few steps (its skill does not
+matter, only the cost of its encoder), then embeds every frame each way, one after the other in this process
+(one torch thread: the experiment's stages run one thread each, two side by side).
 
-    MUJOCO_GL=egl python benchmarks/embed_throughput.py [--episodes 30]
+    MUJOCO_GL=egl python benchmarks/embed_throughput.py [--lane camera] [--episodes 10]
 """
 
 import argparse
@@ -19,6 +22,9 @@ from pathlib import Path
 import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import torch
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
@@ -27,28 +33,48 @@ from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.training.presets import train_policy
 
 logger = logging.getLogger("embed_throughput")
+LANES = {"state": (dict(camera_names=[], state="tcp", env_state=True), "state"),
+         "camera": (dict(camera_names=["ee_cam"], image_size=96), "cpu")}
+
+
+def history_windows(embedder: PolicyEmbedder, ref: DatasetRef, batch_size: int = 64) -> np.ndarray:
+    """The reference: LeRobot's items with the policy's history (each image decoded and encoded once per step of
+    every window it is in)."""
+    loader = torch.utils.data.DataLoader(embedder.dataset(ref.repo_id, ref.path), batch_size=batch_size)
+    keys = embedder.config.input_features
+    return np.concatenate([embedder.embed(embedder.pre({k: b[k] for k in keys})).numpy() for b in loader])
 
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=30)
+    ap.add_argument("--lane", choices=sorted(LANES), default="state")
+    ap.add_argument("--episodes", type=int, default=10)
     args = ap.parse_args()
+    torch.set_num_threads(1)
+    robot, preset = LANES[args.lane]
     work = Path(tempfile.mkdtemp(prefix="rtot_embed_bench_"))
     demos = DatasetRef("local/bench_embed", work / "demos")
-    record_expert_demos(RtotSimConfig(id="bench", task="pen_in_box", camera_names=[], state="tcp", env_state=True),
-                        demos.repo_id, demos.path, args.episodes)
-    policy = train_policy(demos, work / "train", "state", "--steps=10", "--save_freq=10")
-    embedder = PolicyEmbedder.load(policy)
+    record_expert_demos(RtotSimConfig(id="bench", task="pen_in_box", **robot), demos.repo_id, demos.path,
+                        args.episodes)
+    embedder = PolicyEmbedder.load(train_policy(demos, work / "train", preset, "--steps=2", "--save_freq=2",
+                                                threads=1))
+    ways = {"per step (the product)": lambda: embed_dataset_under([embedder], demos.repo_id, demos.path)[0][0],
+            "history windows, LeRobot items (reference)": lambda: history_windows(embedder, demos)}
+    if args.lane == "state":
+        ways["per step, LeRobot items"] = lambda: embed_dataset_under([embedder], demos.repo_id, demos.path,
+                                                                      from_memory=False)[0][0]
     rates, out = {}, {}
-    for from_memory in (True, False):
+    for name, way in ways.items():
         t0 = time.perf_counter()
-        (x,), _ = embed_dataset_under([embedder], demos.repo_id, demos.path, from_memory=from_memory)
-        rates[from_memory], out[from_memory] = len(x) / (time.perf_counter() - t0), x
-    same = np.allclose(out[True], out[False], atol=1e-5)
-    logger.info("\nframes/s, %d pen-in-box expert episodes (%d frames), state policy, one job at a time\n"
-                "embedding from memory | LeRobotDataset items   %6.0f | %6.0f   ratio %.1f   same embeddings: %s",
-                args.episodes, len(out[True]), rates[True], rates[False], rates[True] / rates[False], same)
+        out[name] = way()
+        rates[name] = len(out[name]) / (time.perf_counter() - t0)
+    ref = "history windows, LeRobot items (reference)"
+    logger.info("\nframes/s, %s lane, %d pen-in-box expert episodes (%d frames), one torch thread, one way at a time",
+                args.lane, args.episodes, len(out[ref]))
+    for name, rate in rates.items():
+        logger.info("  %-44s %7.0f   × %.1f of the reference   max |Δ| %.1e", name, rate, rate / rates[ref],
+                    np.abs(out[name] - out[ref]).max())
 
 
 if __name__ == "__main__":

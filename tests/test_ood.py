@@ -113,10 +113,11 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     seen = []
     inner = emb.policy.diffusion._prepare_global_conditioning
     emb.policy.diffusion._prepare_global_conditioning = lambda b: seen.append(inner(b)) or seen[-1]
-    batch = next(iter(torch.utils.data.DataLoader(emb.dataset(data.repo_id, data.path), batch_size=5)))
+    # every frame, through LeRobot's history windows (padded at each episode's start), as the policy plans
+    batch = next(iter(torch.utils.data.DataLoader(emb.dataset(data.repo_id, data.path), batch_size=len(x))))
     pre = emb.pre({k: batch[k] for k in cfg.input_features})
     emb.policy.predict_action_chunk(pre)  # the policy's own planning call
-    np.testing.assert_allclose(seen[-1].numpy(), x[:5], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(seen[-1].numpy(), x, rtol=1e-5, atol=1e-5)
     # live: after the policy acts on one observation, its history gives the vector it planned from
     emb.policy.reset()
     frame = data.load()[3]

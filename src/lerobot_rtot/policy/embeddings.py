@@ -79,17 +79,34 @@ def embed_dataset_under(embedders: Sequence[PolicyEmbedder], repo_id: str, root:
                         from_memory: bool = True) -> tuple[list[np.ndarray], dict[str, np.ndarray]]:
     """Every frame's embedding under each of `embedders` (which must read alike), and which frame each is
     (`episode_index`, `frame_index`, `timestamp`): the frames read and their videos decoded once for all. A
-    dataset without cameras is read from memory (`from_memory`; LeRobot's items, 7 ms a frame through Arrow)."""
+    dataset without cameras is read from memory (`from_memory`; LeRobot's items, 7 ms a frame through Arrow).
+
+    The conditioning is the per-step features (state, each camera's encoding) of every step of the history,
+    concatenated: each frame is encoded once, as a history of one step, and a frame's embedding is put together
+    from its history's steps, padded at the episode's start as LeRobot pads it. With two steps of history that
+    encodes (and decodes) each image once instead of twice."""
     if len({e.reads for e in embedders}) != 1:
         raise ValueError("these policies read different inputs or histories: embed each on its own")
-    ds = embedders[0].dataset(repo_id, root, episodes)
+    ds = DatasetRef(repo_id, root).load(episodes=episodes)  # each frame alone
     frames = FrameTable(ds) if from_memory and FrameTable.fits(ds) else ds
     loader = torch.utils.data.DataLoader(frames, batch_size=batch_size, shuffle=False, num_workers=num_workers)
-    out, where = [[] for _ in embedders], {k: [] for k in WHERE}
+    steps, where = [[] for _ in embedders], {k: [] for k in WHERE}
     keys = embedders[0].config.input_features
     for batch in tqdm(loader, desc=f"embedding {repo_id}", unit="batch"):
         for k, v in where.items():
             v.append(batch[k].numpy())
-        for xs, embedder in zip(out, embedders, strict=True):
-            xs.append(embedder.embed(embedder.pre({k: batch[k] for k in keys})).cpu().numpy())
-    return [np.concatenate(xs) for xs in out], {k: np.concatenate(v) for k, v in where.items()}
+        for xs, embedder in zip(steps, embedders, strict=True):
+            step = embedder.pre({k: batch[k] for k in keys})
+            xs.append(embedder.embed({k: step[k].unsqueeze(1) for k in keys}).cpu().numpy())
+    where = {k: np.concatenate(v) for k, v in where.items()}
+    rows = history_rows(where["episode_index"], embedders[0].config.observation_delta_indices)
+    return [np.concatenate(xs)[rows].reshape(len(rows), -1) for xs in steps], where
+
+
+def history_rows(episode_index: np.ndarray, deltas: Sequence[int]) -> np.ndarray:
+    """(frames, steps): the rows of each frame's history, for frames in dataset order (an episode's contiguous),
+    clamped to the frame's episode as LeRobot clamps a delta-timestamp window (its first frame repeated)."""
+    starts = np.r_[0, np.flatnonzero(np.diff(episode_index)) + 1]
+    ends = np.r_[starts[1:], len(episode_index)]
+    first, last = (np.repeat(b, ends - starts)[:, None] for b in (starts, ends - 1))
+    return np.clip(np.arange(len(episode_index))[:, None] + np.asarray(deltas)[None, :], first, last)
