@@ -11,10 +11,12 @@ setup:
 demo: setup
 	$(VENV)/bin/rtot-experiment --config_path=configs/experiment/smoke.yaml
 
-# both tiers (plain `pytest` runs only the fast one)
+# both tiers (plain `pytest` runs only the fast one), on both cores: two workers of one torch thread each, a
+# test file to a worker (its module fixtures built once); then the faults timed against the niced writer, alone
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks examples
-	$(VENV)/bin/pytest -q -m "slow or not slow"
+	OMP_NUM_THREADS=1 $(VENV)/bin/pytest -q -m "(slow or not slow) and not alone" -n 2 --dist loadfile
+	$(VENV)/bin/pytest -q -m alone
 
 bench: setup
 	$(VENV)/bin/python benchmarks/sim_speed.py

@@ -121,6 +121,7 @@ def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):
     assert next(tmp_path.glob("*.rrd")).stat().st_size > 10_000
 
 
+@pytest.mark.alone
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_recording_stopped_by_a_signal_keeps_every_saved_episode_and_says_so_in_one_line(sig, tmp_path):
@@ -174,22 +175,24 @@ def _kill_once(args: list[str], cwd: Path, when) -> None:
     time.sleep(3)
 
 
+@pytest.mark.alone
 def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(policy, tmp_path):
     """`kill -9` right after a hand-back, then the same command with `--resume=true`: the rollouts before the
     last saved takeover's are kept, that rollout plays again from its start (its saved takeovers taken out, not
     kept twice), and the dataset is the uninterrupted run's, takeover for takeover, with the same counts."""
     whole = cli(*_takeover_args(policy, tmp_path / "whole"), cwd=tmp_path)
     root = tmp_path / "killed"
-    # the second rollout's first hand-back, once a takeover is on disk
+    meta = root / "meta" / "rtot_episodes.jsonl"
+    # once a takeover of the second rollout is on disk, that rollout still running
     _kill_once(_takeover_args(policy, root), tmp_path,
-               lambda text: re.search(r"rollout 2 of 3.*hands back", text, re.S) and "saved:" in text)
+               lambda text: "rollout 2 of 3" in text and meta.is_file() and '"rollout": 1,' in meta.read_text())
     rows = read_episode_meta(root)
     before, last = _episodes(root), rows[max(rows)]
-    assert last["reason"] == "release"  # a hand-back: what came after it in that rollout is not saved
+    assert last["rollout"] == 1 and last["reason"] == "release"  # what came after its hand-back is not saved
     p = cli(*_takeover_args(policy, root), "--resume=true", cwd=tmp_path)
     text = p.stdout + p.stderr
     # that rollout plays again, with the ones after it; the episodes saved from it are taken out first
-    assert re.findall(r"Recording rollout (\d+) of 3", text)[0] == str(last["rollout"] + 1)
+    assert re.findall(r"Recording rollout (\d+) of 3", text)[0] == "2"
     assert "plays again from its start" in text
     resumed = _episodes(root)
     assert resumed == _episodes(tmp_path / "whole") and resumed[:len(before)] == before
@@ -198,6 +201,7 @@ def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(
     assert LeRobotDataset("local/resumed", root=root).num_episodes == len(resumed) > 0
 
 
+@pytest.mark.alone
 def test_rollouts_that_saved_nothing_are_not_played_again_by_a_resume(policy, tmp_path):
     """Rollouts without a takeover leave no episode to go on from (a round that asks rarely runs ten of them
     per takeover): `kill -9` in the third rollout of a recording whose operator never takes over, and the same
