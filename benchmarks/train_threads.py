@@ -11,7 +11,6 @@ default `rtot-train` picks (one thread without cameras, torch's default with the
 import argparse
 import logging
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -19,9 +18,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from lerobot_rtot.recording.demos import record_expert_demos
-from lerobot_rtot.robots.rtot_sim import RtotSimConfig
-from train_throughput import LANES, ROOT, train_rate
+from train_throughput import LANES, lane_demos, train_rate
 
 logger = logging.getLogger("train_threads")
 
@@ -48,11 +45,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="rtot_threads_bench_"))
     lines = []
     for lane in args.lanes:
-        robot, preset_name, extra = LANES[lane]
-        preset = ROOT / "configs" / "train" / f"{preset_name}.yaml"
-        repo_id, root = f"local/bench_{lane}", work / lane
-        record_expert_demos(RtotSimConfig(id=lane, task="pen_in_box", **robot), repo_id, root, args.episodes)
-        batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
+        repo_id, root, preset, batch, extra = lane_demos(lane, work, args.episodes)
         rates = {(t, busy): rate(t, busy, "rtot-train", repo_id, root, work / f"{lane}_{t}_{busy}", preset,
                                  args.steps, batch, extra) for busy in (False, True) for t in (1, 2)}
         for busy in (False, True):

@@ -44,6 +44,17 @@ LANES = {  # robot, preset, extra training flags
 }
 
 
+def lane_demos(lane: str, work: Path, episodes: int) -> tuple[str, Path, Path, int, tuple]:
+    """The lane's expert demos recorded under `work`: their repo id and folder, the lane's preset, its batch size
+    and extra training flags."""
+    robot, preset_name, extra = LANES[lane]
+    preset = ROOT / "configs" / "train" / f"{preset_name}.yaml"
+    repo_id, root = f"local/bench_{lane}", work / lane
+    record_expert_demos(RtotSimConfig(id=lane, task="pen_in_box", **robot), repo_id, root, episodes)
+    batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
+    return repo_id, root, preset, batch, extra
+
+
 def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, steps: int, batch: int,
                extra) -> float:
     cmd = [str(Path(sys.executable).parent / tool), f"--config_path={preset}", f"--dataset.repo_id={repo_id}",
@@ -93,11 +104,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="rtot_train_bench_"))
     rows = []
     for lane in args.lanes:
-        robot, preset_name, extra = LANES[lane]
-        preset = ROOT / "configs" / "train" / f"{preset_name}.yaml"
-        repo_id, root = f"local/bench_{lane}", work / lane
-        record_expert_demos(RtotSimConfig(id=lane, task="pen_in_box", **robot), repo_id, root, args.episodes)
-        batch = int(re.search(r"^batch_size: (\d+)", preset.read_text(), re.M).group(1))
+        repo_id, root, preset, batch, extra = lane_demos(lane, work, args.episodes)
         rates = {tool: train_rate(tool, repo_id, root, work / f"{lane}_{tool}", preset, args.steps, batch, extra)
                  for tool in ("rtot-train", "lerobot-train")}
         ckpt = work / f"{lane}_rtot-train" / "checkpoints" / "last" / "pretrained_model"
