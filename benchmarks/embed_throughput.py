@@ -4,12 +4,12 @@ with the policy's observation history, each window through the policy's conditio
 together from its history's steps; a camera-less dataset is also read from memory (`FrameTable`). The
 embeddings are compared frame for frame.
 
-Records pen-in-box expert demos in the lane asked for (`state`: `tcp` state + environment state, no cameras;
-`camera`: the wrist camera at 96 px, the visuomotor lane), trains its preset for a few steps (its skill does not
-matter, only the cost of its encoder), then embeds every frame each way, one after the other in this process
-(one torch thread: the experiment's stages run one thread each, two side by side).
+Records pen-in-box expert demos in the lane asked for (the training benchmark's lanes: `state`, `tcp` state +
+environment state, no cameras; `visuomotor`, the wrist camera at 64 px), trains its preset for a few steps (its
+skill does not matter, only the cost of its encoder), then embeds every frame each way, one after the other in
+this process (one torch thread: the experiment's stages run one thread each, two side by side).
 
-    MUJOCO_GL=egl python benchmarks/embed_throughput.py [--lane camera] [--episodes 10]
+    MUJOCO_GL=egl python benchmarks/embed_throughput.py [--lane visuomotor] [--episodes 10]
 """
 
 import argparse
@@ -28,13 +28,10 @@ import torch
 
 from lerobot_rtot.datasets import DatasetRef
 from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
-from lerobot_rtot.recording.demos import record_expert_demos
-from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.training.presets import train_policy
+from train_throughput import LANES, lane_demos
 
 logger = logging.getLogger("embed_throughput")
-LANES = {"state": (dict(camera_names=[], state="tcp", env_state=True), "state"),
-         "camera": (dict(camera_names=["ee_cam"], image_size=96), "cpu")}
 
 
 def history_windows(embedder: PolicyEmbedder, ref: DatasetRef, batch_size: int = 64) -> np.ndarray:
@@ -52,11 +49,9 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=10)
     args = ap.parse_args()
     torch.set_num_threads(1)
-    robot, preset = LANES[args.lane]
     work = Path(tempfile.mkdtemp(prefix="rtot_embed_bench_"))
-    demos = DatasetRef("local/bench_embed", work / "demos")
-    record_expert_demos(RtotSimConfig(id="bench", task="pen_in_box", **robot), demos.repo_id, demos.path,
-                        args.episodes)
+    repo_id, root, preset, _, _ = lane_demos(args.lane, work, args.episodes)
+    demos = DatasetRef(repo_id, root)
     embedder = PolicyEmbedder.load(train_policy(demos, work / "train", preset, "--steps=2", "--save_freq=2",
                                                 threads=1))
     ways = {"per step (the product)": lambda: embed_dataset_under([embedder], demos.repo_id, demos.path)[0][0],
