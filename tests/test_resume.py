@@ -1,10 +1,13 @@
 """Where a stopped recording goes on (`recording.resume`), read from the episodes' own metadata."""
 
+import numpy as np
 import pytest
 
 from lerobot_rtot.datasets.commit import commit, needs_repair
+from lerobot_rtot.datasets.spool import EpisodeSpool
 from lerobot_rtot.episode_meta import read_episode_meta, write_episode_meta
 from lerobot_rtot.recording.resume import note_rollouts, resume_point
+from lerobot_rtot.schema import rtot_frame
 from lerobot_rtot.takeover.recorder import RecorderStats, SavedEpisode
 from synthetic import make
 
@@ -100,3 +103,33 @@ def test_a_recording_whose_writer_was_killed_is_repaired_before_it_goes_on(stopp
     torn.write_bytes(b"PAR1 half")
     start = resume_point(stopped, replays=True)
     assert not torn.exists() and not needs_repair(stopped.path) and start.rollout == 1
+
+
+def spooled_takeover(spool: EpisodeSpool, e: int, frames: int) -> None:
+    """What the writer spools of a takeover it was handed: episode `e`'s frames (as `synthetic.make` writes
+    them: state (tag 1, episode, frame)), then its facts as the recorder sends them."""
+    for i in range(frames):
+        spool.add({"observation.state": np.array([1, e, i], np.float32), "task": "t",
+                   "action": np.full(1, 10 + i, np.float32), **rtot_frame(1, intervention=True)})
+    spool.seal({"episode_index": e, "rollout": 2, "reason": "release", "context_frames": 0, "operator_frames": frames,
+                "takeover_start_s": 1.0, "takeover_stop_s": 2.0, "counts": counts(3, 250)})
+
+
+def test_takeovers_a_killed_writer_had_spooled_but_not_saved_are_saved_by_the_resume(stopped):
+    """A writer killed with a backlog: after its last durable save (the commit) it was handed two more takeovers
+    (spooled, then half-saved into new files) and was receiving a third; the resume keeps both handed back,
+    in order, drops the one in flight, and goes on after the rollouts the recorder noted as finished."""
+    commit(stopped.path)
+    spool = EpisodeSpool(stopped.path)
+    spooled_takeover(spool, 3, 4)
+    spooled_takeover(spool, 4, 3)
+    spool.add({"observation.state": np.array([1, 5, 0], np.float32)})  # in flight: never handed back
+    (stopped.path / "data" / "chunk-000" / "file-999.parquet").write_bytes(b"PAR1 half")
+    note_rollouts(stopped.path, *finished(3, 5, 3, 250))
+    start = resume_point(stopped, replays=True)
+    assert (start.rollout, start.keep, start.stats.discarded) == (3, [0, 1, 2, 3, 4], 3)
+    ds = stopped.load()
+    state = np.asarray(ds.hf_dataset.with_format("numpy")["observation.state"]).astype(int)
+    assert [tuple(s) for s in state[-7:]] == [(1, 3, i) for i in range(4)] + [(1, 4, i) for i in range(3)]
+    assert read_episode_meta(stopped.path)[4]["operator_frames"] == 3
+    assert not (stopped.path / "meta" / "rtot_spool").exists() and not needs_repair(stopped.path)

@@ -5,6 +5,7 @@ import shutil
 import sys
 import time
 import wave
+from collections.abc import Iterator
 from dataclasses import replace
 from functools import cached_property
 from pathlib import Path
@@ -637,14 +638,40 @@ def video_frame(image: np.ndarray) -> dict:
             "observation.images.cam": image}
 
 
-def encoder_threads(writer: DatasetWriter) -> list[int]:
-    """The writer process's thread ids, once the encoder's thread pool is up (the first frames are encoding)."""
-    tasks = Path(f"/proc/{writer._proc.pid}/task")
+def encoder_threads(writer: DatasetWriter, own: set[int]) -> set[int]:
+    """The threads the writer started after `own` (its threads before the first frame), once the video encoder's
+    pool is up (the first frames are encoding)."""
     deadline = time.monotonic() + 60
-    while len(list(tasks.iterdir())) < 8:
+    while len(threads := writer_threads(writer) - own) < 4:
         assert time.monotonic() < deadline, "the video encoder never started"
         time.sleep(0.1)
-    return [int(t.name) for t in tasks.iterdir()]
+    return threads
+
+
+@contextlib.contextmanager
+def starved(tids: set[int]) -> Iterator[None]:
+    """These threads (and those they start) kept all but off the CPU: on one core beside a busy loop, at the lowest
+    priority; what a niced thread gets on a busy machine, exaggerated."""
+    import os
+    import subprocess
+
+    hog_core = min(os.sched_getaffinity(0))
+    hog = subprocess.Popen([sys.executable, "-c", f"import os; os.sched_setaffinity(0, {{{hog_core}}})\n"
+                                                  "while True: pass"])
+    try:
+        for tid in tids:
+            with contextlib.suppress(OSError):  # a thread may have ended
+                os.sched_setaffinity(tid, {hog_core})
+                os.setpriority(os.PRIO_PROCESS, tid, 19)
+        yield
+    finally:
+        hog.kill()
+        hog.wait()
+
+
+def writer_threads(writer: DatasetWriter) -> set[int]:
+    """The writer process's thread ids."""
+    return {int(t.name) for t in Path(f"/proc/{writer._proc.pid}/task").iterdir()}
 
 
 @pytest.mark.slow
@@ -654,9 +681,10 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     import os
 
     writer = video_writer(tmp_path / "ds", "local/rt")
+    own = writer_threads(writer)
     for _ in range(3):
         writer.add_frame(video_frame(np.zeros((64, 64, 3), np.uint8)))
-    policies = {os.sched_getscheduler(tid) for tid in encoder_threads(writer)}
+    policies = {os.sched_getscheduler(tid) for tid in own | encoder_threads(writer, own)}
     writer.save_episode(episode_index=0)
     writer.close()
     assert policies <= {os.SCHED_OTHER, os.SCHED_BATCH, os.SCHED_IDLE}, policies
@@ -669,9 +697,6 @@ def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     """A takeover's context reaches the writer as a burst. LeRobot's streaming encoder drops a frame its queue has
     had no room for within 0.1 s; with its thread starved (a busy core, as beside a training run) a takeover was
     saved with a row more than its video has frames, and the dataset failed to load at that index."""
-    import os
-    import subprocess
-
     root = tmp_path / "ds"
     writer = video_writer(root, "local/starved")
     rng = np.random.default_rng(0)
@@ -679,22 +704,12 @@ def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     def frame():
         return video_frame(rng.integers(0, 255, (64, 64, 3), np.uint8))
 
+    own = writer_threads(writer)  # those that take the frames in
     writer.add_frame(frame())  # starts the episode's encoder thread
-    # every thread but the one that takes the frames onto a core kept busy, at the lowest priority
-    hog_core = min(os.sched_getaffinity(0))
-    spin = f"import os; os.sched_setaffinity(0, {{{hog_core}}})\nwhile True: pass"
-    hog = subprocess.Popen([sys.executable, "-c", spin])
-    try:
-        for tid in (t for t in encoder_threads(writer) if t != writer._proc.pid):
-            with contextlib.suppress(OSError):  # a thread may have ended
-                os.sched_setaffinity(tid, {hog_core})
-                os.setpriority(os.PRIO_PROCESS, tid, 19)
+    with starved(encoder_threads(writer, own)):
         for _ in range(99):
             writer.add_frame(frame())
         time.sleep(3.0)  # the writer takes them all in while its encoder waits
-    finally:
-        hog.kill()
-        hog.wait()
     writer.save_episode(episode_index=0)
     writer.close()
     ds = LeRobotDataset("local/starved", root=root)
@@ -773,8 +788,10 @@ except RuntimeError as e:
 @pytest.mark.slow
 @pytest.mark.parametrize("killed", ["writer", "recorder"])
 def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_process_is_killed(tmp_path, killed):
-    """Twelve takeovers a second apart, then kill -9 of the writer or of the recorder right after a hand-back:
-    every takeover handed back before that one is in the dataset (repaired, if the writer died)."""
+    """Twelve takeovers a second apart while the writer's saves all but stop (its saving thread starved, as a
+    niced writer is on a busy machine: a backlog of finished takeovers), then kill -9 of the writer or of the
+    recorder right after a hand-back: every takeover handed back before that one is in the dataset (repaired, if
+    the writer died). Both lost most of the backlog before the writer read and spooled what it was sent."""
     import os
     import signal
     import subprocess
@@ -783,10 +800,12 @@ def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_proces
     proc = subprocess.Popen([sys.executable, "-c", PACED_TAKEOVERS, str(root)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     writer_pid = int(proc.stdout.readline())
-    for e in range(12):
-        assert proc.stdout.readline().split() == ["handback", str(e)]
-    os.kill(writer_pid if killed == "writer" else proc.pid, signal.SIGKILL)
-    proc.communicate(timeout=120)
+    with starved({writer_pid}):  # its main thread saves, and starts the encoders
+        for e in range(12):
+            assert proc.stdout.readline().split() == ["handback", str(e)]
+        assert len(read_episode_meta(root)) < 11  # the saves are behind
+        os.kill(writer_pid if killed == "writer" else proc.pid, signal.SIGKILL)
+        proc.communicate(timeout=120)
     if killed == "writer":
         repaired = subprocess.run([str(Path(sys.executable).parent / "rtot-dataset"), "--repo_id=local/paced",
                                    f"--root={root}", "--operation.type=repair"], capture_output=True, text=True,

@@ -14,6 +14,8 @@ from typing import Any
 FILENAME = "meta/rtot_episodes.jsonl"
 # the recording's own note of its finished rollouts (`recording.resume`): the recorder's, not the writer's
 ROLLOUTS = "meta/rtot_rollouts.json"
+# the writer's copies of the episodes it was handed and has not yet made durable (`datasets.spool`)
+SPOOL = "meta/rtot_spool"
 
 
 def save_episode(dataset: Any, **fields: Any) -> int:

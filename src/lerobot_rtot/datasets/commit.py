@@ -17,13 +17,14 @@ import shutil
 from pathlib import Path
 
 from ..atomic import write_json
-from ..episode_meta import ROLLOUTS
+from ..episode_meta import ROLLOUTS, SPOOL
 
 logger = logging.getLogger(__name__)
 
 RECORD = "meta/rtot_commit.json"
-# not the writer's: the record itself, and the recorder's note of its finished rollouts (it outlives a repair)
-UNCOMMITTED = (RECORD, ROLLOUTS)
+# not the dataset's: the record itself, the recorder's note of its finished rollouts and the writer's spool of
+# episodes not yet durable (both outlive a repair)
+UNCOMMITTED = (RECORD, ROLLOUTS, SPOOL)
 # rewritten in place by every finalize (or by us, per episode): restored from their copies
 COPIED = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", "meta/rtot_episodes.jsonl")
 
@@ -39,7 +40,7 @@ def _files(root: Path, known: dict[str, int] | None = None) -> dict[str, int]:
         prefix = Path(folder).relative_to(root).as_posix() + "/"
         for name in sorted(names):
             rel = name if prefix == "./" else prefix + name
-            if rel.removesuffix(".tmp") not in UNCOMMITTED:  # nor their half-written copies (atomic.write_text)
+            if not rel.removesuffix(".tmp").startswith(UNCOMMITTED):  # nor half-written copies (atomic.write_text)
                 size = known.get(rel) if rel not in COPIED else None
                 out[rel] = size if size is not None else os.stat(os.path.join(folder, name)).st_size
     return out

@@ -25,7 +25,7 @@ from typing import Any
 
 from ..atomic import write_json
 from ..datasets import DatasetRef, subset
-from ..datasets.commit import needs_repair, repair
+from ..datasets.spool import interrupted, restore
 from ..episode_meta import ROLLOUTS, read_episode_meta
 from ..takeover.recorder import Ending, RecorderStats, SavedEpisode
 
@@ -77,10 +77,13 @@ def note_rollouts(root: Path, rollouts: int, stats: RecorderStats) -> None:
 
 def resume_point(ref: DatasetRef, replays: bool) -> ResumePoint:
     """Where the recording in `ref` goes on; `replays`: whether a rollout plays again the same (simulation).
-    A dataset whose writer was killed is first taken back to its last saved episode (`repair`)."""
-    if needs_repair(ref.path):
-        logger.warning("%s: its writer did not end normally; taking it back to its last saved episode (removed: "
-                       "%s)", ref.path, ", ".join(repair(ref.path)) or "nothing")
+    A dataset whose writer was killed is first taken back to its last durable episode and given the ones its
+    writer had spooled (`datasets.spool.restore`)."""
+    if interrupted(ref.path):
+        removed, saved = restore(ref.repo_id, ref.path)
+        logger.warning("%s: its writer did not end normally; taken back to its last durable episode (removed: "
+                       "%s) and %d spooled episodes saved after it", ref.path, ", ".join(removed) or "nothing",
+                       len(saved))
     rows = read_episode_meta(ref.path)
     total = ref.info().total_episodes
     if sorted(rows) != list(range(total)):

@@ -17,8 +17,8 @@ import draccus
 from lerobot.configs import parser
 
 from ..datasets import DatasetRef, dataset_info, merge, push_local, subset
-from ..datasets.commit import repair
 from ..datasets.info import format_info
+from ..datasets.spool import restore
 from .entry import run_cli
 
 logger = logging.getLogger(__name__)
@@ -58,7 +58,8 @@ class InfoOperation(OperationConfig):
 @OperationConfig.register_subclass("repair")
 @dataclass
 class RepairOperation(OperationConfig):
-    """Back to the last episode a killed `rtot-record` writer saved (what came after it is removed)."""
+    """After a killed `rtot-record` writer: back to its last durable episode (what came after it is removed),
+    then the episodes it had been handed and spooled are saved after it."""
 
 
 @dataclass
@@ -93,8 +94,9 @@ def run(cfg: RtotDatasetConfig) -> DatasetRef | str:
     if isinstance(op, PushOperation):
         return push_local(src, op.hub, cfg.new_repo_id, overwrite=cfg.overwrite)
     if isinstance(op, RepairOperation):
-        removed = repair(src.path)
-        return f"{src.path} repaired ({len(removed)} files removed): {src.load().num_episodes} episodes"
+        removed, saved = restore(src.repo_id, src.path)
+        return (f"{src.path} repaired ({len(removed)} files removed, {len(saved)} spooled episodes saved): "
+                f"{src.load().num_episodes} episodes")
     return format_info(dataset_info(src))
 
 

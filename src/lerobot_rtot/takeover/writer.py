@@ -33,12 +33,13 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..datasets.commit import commit, drop
+from ..datasets.spool import EpisodeSpool
 from ..episode_meta import save_episode
 from ..lerobot_internals import episodes_loaded_by
 from ..threads import forbid_realtime, writer_cores
@@ -104,12 +105,99 @@ class Close:
 Job = AddFrame | AddContext | KeepContext | BeginEpisode | ForgetContext | ClearEpisode | SaveEpisode | Close
 
 
-class _Owner:
-    """The dataset and the one lock under which it is touched: by the job loop, or, if the recorder died while
-    writing a message, by the watchdog, which then finalizes and ends the process (the job loop would wait
-    on the rest of that message forever)."""
+@dataclass(frozen=True)
+class _Gone:
+    """The recorder died: what it sent is all there is."""
 
-    def __init__(self, create_kwargs: dict[str, Any], recorder: mp.process.BaseProcess, resume: bool) -> None:
+
+class _Inbox:
+    """The recorder's jobs, read by a thread of their own as fast as they come, at the priority the writer started
+    with: the saves (niced, and slow on a busy machine) never hold them in the recorder's queue, where a kill of
+    the recorder would lose them. The thread keeps the pre-takeover context, resolves a press into the frames it
+    begins the episode with, and spools every frame of the episode (datasets/spool.py), so a hand-back is on
+    disk as soon as it is read, whatever the saves' backlog. If the recorder dies while writing a message (half a
+    frame in the pipe), the read never returns: the watchdog then ends the input (`_Gone`)."""
+
+    def __init__(self, jobs: mp.Queue, recorder: mp.process.BaseProcess, spool: EpisodeSpool) -> None:
+        self.jobs, self.recorder, self.spool = jobs, recorder, spool
+        self.context = ContextRing()  # the last policy frames, the next takeover's context
+        self.items: deque[Job | _Gone] = deque()
+        self.ready = threading.Condition()
+        self.saves = 0  # SaveEpisode jobs in `items`: a backlog the durable step can share
+        self.reading_since: float | None = None  # when the current read of the queue began
+        threading.Thread(target=self._read, daemon=True, name="job-reader").start()
+        threading.Thread(target=self._watch, daemon=True, name="half-message-watch").start()
+
+    def take(self) -> Job | _Gone:
+        with self.ready:
+            while not self.items:
+                self.ready.wait()
+            job = self.items.popleft()
+            self.saves -= isinstance(job, SaveEpisode)
+            return job
+
+    def _put(self, *jobs: Job | _Gone) -> None:
+        with self.ready:
+            self.items.extend(jobs)
+            self.saves += sum(isinstance(j, SaveEpisode) for j in jobs)
+            self.ready.notify()
+
+    def _read(self) -> None:
+        while True:
+            self.reading_since = time.monotonic()
+            try:
+                job = self.jobs.get(timeout=READ_S)
+            except queue.Empty:
+                if self.recorder.is_alive():
+                    continue
+                self._put(_Gone())  # the recorder is gone and everything it sent has been read
+                return
+            finally:
+                self.reading_since = None
+            self._put(*self._resolve(job))
+            if isinstance(job, Close):
+                return
+
+    def _resolve(self, job: Job) -> list[Job]:
+        """What the dataset is to do for `job`: context jobs stay here, frames are spooled on their way."""
+        match job:
+            case AddContext(frame):
+                self.context.append(frame)
+            case KeepContext(frames):
+                self.context.resize(frames)
+            case ForgetContext():
+                self.context.forget()
+            case BeginEpisode():
+                return [self._spooled(frame) for frame in self.context.drain()]
+            case AddFrame(frame):
+                return [self._spooled(frame)]
+            case ClearEpisode():
+                self.spool.clear()
+                return [job]
+            case SaveEpisode(meta):
+                self.spool.seal(meta)
+                return [job]
+            case Close():
+                return [job]
+        return []
+
+    def _spooled(self, frame: dict[str, Any]) -> AddFrame:
+        self.spool.add(frame)
+        return AddFrame(frame)
+
+    def _watch(self) -> None:
+        while True:
+            time.sleep(READ_S)
+            since = self.reading_since
+            if not self.recorder.is_alive() and since is not None and time.monotonic() - since > HALF_MESSAGE_S:
+                self._put(_Gone())
+                return
+
+
+class _Owner:
+    """The dataset: opened (created, or resumed) in the writer process, saved into, made durable, finalized."""
+
+    def __init__(self, create_kwargs: dict[str, Any], resume: bool) -> None:
         import datasets
         from lerobot.datasets import LeRobotDataset
 
@@ -122,9 +210,9 @@ class _Owner:
                 self.ds = self.resume()
         else:
             self.ds = LeRobotDataset.create(**create_kwargs)
-        self.recorder, self.lock, self.finalized = recorder, threading.Lock(), False
-        self.committed: dict[str, int] = {}  # the last commit's files and sizes
-        self.reading_since: float | None = None  # when the current read of the queue began (`read`)
+        # the last commit's files and sizes: the dataset as opened is the first, so a writer killed before its
+        # first durable save leaves a dataset to go back to (and save its spooled episodes into)
+        self.committed = commit(self.ds.root)
 
     def save(self, meta: dict[str, Any]) -> None:
         """Save the buffered episode into the dataset's open files; `make_durable` makes it survive a kill."""
@@ -138,59 +226,23 @@ class _Owner:
         with episodes_loaded_by(newest_episodes):
             self.ds = self.resume()
 
-    def apply(self, job: Job, context: ContextRing) -> None:
-        """One frame or context job (saves and the close are the job loop's: they answer the recorder)."""
-        match job:
-            case AddFrame(frame):
-                self.ds.add_frame(frame)
-            case AddContext(frame):
-                context.append(frame)
-            case KeepContext(frames):
-                context.resize(frames)
-            case BeginEpisode():
-                for frame in context.drain():
-                    self.ds.add_frame(frame)
-            case ForgetContext():
-                context.forget()
-            case ClearEpisode():
-                self.ds.clear_episode_buffer()
-
-    def read(self, get: Callable[[], Job]) -> Job:
-        """One job from the queue by `get`, the read watched (`watch`) while it lasts."""
-        self.reading_since = time.monotonic()
-        try:
-            return get()
-        finally:
-            self.reading_since = None
-
-    def recorder_alive(self) -> bool:
-        """The process that started the writer, by its sentinel (a pipe the recorder holds open): not the
-        writer's parent process, which is the fork server, and the server lives on while any writer does."""
-        return self.recorder.is_alive()
+    def apply(self, job: AddFrame | ClearEpisode) -> None:
+        if isinstance(job, AddFrame):
+            self.ds.add_frame(dict(job.frame))  # a copy: LeRobot takes the task out, and the spool has the frame
+        else:
+            self.ds.clear_episode_buffer()
 
     def finalize(self) -> str | None:
-        with self.lock:
-            if self.finalized:
-                return None
-            self.finalized = True
-            try:
-                self.ds.finalize()
-            except BaseException as e:
-                return f"finalizing failed: {e!r}"
-            drop(self.ds.root)  # finalized normally: no commit to go back to
-            images = Path(self.ds.root) / "images"  # LeRobot's frame scratch folders, empty once encoded
-            for d in sorted((p for p in images.rglob("*") if p.is_dir()), reverse=True) + [images]:
-                with contextlib.suppress(OSError):
-                    d.rmdir()  # only if empty
-            return None
-
-    def watch(self) -> None:
-        while True:
-            time.sleep(READ_S)
-            since = self.reading_since
-            if not self.recorder_alive() and since is not None and time.monotonic() - since > HALF_MESSAGE_S:
-                self.finalize()
-                os._exit(0)
+        try:
+            self.ds.finalize()
+        except BaseException as e:
+            return f"finalizing failed: {e!r}"
+        drop(self.ds.root)  # finalized normally: no commit to go back to
+        images = Path(self.ds.root) / "images"  # LeRobot's frame scratch folders, empty once encoded
+        for d in sorted((p for p in images.rglob("*") if p.is_dir()), reverse=True) + [images]:
+            with contextlib.suppress(OSError):
+                d.rmdir()  # only if empty
+        return None
 
 
 def newest_episodes(root: Path) -> Any:
@@ -213,68 +265,50 @@ def _serve(create_kwargs: dict[str, Any], resume: bool, environ: dict[str, str],
     os.environ.update(environ)
     forbid_realtime()  # first: every thread of the writer, the video encoders' too, inherits it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.nice(WRITER_NICENESS)
     os.sched_setaffinity(0, writer_cores())
+    spool = EpisodeSpool(Path(create_kwargs["root"]))
+    inbox = _Inbox(jobs, mp.parent_process(), spool)  # its threads keep the priority the writer started with
+    os.nice(WRITER_NICENESS)  # this thread's, and so the video encoders' it starts (Linux: a thread's own)
     try:
-        owner = _Owner(create_kwargs, mp.parent_process(), resume)
+        owner = _Owner(create_kwargs, resume)
     except BaseException as e:
         results.put(("error", f"{'opening' if resume else 'creating'} the dataset failed: {e!r}"))
         return
-    threading.Thread(target=owner.watch, daemon=True, name="half-message-watch").start()
     results.put(("ready", owner.ds.num_episodes))
-    error, context = None, ContextRing()  # the last policy frames, the next takeover's context
-    ahead: deque[Job] = deque()  # jobs already read from the queue, in order
+    error = None
     unsynced: list[int] = []  # episodes saved but not yet durable, so not yet acknowledged
     first_unsynced = 0.0
     while True:
-        if ahead:
-            job = ahead.popleft()
-        else:
-            try:
-                job = owner.read(functools.partial(jobs.get, timeout=READ_S))
-            except queue.Empty:
-                if owner.recorder_alive():
-                    continue
-                owner.finalize()  # the recorder is gone and everything it sent is written
-                return
-        if isinstance(job, Close):
+        job = inbox.take()
+        if isinstance(job, Close | _Gone):
             failed = owner.finalize()
             if not failed:  # finalized: what was saved is on disk
+                spool.remove()
                 for episode in unsynced:
                     results.put(("saved", episode))
+            if isinstance(job, _Gone):
+                os._exit(0)  # nobody to answer; the reader may be stuck on half a message
             results.put(("closed", failed or error))
             return
         if error is not None:
-            continue  # after a failure nothing more is written; saved episodes stay as they are
-        if isinstance(job, SaveEpisode):
-            ahead.extend(_queued(jobs, owner))  # outside the lock: the watchdog may need it, if a read hangs
-        with owner.lock:
-            try:
-                if not isinstance(job, SaveEpisode):
-                    owner.apply(job, context)
-                    continue
-                owner.save(job.meta)
-                if not unsynced:
-                    first_unsynced = time.monotonic()
-                unsynced.append(job.meta["episode_index"])
-                if time.monotonic() - first_unsynced >= BATCH_S or not any(isinstance(j, SaveEpisode) for j in ahead):
-                    owner.make_durable()
-                    for episode in unsynced:
-                        results.put(("saved", episode))
-                    unsynced.clear()
-            except BaseException as e:
-                error = f"{type(job).__name__} failed: {e!r}"
-                results.put(("error", error))
-
-
-def _queued(jobs: mp.Queue, owner: _Owner) -> list[Job]:
-    """The jobs already in the queue, without waiting for more (each read watched, as the job loop's are)."""
-    out = []
-    while True:
+            continue  # after a failure nothing more is written; saved episodes stay as they are (and spooled)
         try:
-            out.append(owner.read(jobs.get_nowait))
-        except queue.Empty:
-            return out
+            if not isinstance(job, SaveEpisode):
+                owner.apply(job)
+                continue
+            owner.save(job.meta)
+            if not unsynced:
+                first_unsynced = time.monotonic()
+            unsynced.append(job.meta["episode_index"])
+            if time.monotonic() - first_unsynced >= BATCH_S or not inbox.saves:
+                owner.make_durable()
+                spool.durable(unsynced)
+                for episode in unsynced:
+                    results.put(("saved", episode))
+                unsynced.clear()
+        except BaseException as e:
+            error = f"{type(job).__name__} failed: {e!r}"
+            results.put(("error", error))
 
 
 @contextlib.contextmanager
