@@ -12,11 +12,10 @@ demo: setup
 	$(VENV)/bin/rtot-experiment --config_path=configs/experiment/smoke.yaml
 
 # both tiers (plain `pytest` runs only the fast one), on both cores: two workers of one torch thread each, a
-# test file to a worker (its module fixtures built once); then the faults timed against the niced writer, alone
+# test file to a worker (its module fixtures built once)
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks examples
-	OMP_NUM_THREADS=1 $(VENV)/bin/pytest -q -m "(slow or not slow) and not alone" -n 2 --dist loadfile
-	$(VENV)/bin/pytest -q -m alone
+	OMP_NUM_THREADS=1 $(VENV)/bin/pytest -q -m "slow or not slow" -n 2 --dist loadfile
 
 bench: setup
 	$(VENV)/bin/python benchmarks/sim_speed.py

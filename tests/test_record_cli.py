@@ -14,7 +14,8 @@ import pytest
 from lerobot.configs.dataset import DatasetRecordConfig
 from lerobot.datasets import LeRobotDataset
 
-from lerobot_rtot.episode_meta import read_episode_meta
+from lerobot_rtot.datasets.spool import interrupted
+from lerobot_rtot.episode_meta import SPOOL, read_episode_meta
 from lerobot_rtot.recording.record import RtotRecordConfig, rtot_record
 from lerobot_rtot.robots.rtot_sim import RtotSimConfig
 from lerobot_rtot.schema import CONTEXT, INTERVENTION, POLICY_ACTION
@@ -121,7 +122,6 @@ def test_takeover_dataset_plays_in_lerobot_dataset_viz(takeovers, tmp_path):
     assert next(tmp_path.glob("*.rrd")).stat().st_size > 10_000
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_recording_stopped_by_a_signal_keeps_every_saved_episode_and_says_so_in_one_line(sig, tmp_path):
@@ -159,9 +159,9 @@ def _episodes(root: Path) -> list[tuple]:
              m["counts"]) for m in read_episode_meta(root).values()]
 
 
-def _kill_once(args: list[str], cwd: Path, when) -> None:
-    """Run `args`, `kill -9` it once its log satisfies `when`, and give its writer, left alone, the time to write
-    what it was sent and finalize."""
+def _kill_once(args: list[str], root: Path, cwd: Path, when) -> None:
+    """Run `args` (recording into `root`), `kill -9` it once its log satisfies `when`, and wait for its writer,
+    left alone, to save what it was sent and finalize."""
     log = cwd / "log"
     with log.open("w") as err:
         proc = subprocess.Popen([str(BIN / args[0]), *args[1:]], cwd=cwd, env=ENV, stderr=err,
@@ -172,20 +172,27 @@ def _kill_once(args: list[str], cwd: Path, when) -> None:
             time.sleep(0.05)
         proc.kill()
         assert proc.wait(timeout=60) == -signal.SIGKILL
-    time.sleep(3)
+    while interrupted(root):  # a finalized dataset keeps neither a commit record nor a spool
+        assert time.monotonic() < deadline + 300, "the killed recorder's writer never finalized"
+        time.sleep(0.2)
 
 
-@pytest.mark.alone
+def _handed_back(root: Path, episode: int) -> bool:
+    """Whether the writer has the takeover `episode`: sealed in its spool, or saved."""
+    meta = root / "meta" / "rtot_episodes.jsonl"
+    return ((root / SPOOL / f"{episode}.pkl").is_file()
+            or (meta.is_file() and f'"episode_index": {episode},' in meta.read_text()))
+
+
 def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(policy, tmp_path):
     """`kill -9` right after a hand-back, then the same command with `--resume=true`: the rollouts before the
     last saved takeover's are kept, that rollout plays again from its start (its saved takeovers taken out, not
     kept twice), and the dataset is the uninterrupted run's, takeover for takeover, with the same counts."""
     whole = cli(*_takeover_args(policy, tmp_path / "whole"), cwd=tmp_path)
+    first_of_second = next(i for i, e in enumerate(_episodes(tmp_path / "whole")) if e[0] == 1)
     root = tmp_path / "killed"
-    meta = root / "meta" / "rtot_episodes.jsonl"
-    # once a takeover of the second rollout is on disk, that rollout still running
-    _kill_once(_takeover_args(policy, root), tmp_path,
-               lambda text: "rollout 2 of 3" in text and meta.is_file() and '"rollout": 1,' in meta.read_text())
+    # once the second rollout's first takeover is handed back, that rollout still running
+    _kill_once(_takeover_args(policy, root), root, tmp_path, lambda text: _handed_back(root, first_of_second))
     rows = read_episode_meta(root)
     before, last = _episodes(root), rows[max(rows)]
     assert last["rollout"] == 1 and last["reason"] == "release"  # what came after its hand-back is not saved
@@ -201,14 +208,13 @@ def test_a_recording_killed_mid_rollout_goes_on_with_resume_as_if_never_stopped(
     assert LeRobotDataset("local/resumed", root=root).num_episodes == len(resumed) > 0
 
 
-@pytest.mark.alone
 def test_rollouts_that_saved_nothing_are_not_played_again_by_a_resume(policy, tmp_path):
     """Rollouts without a takeover leave no episode to go on from (a round that asks rarely runs ten of them
     per takeover): `kill -9` in the third rollout of a recording whose operator never takes over, and the same
     command with `--resume=true` goes on at the third rollout, not the first."""
     root = tmp_path / "quiet"
     args = [*_takeover_args(policy, root), "--teleop.own_judgement=false"]
-    _kill_once(args, tmp_path, lambda text: "Recording rollout 3 of 3" in text)
+    _kill_once(args, root, tmp_path, lambda text: "Recording rollout 3 of 3" in text)
     p = cli(*args, "--resume=true", cwd=tmp_path)
     assert re.findall(r"Recording rollout (\d+) of 3", p.stderr) == ["3"], p.stderr[-3000:]
     assert "no takeover saved in 3 rollouts" in p.stderr

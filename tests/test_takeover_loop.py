@@ -355,7 +355,6 @@ def test_ctrl_c_mid_takeover_keeps_saved_episodes(tmp_path):
     assert loaded[0][INTERVENTION].item() is False  # the first frame is context
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     import os
@@ -380,7 +379,6 @@ def test_a_writer_that_dies_stops_the_recording_at_the_next_tick(tmp_path):
     assert ds.on_disk == [0]
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_writer_killed_while_closing_ends_the_close_with_the_repair_line(tmp_path):
     import os
@@ -394,7 +392,6 @@ def test_a_writer_killed_while_closing_ends_the_close_with_the_repair_line(tmp_p
         ds.close()  # it waited on the writer's answer for ever
 
 
-@pytest.mark.alone
 def test_a_save_acknowledged_during_a_queue_put_is_still_reported(tmp_path):
     """The writer's news is taken by whichever poll comes first: the tick's or the one in a queue put."""
     robot = MockRobot()
@@ -581,7 +578,6 @@ def _wait_for_episodes(root, n: int, timeout_s: float = 120.0) -> LeRobotDataset
         time.sleep(0.5)
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path):
     import signal
@@ -595,7 +591,6 @@ def test_a_recorder_killed_mid_write_leaves_its_saved_episodes_loadable(tmp_path
     assert ds.num_frames == 8 and ds[7]["observation.images.cam"].shape == (3, 160, 160)
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_killed_recorders_queued_episodes_are_written_before_the_writer_finalizes(tmp_path):
     """The writer runs behind the recorder (niced, one core); what was handed to it is still written."""
@@ -691,7 +686,6 @@ def test_no_thread_of_the_dataset_writer_runs_real_time(tmp_path):
     assert LeRobotDataset("local/rt", root=tmp_path / "ds").num_frames == 3
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 def test_a_starved_video_encoder_delays_the_save_and_loses_no_frame(tmp_path):
     """A takeover's context reaches the writer as a burst. LeRobot's streaming encoder drops a frame its queue has
@@ -784,7 +778,6 @@ except RuntimeError as e:
 """
 
 
-@pytest.mark.alone
 @pytest.mark.slow
 @pytest.mark.parametrize("killed", ["writer", "recorder"])
 def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_process_is_killed(tmp_path, killed):
@@ -824,7 +817,6 @@ def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_proces
 @pytest.mark.slow
 @pytest.mark.parametrize(("k", "mode"), [(2, "saving"), (1, "mid"), (12, "mid")],
                          ids=["at a save", "mid-episode", "after many saves"])
-@pytest.mark.alone
 def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_path, k, mode):
     import os
     import signal
@@ -853,7 +845,6 @@ def test_a_writer_killed_at_any_moment_loses_at_most_the_episode_in_flight(tmp_p
     assert read_episode_meta(root).keys() == set(range(ds.num_episodes))
 
 
-@pytest.mark.alone
 def test_saves_queued_behind_one_another_share_a_durable_step_and_are_all_acknowledged(tmp_path):
     """A backlog (the writer held back while the loop ends 20 episodes) is written with fewer finalize-commit-resume
     steps than episodes, each resumed into new files, and every episode is acknowledged only once it is durable."""
