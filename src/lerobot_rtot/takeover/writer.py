@@ -8,8 +8,11 @@ saved an episode to ~150 ms; in its own process the release that saves the episo
 put. The writer also holds the pre-takeover context (context_buffer.py): policy frames arrive one per tick, and the
 press that turns them into an episode's first frames sends a marker, not the frames. The writer ignores Ctrl-C (the
 terminal sends it to the whole process group): the recording session decides what an interrupt means and then
-closes the writer, which finalizes. If the recording process dies outright, the writer still writes every episode
-it was sent, then finalizes and exits; if it died mid-message (half a frame in the pipe), the watchdog finalizes.
+closes the writer, which finalizes. A thread of the writer reads the queue as jobs come and spools each episode to
+disk (`_Inbox`), so nothing handed back waits in the recorder behind slow saves, and a writer killed with a backlog
+leaves its handed-back episodes for a repair to save. If the recording process dies outright, the writer still
+writes every episode it was sent, then finalizes and exits; if it died mid-message (half a frame in the pipe), the
+watchdog ends the input.
 
 Writers are forked from a server process (multiprocessing's forkserver) that the first writer of a process starts
 with LeRobot's dataset modules imported: a freshly spawned writer spent seconds importing torch and `datasets`
