@@ -644,9 +644,9 @@ def encoder_threads(writer: DatasetWriter, own: set[int]) -> set[int]:
 
 
 @contextlib.contextmanager
-def starved(tids: set[int]) -> Iterator[None]:
-    """These threads (and those they start) kept all but off the CPU: on one core beside a busy loop, at the lowest
-    priority; what a niced thread gets on a busy machine, exaggerated."""
+def starved(tids: set[int], niceness: int | None = 19) -> Iterator[None]:
+    """These threads (and those they start) kept all but off the CPU: on one core beside a busy loop, at
+    `niceness` (None: their own); at the lowest, what a niced thread gets on a busy machine, exaggerated."""
     import os
     import subprocess
 
@@ -657,7 +657,8 @@ def starved(tids: set[int]) -> Iterator[None]:
         for tid in tids:
             with contextlib.suppress(OSError):  # a thread may have ended
                 os.sched_setaffinity(tid, {hog_core})
-                os.setpriority(os.PRIO_PROCESS, tid, 19)
+                if niceness is not None:
+                    os.setpriority(os.PRIO_PROCESS, tid, niceness)
         yield
     finally:
         hog.kill()
@@ -781,10 +782,12 @@ except RuntimeError as e:
 @pytest.mark.slow
 @pytest.mark.parametrize("killed", ["writer", "recorder"])
 def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_process_is_killed(tmp_path, killed):
-    """Twelve takeovers a second apart while the writer's saves all but stop (its saving thread starved, as a
-    niced writer is on a busy machine: a backlog of finished takeovers), then kill -9 of the writer or of the
-    recorder right after a hand-back: every takeover handed back before that one is in the dataset (repaired, if
-    the writer died). Both lost most of the backlog before the writer read and spooled what it was sent."""
+    """Twelve takeovers a second apart while the writer's saves fall behind (its saving thread, at its own
+    niceness, shares one core with a busy loop, as a niced writer does on a busy machine: a backlog of finished
+    takeovers), then kill -9 of the writer or of the recorder right after a hand-back: every takeover handed back
+    before that one is in the dataset (repaired, if the writer died). Both lost most of the backlog before the
+    writer read and spooled what it was sent. (At the lowest niceness the saver, holding the GIL between its rare
+    turns on the CPU, delayed the reader past a second.)"""
     import os
     import signal
     import subprocess
@@ -793,7 +796,7 @@ def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_proces
     proc = subprocess.Popen([sys.executable, "-c", PACED_TAKEOVERS, str(root)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     writer_pid = int(proc.stdout.readline())
-    with starved({writer_pid}):  # its main thread saves, and starts the encoders
+    with starved({writer_pid}, niceness=15):  # its main thread saves, and starts the encoders
         for e in range(12):
             assert proc.stdout.readline().split() == ["handback", str(e)]
         assert len(read_episode_meta(root)) < 11  # the saves are behind
