@@ -795,13 +795,16 @@ def test_fast_takeovers_lose_at_most_the_one_handed_back_last_when_either_proces
     root = tmp_path / "ds"
     proc = subprocess.Popen([sys.executable, "-c", PACED_TAKEOVERS, str(root)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    writer_pid = int(proc.stdout.readline())
-    with starved({writer_pid}, niceness=15):  # its main thread saves, and starts the encoders
-        for e in range(12):
-            assert proc.stdout.readline().split() == ["handback", str(e)]
-        assert len(read_episode_meta(root)) < 11  # the saves are behind
-        os.kill(writer_pid if killed == "writer" else proc.pid, signal.SIGKILL)
-        proc.communicate(timeout=120)
+    try:
+        writer_pid = int(proc.stdout.readline())
+        with starved({writer_pid}, niceness=15):  # its main thread saves, and starts the encoders
+            for e in range(12):
+                assert proc.stdout.readline().split() == ["handback", str(e)]
+            assert len(read_episode_meta(root)) < 11  # the saves are behind
+            os.kill(writer_pid if killed == "writer" else proc.pid, signal.SIGKILL)
+            proc.communicate(timeout=120)
+    finally:
+        proc.kill()  # a failed assertion above leaves no recorder of 1 000 takeovers running
     if killed == "writer":
         repaired = subprocess.run([str(Path(sys.executable).parent / "rtot-dataset"), "--repo_id=local/paced",
                                    f"--root={root}", "--operation.type=repair"], capture_output=True, text=True,
