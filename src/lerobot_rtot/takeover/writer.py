@@ -126,7 +126,6 @@ class _Inbox:
         self.context = ContextRing()  # the last policy frames, the next takeover's context
         self.items: deque[Job | _Gone] = deque()
         self.ready = threading.Condition()
-        self.saves = 0  # SaveEpisode jobs in `items`: a backlog the durable step can share
         self.reading_since: float | None = None  # when the current read of the queue began
         threading.Thread(target=self._read, daemon=True, name="job-reader").start()
         threading.Thread(target=self._watch, daemon=True, name="half-message-watch").start()
@@ -135,14 +134,16 @@ class _Inbox:
         with self.ready:
             while not self.items:
                 self.ready.wait()
-            job = self.items.popleft()
-            self.saves -= isinstance(job, SaveEpisode)
-            return job
+            return self.items.popleft()
+
+    def saves_waiting(self) -> bool:
+        """Whether saves wait behind the one being written: a backlog the durable step can share."""
+        with self.ready:
+            return any(isinstance(j, SaveEpisode) for j in self.items)
 
     def _put(self, *jobs: Job | _Gone) -> None:
         with self.ready:
             self.items.extend(jobs)
-            self.saves += sum(isinstance(j, SaveEpisode) for j in jobs)
             self.ready.notify()
 
     def _read(self) -> None:
@@ -231,7 +232,7 @@ class _Owner:
 
     def apply(self, job: AddFrame | ClearEpisode) -> None:
         if isinstance(job, AddFrame):
-            self.ds.add_frame(dict(job.frame))  # a copy: LeRobot takes the task out, and the spool has the frame
+            self.ds.add_frame(job.frame)  # spooled already, as it was read
         else:
             self.ds.clear_episode_buffer()
 
@@ -294,7 +295,7 @@ def _serve(create_kwargs: dict[str, Any], resume: bool, environ: dict[str, str],
             results.put(("closed", failed or error))
             return
         if error is not None:
-            continue  # after a failure nothing more is written; saved episodes stay as they are (and spooled)
+            continue  # after a failure nothing more is written; saved episodes stay as they are
         try:
             if not isinstance(job, SaveEpisode):
                 owner.apply(job)
@@ -303,7 +304,7 @@ def _serve(create_kwargs: dict[str, Any], resume: bool, environ: dict[str, str],
             if not unsynced:
                 first_unsynced = time.monotonic()
             unsynced.append(job.meta["episode_index"])
-            if time.monotonic() - first_unsynced >= BATCH_S or not inbox.saves:
+            if time.monotonic() - first_unsynced >= BATCH_S or not inbox.saves_waiting():
                 owner.make_durable()
                 spool.durable(unsynced)
                 for episode in unsynced:
