@@ -8,7 +8,6 @@ default `rtot-train` picks (one thread without cameras, torch's default with the
     MUJOCO_GL=egl python benchmarks/train_threads.py [--lanes state visuomotor] [--steps 150]
 """
 
-import argparse
 import logging
 import os
 import subprocess
@@ -18,7 +17,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from train_throughput import LANES, lane_demos, train_rate
+from train_throughput import lane_args, lane_demos, train_rate
 
 logger = logging.getLogger("train_threads")
 
@@ -37,11 +36,7 @@ def rate(threads: int, busy: bool, *args) -> float:
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--lanes", nargs="+", default=list(LANES), choices=list(LANES))
-    ap.add_argument("--steps", type=int, default=150)
-    ap.add_argument("--episodes", type=int, default=20)
-    args = ap.parse_args()
+    args = lane_args(__doc__, steps=150, episodes=20)
     work = Path(tempfile.mkdtemp(prefix="rtot_threads_bench_"))
     lines = []
     for lane in args.lanes:

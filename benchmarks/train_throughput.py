@@ -55,6 +55,15 @@ def lane_demos(lane: str, work: Path, episodes: int) -> tuple[str, Path, Path, i
     return repo_id, root, preset, batch, extra
 
 
+def lane_args(doc: str, steps: int, episodes: int) -> argparse.Namespace:
+    """The training benchmarks' flags (`--lanes`, `--steps`, `--episodes`), with each benchmark's defaults."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--lanes", nargs="+", default=list(LANES), choices=list(LANES))
+    ap.add_argument("--steps", type=int, default=steps)
+    ap.add_argument("--episodes", type=int, default=episodes)
+    return ap.parse_args()
+
+
 def train_rate(tool: str, repo_id: str, root: Path, out: Path, preset: Path, steps: int, batch: int,
                extra) -> float:
     cmd = [str(Path(sys.executable).parent / tool), f"--config_path={preset}", f"--dataset.repo_id={repo_id}",
@@ -96,11 +105,7 @@ def bare_rate(ckpt: Path, repo_id: str, root: Path, batch_size: int, steps: int 
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s", force=True)
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--lanes", nargs="+", default=list(LANES), choices=list(LANES))
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--episodes", type=int, default=60)
-    args = ap.parse_args()
+    args = lane_args(__doc__, steps=300, episodes=60)
     work = Path(tempfile.mkdtemp(prefix="rtot_train_bench_"))
     rows = []
     for lane in args.lanes:
