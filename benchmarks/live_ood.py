@@ -6,6 +6,7 @@ policy itself makes only when it plans) and scores it.
     python benchmarks/live_ood.py --experiment outputs/experiment/cpu/pen_in_box_ee_cam [--policy pi_I_20]
     python benchmarks/live_ood.py --experiment <a run with --policy_scores> --estimator denoising_loss  # held
         # between plans: the score runs the policy, so it is taken where the policy plans
+    python benchmarks/live_ood.py --policy_path <pretrained_model> --detector <its detector> --task pen_in_box
 """
 
 import argparse
@@ -35,15 +36,22 @@ def main() -> None:
     ap.add_argument("--policy", default="pi_I_20")
     ap.add_argument("--estimator", default="mcd", help="its detector folder: an estimator or a policy score")
     ap.add_argument("--detector", type=Path, help="a detector folder (default: the experiment's, for --estimator)")
+    ap.add_argument("--policy_path", type=Path, help="a pretrained_model folder, instead of the experiment's --policy")
+    ap.add_argument("--task", help="the sim task, with --policy_path")
     ap.add_argument("--ticks", type=int, default=800)
     ap.add_argument("--block", type=int, default=40)
     args = ap.parse_args()
-    stages = json.loads((args.experiment / "stages.json").read_text())
-    path = Path(stages[f"train_{args.policy}"]["policy"] if f"train_{args.policy}" in stages
-                else stages[f"round_{args.policy.removeprefix('pi_IT_')}"]["policy"])
-    detector = load_detector(args.detector or args.experiment / "ood" / "detectors" / args.estimator / args.policy)
+    if args.policy_path:
+        if not (args.task and args.detector):
+            ap.error("--policy_path needs --task and --detector")
+        path, task, detector = args.policy_path, args.task, load_detector(args.detector)
+    else:
+        stages = json.loads((args.experiment / "stages.json").read_text())
+        path = Path(stages[f"train_{args.policy}"]["policy"] if f"train_{args.policy}" in stages
+                    else stages[f"round_{args.policy.removeprefix('pi_IT_')}"]["policy"])
+        detector = load_detector(args.detector or args.experiment / "ood" / "detectors" / args.estimator / args.policy)
+        task = read_episode_meta(Path(stages["collect"]["root"]))[0]["task"]
     cfg = PreTrainedConfig.from_pretrained(path)
-    task = read_episode_meta(Path(stages["collect"]["root"]))[0]["task"]
     robot = RtotSim(RtotSimConfig.for_policy(cfg, id="bench_live", task=task))
     robot.connect()
     features = robot_dataset_features(robot)
@@ -64,7 +72,9 @@ def main() -> None:
             runner.reset()
     robot.disconnect()
     w, wo = (np.array(times[k]) * 1e3 for k in ("with", "without"))
-    logger.info("%s (%s, %d-dim embedding), %d | %d ticks", args.policy, args.estimator, detector.dim, len(w), len(wo))
+    logger.info("%s (%s, %d-dim embedding, cameras %s), %d | %d ticks", args.policy_path or args.policy,
+                args.detector or args.estimator, detector.dim, {k: f.shape[1:] for k, f in cfg.image_features.items()},
+                len(w), len(wo))
     for name, q in (("median", 50), ("p90", 90), ("p99", 99)):
         a, b = np.percentile(w, q), np.percentile(wo, q)
         logger.info("%-44s %7.2f | %7.2f   ratio %.2f", f"policy tick {name}, ms: with | without OOD", a, b, a / b)

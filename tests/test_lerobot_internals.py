@@ -7,7 +7,7 @@ import inspect
 
 import numpy as np
 from lerobot.datasets import dataset_metadata
-from lerobot.policies.diffusion.modeling_diffusion import DiffusionModel, DiffusionPolicy
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionConditionalUnet1d, DiffusionModel, DiffusionPolicy
 from lerobot.scripts import lerobot_train
 
 from lerobot_rtot import lerobot_internals
@@ -33,6 +33,12 @@ def test_the_policy_plans_through_the_denoisers_sampler_which_watch_plans_wraps(
     `conditional_sample`, its conditioning passed by keyword."""
     assert "self.conditional_sample(batch_size, global_cond=global_cond" in inspect.getsource(
         DiffusionModel.generate_actions)
+
+
+def test_the_unet_runs_its_mid_modules_on_the_way_down_where_mid_block_features_read_them():
+    """`unet_mid` (ood/policy_features.py) reads the output of the U-Net's last mid module during its forward."""
+    forward = inspect.getsource(DiffusionConditionalUnet1d.forward)
+    assert "for mid_module in self.mid_modules:" in forward and "x = mid_module(x, global_feature)" in forward
 
 
 def test_a_frames_bytes_are_counted_by_its_arrays():

@@ -14,9 +14,11 @@ import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
 
 from lerobot_rtot.episode_meta import write_episode_meta
+from lerobot_rtot.lerobot_internals import watch_plans
 from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
 from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, fit_detectors, held_out_episodes, run_algorithm1
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
+from lerobot_rtot.ood.policy_features import UnetMidDetector
 from lerobot_rtot.ood.policy_scores import (
     CALIBRATIONS,
     POLICY_DETECTORS,
@@ -25,7 +27,7 @@ from lerobot_rtot.ood.policy_scores import (
     PlanLossDetector,
     PolicyScorer,
 )
-from lerobot_rtot.policy.embeddings import PolicyEmbedder, embed_dataset_under
+from lerobot_rtot.policy.embeddings import LiveEmbedding, PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.policy.runner import PolicyRunner
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
@@ -118,12 +120,27 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     pre = emb.pre({k: batch[k] for k in cfg.input_features})
     emb.policy.predict_action_chunk(pre)  # the policy's own planning call
     np.testing.assert_allclose(seen[-1].numpy(), x, rtol=1e-5, atol=1e-5)
-    # live: after the policy acts on one observation, its history gives the vector it planned from
+    # live: after the policy acts on an observation, the vector it planned from or would plan from now, with
+    # each observation through the image encoder once (at a plan, none: the plan encoded its history itself)
+    live, plans, images = LiveEmbedding(emb), [], []
+    watch_plans(emb.policy, lambda cond, _chunk: plans.append(cond))
+    encoders = emb.policy.diffusion.rgb_encoder  # one per camera (a ModuleList) or one shared
+    for encoder in encoders if isinstance(encoders, torch.nn.ModuleList) else [encoders]:
+        encoder.register_forward_hook(lambda _m, args, _out: images.append(len(args[0])))
     emb.policy.reset()
-    frame = data.load()[3]
-    obs = emb.pre({k: frame[k].unsqueeze(0) for k in cfg.input_features})
-    emb.policy.select_action(obs)
-    np.testing.assert_allclose(emb.embed_live(), seen[-1][0].numpy(), rtol=1e-5, atol=1e-5)
+    ds = data.load()
+    for i in range(7):
+        planned = len(plans)
+        emb.policy.select_action(emb.pre({k: ds[i][k].unsqueeze(0) for k in cfg.input_features}))
+        did_plan = len(plans) > planned
+        assert did_plan == (i % cfg.n_action_steps == 0)
+        queues = {k: torch.stack(list(q), dim=1) for k, q in emb.policy._queues.items() if k != "action"}
+        full = inner(queues)[0].detach().numpy()  # the whole history encoded anew
+        before = sum(images)
+        np.testing.assert_allclose(live(), full, rtol=1e-5, atol=1e-5)
+        assert sum(images) - before == (0 if did_plan else 1)
+        if did_plan:
+            np.testing.assert_allclose(plans[-1][0].numpy(), full, rtol=1e-5, atol=1e-5)
 
 
 def test_policies_that_read_alike_embed_a_dataset_in_one_pass(tiny_policy):
@@ -178,13 +195,15 @@ output_dir: {tmp_path / 'out'}
     assert all((tmp_path / "out" / p).stat().st_size > 10_000 for p in pngs)
 
 
-def test_live_distances_match_offline_ones(tiny_policy):
-    """The loop's per-tick distance (policy runner + detector) equals Algorithm 1's for the same frames."""
+@pytest.mark.parametrize("kind", ["oas", "unet_mid"])
+def test_live_distances_match_offline_ones(tiny_policy, kind):
+    """The loop's per-tick distance (policy runner + detector) equals Algorithm 1's for the same frames: on the
+    conditioning, or on the features of the runner's own policy (bound when attached)."""
     data, ckpt = tiny_policy
     ds = data.load()
     emb = PolicyEmbedder.load(ckpt)
     x, _ = emb.embed_dataset(data.repo_id, data.path)
-    det = MahalanobisDetector.fit(x, "oas")
+    det = MahalanobisDetector.fit(x, "oas") if kind == "oas" else UnetMidDetector.fit(emb.policy, str(ckpt), x)
     runner = PolicyRunner(ckpt, ds.features, task="t", robot_type="mock")
     runner.attach_detector(det)
     live = []
@@ -294,7 +313,7 @@ def test_a_detector_is_loaded_by_the_kind_its_folder_names(tmp_path):
     assert isinstance(load_detector(tmp_path / "d"), MahalanobisDetector)  # written before kinds
     (tmp_path / "d" / "detector.json").write_text(json.dumps({**meta, "kind": "loss"}))
     with pytest.raises(ValueError, match=r"'loss' detector; known kinds: \['chunk_spread', 'denoising_loss', "
-                                         r"'mahalanobis', 'plan_loss'\]"):
+                                         r"'mahalanobis', 'plan_loss', 'unet_mid'\]"):
         load_detector(tmp_path / "d")
     with pytest.raises(FileNotFoundError, match=r"detector\.json is missing"):
         load_detector(tmp_path / "nothing")
@@ -376,6 +395,30 @@ def test_the_policys_denoising_loss_rises_off_its_data(state_policy):
     assert np.median(loss_out) > 3 * np.median(loss_in)
     with pytest.raises(ValueError, match="at least 2"):
         ChunkSpreadDetector("ckpt", 2, samples=1)
+
+
+def test_the_distance_in_the_policys_unet_features_flags_conditionings_off_its_data(state_policy, tmp_path):
+    """`unet_mid`: a Mahalanobis model of the U-Net's mid-block features, fitted on training conditionings and
+    calibrated on held-out ones, flags conditionings the policy never saw; saved without weights, it scores
+    again once bound to its policy, and live as offline."""
+    rng = np.random.default_rng(4)
+    train, held_out, fresh = (rng.uniform(-1, 1, (n, 2)) for n in (400, 200, 400))
+    outside = rng.uniform(3, 6, (100, 2)) * rng.choice([-1, 1], (100, 2))
+    det = UnetMidDetector.fit(state_policy, "ckpt/pretrained_model", train, info={"model": "m"})
+    assert det.model.dim == state_policy.config.down_dims[-1] and det.dim == 2 and det.stride == 1
+    det.calibrate(held_out, alpha=0.05)
+    assert (det.distance(fresh) > det.threshold).mean() < 0.12
+    # three quadrants of four: the U-Net reads its conditioning through a Mish, which takes inputs far below zero
+    # to near zero, so a conditioning far below its data looks to it like one at the data's middle
+    flagged = det.distance(outside) > det.threshold
+    assert flagged[~(outside < 0).all(1)].mean() > 0.95 and flagged.mean() > 0.7
+    loaded = load_detector(det.save(tmp_path / "unet_mid"))
+    with pytest.raises(RuntimeError, match="bind it first"):
+        loaded.distance(fresh[:3])
+    loaded.bind(state_policy)
+    assert isinstance(loaded, UnetMidDetector) and loaded.threshold == det.threshold
+    np.testing.assert_allclose(loaded.distance(fresh[:5]), det.distance(fresh[:5]), rtol=1e-5)
+    assert loaded.distance(fresh[0]) == pytest.approx(det.distance(fresh[:1])[0], rel=1e-5)
 
 
 def test_policy_scores_are_seeded_shared_saved_and_bound(state_policy, tmp_path):
@@ -503,12 +546,15 @@ def test_algorithm1_scores_each_policys_own_rollouts_with_its_own_scores(tiny_po
     models = [ModelSpec(n, str(ckpt), data.repo_id, str(data.path)) for n in ("pi_a", "pi_b")]
     own = RolloutSpec(rollouts.repo_id, str(rollouts.path), "pi_a_eval", "pi_a")
     df = run_algorithm1(models, [own], tmp_path / "out", ["oas"], alpha=0.2, ridge=1e-3, trial_plots=0,
-                        policy_scores=["denoising_loss", "chunk_spread"])
+                        policy_scores=["denoising_loss", "chunk_spread", "unet_mid"])
     mine = df[df["estimator"].isin(["denoising_loss", "chunk_spread"])]
     assert set(mine["model"]) == {"pi_a"} and (mine["frame_index"] % 4 == 0).all()
     assert len(mine) == 2 * sum(len(range(0, n, 4)) for n in (12, 9, 10, 11))
     assert len(df[df["estimator"] == "oas"]) == 2 * 42  # the distance: every frame under both models
-    assert np.isfinite(mine["threshold"]).all()
+    features = df[df["estimator"] == "unet_mid"]  # a distance that reads the policy: every frame, own rollouts
+    assert set(features["model"]) == {"pi_a"} and len(features) == 42
+    assert np.isfinite(mine["threshold"]).all() and np.isfinite(features["distance"]).all()
     table = pd.read_csv(tmp_path / "out" / "failure_prediction.csv")
-    assert list(dict.fromkeys(table["estimator"].dropna())) == ["oas", "denoising_loss", "chunk_spread"]
+    assert list(dict.fromkeys(table["estimator"].dropna())) == ["oas", "denoising_loss", "chunk_spread", "unet_mid"]
     assert (tmp_path / "out" / "detectors" / "chunk_spread" / "pi_b" / "detector.json").exists()
+    assert isinstance(load_detector(tmp_path / "out" / "detectors" / "unet_mid" / "pi_b"), UnetMidDetector)

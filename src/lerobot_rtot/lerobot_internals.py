@@ -40,6 +40,19 @@ def watch_plans(policy: Any, seen: Callable[[Any, Any], None]) -> None:
     model.conditional_sample = sampled
 
 
+def mid_block_features(policy: Any, noisy: Any, timestep: Any, global_cond: Any) -> Any:
+    """(B, channels, steps): what the denoiser's U-Net computes at its narrowest, after its mid modules
+    (`DiffusionConditionalUnet1d.mid_modules`), for `noisy` chunks (B, horizon, action_dim) at `timestep` (B,)
+    under `global_cond` (B, D); read by a forward hook on the last mid module during one U-Net call."""
+    unet, seen = denoiser(policy).unet, []
+    handle = unet.mid_modules[-1].register_forward_hook(lambda _m, _args, out: seen.append(out))
+    try:
+        unet(noisy, timestep, global_cond=global_cond)
+    finally:
+        handle.remove()
+    return seen[-1]
+
+
 def observation_queues(policy: Any) -> dict[str, Any]:
     """A diffusion policy's observation history, filled by `select_action` (`DiffusionPolicy._queues`)."""
     return policy._queues

@@ -30,6 +30,7 @@ from .detector import Detector
 from .estimators import ESTIMATORS
 from .failure_prediction import own_rollout_prediction
 from .mahalanobis import MahalanobisDetector
+from .policy_features import FEATURE_DETECTORS
 from .policy_scores import CALIBRATIONS, POLICY_DETECTORS
 
 logger = logging.getLogger(__name__)
@@ -74,12 +75,13 @@ def held_out_episodes(ids: np.ndarray, share: float) -> np.ndarray:
 def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[str], held_out: float = 0.1,
                   alpha: float = 0.05, ridge: float = 0.0, batch_size: int = 64, policy_scores: list[str] = (),
                   max_calibration: int = 200, calibration: str = "held_out") -> dict[str, Detector]:
-    """One detector per estimator on the same embeddings of the model's training data (embedded once), and one
-    per policy score, calibrated on at most `max_calibration` frames (each costs policy plans): the held-out
-    episodes' frames, or (`calibration="plans"`) the frames where the policy plans in every episode, where its
-    score is taken live. A policy score fits nothing, and its policy trained on every episode: holding some out
-    holds out nothing, while scoring every frame calibrates on frames it is never asked at (a trial's opening
-    plan among them, whose loss runs high)."""
+    """One detector per estimator on the same embeddings of the model's training data (embedded once), one per
+    feature space of the policy's (`unet_mid`, fitted and calibrated as the estimators are), and one per policy
+    score, calibrated on at most `max_calibration` frames (each costs policy plans): the held-out episodes'
+    frames, or (`calibration="plans"`) the frames where the policy plans in every episode, where its score is
+    taken live. A policy score fits nothing, and its policy trained on every episode: holding some out holds out
+    nothing, while scoring every frame calibrates on frames it is never asked at (a trial's opening plan among
+    them, whose loss runs high)."""
     check_choice("calibration", calibration, CALIBRATIONS)
     x, episodes = embedder.embed_dataset(spec.repo_id, spec.root, batch_size)
     ids, first, which = np.unique(episodes, return_index=True, return_inverse=True)
@@ -91,7 +93,12 @@ def fit_detectors(spec: ModelSpec, embedder: PolicyEmbedder, estimators: list[st
         if held.any():
             out[estimator].calibrate(x[held], alpha)
     frame = np.arange(len(x)) - first[which]  # within its episode (a dataset's frames come episode by episode)
-    for score in policy_scores:
+    for score in (s for s in policy_scores if s in FEATURE_DETECTORS):  # fitted like the estimators, on features
+        out[score] = FEATURE_DETECTORS[score].fit(embedder.policy, spec.policy, x[~held], ridge=ridge,
+                                                  info=dict(provenance))
+        if held.any():
+            out[score].calibrate(x[held], alpha)
+    for score in (s for s in policy_scores if s in POLICY_DETECTORS):
         det = out[score] = POLICY_DETECTORS[score].for_policy(embedder.policy, spec.policy, x.shape[1],
                                                                      info=dict(provenance))
         cal = x[held] if calibration == "held_out" else x[frame % det.stride == 0]

@@ -73,7 +73,7 @@ def register[D: type[Detector]](cls: D) -> D:
 
 def load_detector(path: Path) -> Detector:
     """The detector saved in `path`, of whatever kind it is (folders written before kinds: Mahalanobis)."""
-    from . import mahalanobis, policy_scores  # noqa: F401  the built-in kinds register on import
+    from . import mahalanobis, policy_features, policy_scores  # noqa: F401  the built-in kinds register on import
 
     path = Path(path)
     if not (path / META).exists():

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import torch
 from huggingface_hub import constants
 from lerobot.configs import PreTrainedConfig, parser
 from lerobot.policies import get_policy_class, make_pre_post_processors
@@ -35,9 +36,15 @@ def policy_config(path: str | Path, cli_overrides: list[str] | None = None) -> P
 
 
 def load_policy(cfg: PreTrainedConfig, device: str = "cpu"):
-    """(policy in eval mode, preprocessor, postprocessor) of the checkpoint `cfg` was read from, on `device`."""
+    """(policy in eval mode, preprocessor, postprocessor) of the checkpoint `cfg` was read from, on `device`.
+    On the CPU its weights are laid out channels-last: PyTorch then runs a convolution of one image through
+    oneDNN too, where in the default layout it takes a slower path for a batch of one at the small feature maps
+    of a 96 px ResNet-18 (1.8× the encoder's time for one image, here; benchmarks/live_ood.py); a batch's
+    outputs are the same to float rounding."""
     cfg.device = device
     policy = get_policy_class(cfg.type).from_pretrained(cfg.pretrained_path, config=cfg).eval()
+    if torch.device(device).type == "cpu":
+        policy.to(memory_format=torch.channels_last)
     pre, post = make_pre_post_processors(cfg, pretrained_path=str(cfg.pretrained_path),
                                          preprocessor_overrides={"device_processor": {"device": device}})
     return policy, pre, post

@@ -10,16 +10,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from lerobot.datasets import LeRobotDataset
-from lerobot.utils.constants import OBS_IMAGES
+from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 from tqdm import tqdm
 
 from ..datasets import DatasetRef
 from ..datasets.frame_table import FrameTable
-from ..lerobot_internals import global_conditioning, observation_queues
+from ..lerobot_internals import global_conditioning, observation_queues, watch_plans
 from .checkpoint import load_policy, policy_config
 
 WHERE = ("episode_index", "frame_index", "timestamp")  # which frame each embedding is
@@ -46,15 +47,6 @@ class PolicyEmbedder:
             b[OBS_IMAGES] = torch.stack([b[k] for k in self.config.image_features], dim=-4)
         return global_conditioning(self.policy, b)
 
-    @torch.no_grad()
-    def embed_live(self) -> np.ndarray:
-        """The embedding of the policy's current observation history (its queues, filled by `select_action`):
-        what it would condition on if it planned now. One row per robot of the batch it acts for ((D,) for one)."""
-        b = {k: torch.stack(list(q), dim=1) for k, q in observation_queues(self.policy).items()
-             if k != "action" and len(q)}
-        x = global_conditioning(self.policy, b).cpu().numpy()
-        return x[0] if len(x) == 1 else x
-
     @property
     def reads(self) -> tuple:
         """What it reads of a dataset: its inputs and their history. Embedders that read alike share one pass."""
@@ -72,6 +64,50 @@ class PolicyEmbedder:
         `episode_index`."""
         (x,), frames = embed_dataset_under([self], repo_id, root, batch_size, episodes, num_workers)
         return x, frames["episode_index"]
+
+
+class LiveEmbedding:
+    """The embedding of the observation history the policy acts on, tick by tick (`rtot-record`'s live score),
+    each observation encoded once. The conditioning is one block of features per step of the history; a block is
+    kept with the observation it encodes (the very tensor in the policy's queue), so a tick encodes only the
+    newest observation, and none where the policy has just planned: the plan's own conditioning is taken
+    (`watch_plans`), each block with the queue's step it was computed from. At 96 px that halves the
+    image-encoder passes of a two-step history between plans and skips them at plans."""
+
+    def __init__(self, embedder: PolicyEmbedder) -> None:
+        self.policy = embedder.policy
+        self._blocks: list[tuple[torch.Tensor, torch.Tensor]] = []  # (a step's state in the queue, its features)
+        watch_plans(self.policy, self._seen)
+
+    def _states(self) -> list[torch.Tensor]:
+        return list(observation_queues(self.policy)[OBS_STATE])
+
+    def _seen(self, cond: torch.Tensor, _chunk: Any) -> None:
+        """A plan's conditioning, kept for the steps of the queue it was computed from: only the policy's own
+        (one row per robot, each step's block opening with that step's state; a score's draws of several
+        chunks per row are not)."""
+        states = self._states()
+        if not states or cond.shape[0] != len(states[-1]):
+            return
+        blocks = cond.view(len(cond), len(states), -1).unbind(1)
+        if all(torch.equal(f[:, :s.shape[-1]], s) for s, f in zip(states, blocks, strict=True)):
+            self._blocks = list(zip(states, blocks, strict=True))
+
+    @torch.no_grad()
+    def __call__(self) -> np.ndarray:
+        """(B, D) for the batch the policy acts for ((D,) for one robot): what it conditions on if it plans now."""
+        queues = {k: list(q) for k, q in observation_queues(self.policy).items() if k != "action" and len(q)}
+        states = queues[OBS_STATE]
+        known = {id(s): f for s, f in self._blocks if any(s is q for q in states)}
+        missing = [i for i, s in enumerate(states) if id(s) not in known]
+        if missing:  # the steps not yet encoded, as one history of len(missing) steps
+            new = global_conditioning(self.policy, {k: torch.stack([q[i] for i in missing], dim=1)
+                                                    for k, q in queues.items()})
+            known |= {id(states[i]): f for i, f in zip(missing, new.view(len(new), len(missing), -1).unbind(1),
+                                                       strict=True)}
+        self._blocks = [(s, known[id(s)]) for s in states]
+        x = torch.cat([f for _, f in self._blocks], dim=-1).cpu().numpy()
+        return x[0] if len(x) == 1 else x
 
 
 def embed_dataset_under(embedders: Sequence[PolicyEmbedder], repo_id: str, root: str | Path | None,
