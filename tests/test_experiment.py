@@ -643,6 +643,8 @@ def test_takeovers_the_detector_asks_for_where_the_operator_judges_nothing(smoke
     assert lineage["inputs"]["policy"] == log["train_pi_I_2"]["policy"]
     with pytest.raises(ValueError, match="--round_detector"):
         ExperimentConfig(round_detector="loss")
+    with pytest.raises(ValueError, match="has not played yet; pick a score that needs none"):
+        ExperimentConfig(round_detector="learned_risk")  # fitted on rollouts the driver has not played
 
 
 @pytest.mark.slow

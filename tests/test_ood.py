@@ -12,12 +12,14 @@ import pandas as pd
 import pytest
 import torch
 from sklearn.covariance import MinCovDet, empirical_covariance
+from sklearn.metrics import roc_auc_score
 
 from lerobot_rtot.episode_meta import write_episode_meta
 from lerobot_rtot.lerobot_internals import watch_plans
 from lerobot_rtot.ood import DETECTORS, ESTIMATORS, Detector, MahalanobisDetector, det_mcd, load_detector, register
 from lerobot_rtot.ood.analysis import ModelSpec, RolloutSpec, fit_detectors, held_out_episodes, run_algorithm1
 from lerobot_rtot.ood.failure_prediction import failure_prediction, own_rollout_prediction
+from lerobot_rtot.ood.learned_risk import LearnedRiskDetector, cross_fitted
 from lerobot_rtot.ood.policy_features import UnetMidDetector
 from lerobot_rtot.ood.policy_scores import (
     CALIBRATIONS,
@@ -195,15 +197,17 @@ output_dir: {tmp_path / 'out'}
     assert all((tmp_path / "out" / p).stat().st_size > 10_000 for p in pngs)
 
 
-@pytest.mark.parametrize("kind", ["oas", "unet_mid"])
+@pytest.mark.parametrize("kind", ["oas", "unet_mid", "learned_risk"])
 def test_live_distances_match_offline_ones(tiny_policy, kind):
-    """The loop's per-tick distance (policy runner + detector) equals Algorithm 1's for the same frames: on the
-    conditioning, or on the features of the runner's own policy (bound when attached)."""
+    """The loop's per-tick score (policy runner + detector) equals Algorithm 1's for the same frames: on the
+    conditioning, on the features of the runner's own policy (bound when attached), or a learned risk."""
     data, ckpt = tiny_policy
     ds = data.load()
     emb = PolicyEmbedder.load(ckpt)
     x, _ = emb.embed_dataset(data.repo_id, data.path)
-    det = MahalanobisDetector.fit(x, "oas") if kind == "oas" else UnetMidDetector.fit(emb.policy, str(ckpt), x)
+    det = {"oas": lambda: MahalanobisDetector.fit(x, "oas"),
+           "unet_mid": lambda: UnetMidDetector.fit(emb.policy, str(ckpt), x),
+           "learned_risk": lambda: LearnedRiskDetector.fit(x, np.arange(len(x)) % 3 == 0, np.arange(len(x)))}[kind]()
     runner = PolicyRunner(ckpt, ds.features, task="t", robot_type="mock")
     runner.attach_detector(det)
     live = []
@@ -313,7 +317,7 @@ def test_a_detector_is_loaded_by_the_kind_its_folder_names(tmp_path):
     assert isinstance(load_detector(tmp_path / "d"), MahalanobisDetector)  # written before kinds
     (tmp_path / "d" / "detector.json").write_text(json.dumps({**meta, "kind": "loss"}))
     with pytest.raises(ValueError, match=r"'loss' detector; known kinds: \['chunk_spread', 'denoising_loss', "
-                                         r"'mahalanobis', 'plan_loss', 'unet_mid'\]"):
+                                         r"'learned_risk', 'mahalanobis', 'plan_loss', 'unet_mid'\]"):
         load_detector(tmp_path / "d")
     with pytest.raises(FileNotFoundError, match=r"detector\.json is missing"):
         load_detector(tmp_path / "nothing")
@@ -419,6 +423,33 @@ def test_the_distance_in_the_policys_unet_features_flags_conditionings_off_its_d
     assert isinstance(loaded, UnetMidDetector) and loaded.threshold == det.threshold
     np.testing.assert_allclose(loaded.distance(fresh[:5]), det.distance(fresh[:5]), rtol=1e-5)
     assert loaded.distance(fresh[0]) == pytest.approx(det.distance(fresh[:1])[0], rel=1e-5)
+
+
+def test_a_learned_risk_is_judged_out_of_fold_and_learns_only_what_precedes_failure(tmp_path):
+    """Frames labelled with their trial's outcome: where a feature of the frame tells the outcome the out-of-fold
+    risk ranks failed trials above successful ones, where none does it cannot, however well it fits in sample;
+    each trial weighs one (a long failed trial does not swamp the successes)."""
+    rng = np.random.default_rng(5)
+    trials = np.repeat(np.arange(40), np.where(np.arange(40) % 2, 60, 20))  # failed trials run 3x as long
+    failed = trials % 2 == 1
+    x = rng.normal(size=(len(trials), 6))
+    x[:, 0] += 1.5 * failed  # one feature tells
+    det, scores = cross_fitted(x, failed, trials, alpha=0.1)
+    per_trial = pd.Series(scores).groupby(trials).mean()
+    assert roc_auc_score(np.arange(40) % 2 == 1, per_trial) > 0.9
+    assert (scores[~failed] > det.threshold).mean() == pytest.approx(0.1, abs=0.03)  # calibrated on successes
+    noise = rng.normal(size=x.shape)  # nothing tells: out of fold no better than chance
+    _, blind = cross_fitted(noise, failed, trials)
+    assert abs(roc_auc_score(np.arange(40) % 2 == 1, pd.Series(blind).groupby(trials).mean()) - 0.5) < 0.2
+    balanced = LearnedRiskDetector.fit(noise, failed, trials)  # weighted by trial, not frame: near 0.5 on average
+    assert abs(balanced.distance(noise).mean() - 0.5) < 0.1
+    back = load_detector(det.save(tmp_path / "risk"))
+    np.testing.assert_allclose(back.distance(x[:5]), det.distance(x[:5]))
+    assert back.threshold == det.threshold and isinstance(back.distance(x[0]), float)
+    with pytest.raises(ValueError, match="at least 2 failed and 2 successful"):
+        cross_fitted(x[trials < 3], failed[trials < 3], trials[trials < 3])
+    with pytest.raises(ValueError, match="all succeeded"):
+        LearnedRiskDetector.fit(x[~failed], failed[~failed], trials[~failed])
 
 
 def test_policy_scores_are_seeded_shared_saved_and_bound(state_policy, tmp_path):
@@ -546,7 +577,7 @@ def test_algorithm1_scores_each_policys_own_rollouts_with_its_own_scores(tiny_po
     models = [ModelSpec(n, str(ckpt), data.repo_id, str(data.path)) for n in ("pi_a", "pi_b")]
     own = RolloutSpec(rollouts.repo_id, str(rollouts.path), "pi_a_eval", "pi_a")
     df = run_algorithm1(models, [own], tmp_path / "out", ["oas"], alpha=0.2, ridge=1e-3, trial_plots=0,
-                        policy_scores=["denoising_loss", "chunk_spread", "unet_mid"])
+                        policy_scores=["denoising_loss", "chunk_spread", "unet_mid", "learned_risk"])
     mine = df[df["estimator"].isin(["denoising_loss", "chunk_spread"])]
     assert set(mine["model"]) == {"pi_a"} and (mine["frame_index"] % 4 == 0).all()
     assert len(mine) == 2 * sum(len(range(0, n, 4)) for n in (12, 9, 10, 11))
@@ -555,6 +586,11 @@ def test_algorithm1_scores_each_policys_own_rollouts_with_its_own_scores(tiny_po
     assert set(features["model"]) == {"pi_a"} and len(features) == 42
     assert np.isfinite(mine["threshold"]).all() and np.isfinite(features["distance"]).all()
     table = pd.read_csv(tmp_path / "out" / "failure_prediction.csv")
-    assert list(dict.fromkeys(table["estimator"].dropna())) == ["oas", "denoising_loss", "chunk_spread", "unet_mid"]
+    risk = df[df["estimator"] == "learned_risk"]  # fitted on the rollouts a model drove: pi_a's only
+    assert set(risk["model"]) == {"pi_a"} and len(risk) == 42 and risk["distance"].between(0, 1).all()
+    assert list(dict.fromkeys(table["estimator"].dropna())) == ["oas", "denoising_loss", "chunk_spread", "unet_mid",
+                                                                  "learned_risk"]
     assert (tmp_path / "out" / "detectors" / "chunk_spread" / "pi_b" / "detector.json").exists()
     assert isinstance(load_detector(tmp_path / "out" / "detectors" / "unet_mid" / "pi_b"), UnetMidDetector)
+    assert load_detector(tmp_path / "out" / "detectors" / "learned_risk" / "pi_a").info["trials"] == 4
+    assert not (tmp_path / "out" / "detectors" / "learned_risk" / "pi_b").exists()

@@ -11,6 +11,7 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 
 from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
+from ..ood.learned_risk import LearnedRiskDetector
 from ..ood.policy_scores import CALIBRATIONS
 from ..ood.policy_scores import SCORES as POLICY_SCORES
 from ..sim.catalog import TASK_FACTS
@@ -125,6 +126,10 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
                              "context frames' too)")
         check_choices("--estimators", self.estimators, ESTIMATORS, at_least_one=True)
         check_choices("--policy_scores", self.policy_scores, POLICY_SCORES)
+        if self.round_detector == LearnedRiskDetector.kind:
+            raise ValueError("--round_detector=learned_risk: a learned risk is fitted on the rollouts its policy "
+                             "drove, with their outcomes, which a round's driver has not played yet; pick a "
+                             "score that needs none (plan_loss, an estimator)")
         if self.round_detector is not None:
             check_choice("--round_detector", self.round_detector, [*ESTIMATORS, *POLICY_SCORES])
         check_choice("--round_detector_calibration", self.round_detector_calibration, CALIBRATIONS)

@@ -25,10 +25,12 @@ import pandas as pd
 
 from ..choices import check_choice
 from ..datasets import DatasetRef
+from ..episode_meta import read_episode_meta
 from ..policy.embeddings import PolicyEmbedder, embed_dataset_under
 from .detector import Detector
 from .estimators import ESTIMATORS
 from .failure_prediction import own_rollout_prediction
+from .learned_risk import LearnedRiskDetector, cross_fitted
 from .mahalanobis import MahalanobisDetector
 from .policy_features import FEATURE_DETECTORS
 from .policy_scores import CALIBRATIONS, POLICY_DETECTORS
@@ -116,6 +118,9 @@ def save_detector(spec: ModelSpec, name: str, out: Path, alpha: float = 0.05, ri
     """One detector for the model `spec`, fitted and calibrated as Algorithm 1's are (a policy score on the
     frames `calibration` names: `fit_detectors`), saved to `out`: `name` is an estimator (a Mahalanobis detector)
     or a policy score."""
+    if name == LearnedRiskDetector.kind:
+        raise ValueError(f"a {name} detector is fitted on the rollouts the policy drove, with their outcomes: "
+                         f"fit it with rtot-ood --policy_scores='[{name}]' and pass its detectors/{name}/<model>")
     estimators, scores = ([name], []) if name in ESTIMATORS else ([], [name])
     det = fit_detectors(spec, PolicyEmbedder.load(spec.policy), estimators, alpha=alpha, ridge=ridge,
                         policy_scores=scores, calibration=calibration)[name]
@@ -148,6 +153,31 @@ def score_rollouts(models: list[ModelSpec], embedders: list[PolicyEmbedder], det
                                               **{k: v[keep] for k, v in where.items()},
                                               "distance": det.distance(x[keep]), "threshold": det.threshold}))
     return pd.concat(rows, ignore_index=True)
+
+
+def learned_risk(spec: ModelSpec, embedder: PolicyEmbedder, own: list[RolloutSpec], alpha: float = 0.05,
+                 batch_size: int = 64) -> tuple[LearnedRiskDetector, pd.DataFrame]:
+    """The learned risk of a model from the rollouts it drove (`own`, each episode's `success` in its RTOT
+    metadata): the detector fitted on every frame, and each frame's out-of-fold score as Algorithm 1's rows
+    (the scores it is judged by). Trials are the folds: a rollout's trial seed where the simulator gave one."""
+    xs, rows, failed, trials = [], [], [], []
+    for r in own:
+        meta = read_episode_meta(Path(r.root)) if r.root else {}
+        if not meta or any("success" not in m for m in meta.values()):
+            raise ValueError(f"{r.label}: a learned risk is fitted on rollouts with outcomes ('success' in "
+                             "meta/rtot_episodes.jsonl, as rtot-sim-eval and the experiment record them)")
+        (x,), where = embed_dataset_under([embedder], r.repo_id, r.root, batch_size)
+        e = where["episode_index"]
+        xs.append(x)
+        failed.append(np.array([not meta[int(i)]["success"] for i in e]))
+        trials.append(np.array([str(meta[int(i)].get("trial", {}).get("seed", f"{r.label}/{i}")) for i in e]))
+        where["t"] = where.pop("timestamp")
+        rows.append(pd.DataFrame({"estimator": LearnedRiskDetector.kind, "model": spec.name, "rollout": r.label,
+                                  **where}))
+    x, failed, trials = (np.concatenate(a) for a in (xs, failed, trials))
+    det, scores = cross_fitted(x, failed, trials, alpha, policy=spec.policy, model=spec.name,
+                               rollouts=[r.label for r in own])
+    return det, pd.concat(rows, ignore_index=True).assign(distance=scores, threshold=det.threshold)
 
 
 def plot_violins(df: pd.DataFrame, path: Path) -> Path:
@@ -233,11 +263,21 @@ def run_algorithm1(models: list[ModelSpec], rollouts: list[RolloutSpec], out: Pa
         for name, det in dets.items():
             det.save(out / "detectors" / name / spec.name)
         detectors.append({e: dets[e] for e in estimators})
-        policy_detectors.append({s: dets[s] for s in policy_scores})
+        policy_detectors.append({s: dets[s] for s in policy_scores if s in dets})
     df = score_rollouts(models, embedders, detectors, rollouts, batch_size, own_detectors=policy_detectors)
     if own_rollouts:
         own = score_rollouts(models, embedders, detectors, list(own_rollouts), batch_size, True, policy_detectors)
         df = pd.concat([df, own], ignore_index=True)
+    if LearnedRiskDetector.kind in policy_scores:  # fitted on the rollouts each model drove, judged out of fold
+        for spec, embedder in zip(models, embedders, strict=True):
+            driven = [r for r in [*rollouts, *own_rollouts] if r.policy == spec.name]
+            try:
+                det, rows = learned_risk(spec, embedder, driven, alpha, batch_size)
+            except ValueError as err:  # e.g. a policy that never failed: no risk to learn, the rest stands
+                logger.warning("%s: no learned risk (%s)", spec.name, err)
+                continue
+            det.save(out / "detectors" / LearnedRiskDetector.kind / spec.name)
+            df = pd.concat([df, rows], ignore_index=True)
     df.to_parquet(out / "distances.parquet")
     fps = DatasetRef(rollouts[0].repo_id, rollouts[0].root).info().fps
     pd.DataFrame(own_rollout_prediction(df, [*rollouts, *own_rollouts], [*estimators, *policy_scores],

@@ -48,7 +48,11 @@ class Detector(ABC):
 
     def calibrate(self, held_out: np.ndarray, alpha: float = 0.05) -> float:
         """Split-conformal threshold: a fresh in-distribution frame exceeds it with probability ≤ alpha."""
-        d = np.sort(self.distance(held_out))
+        return self.calibrate_on_scores(self.distance(held_out), alpha)
+
+    def calibrate_on_scores(self, scores: np.ndarray, alpha: float = 0.05) -> float:
+        """`calibrate` on scores already taken (e.g. out of fold, by detectors fitted without those frames)."""
+        d = np.sort(np.asarray(scores))
         k = int(np.ceil((len(d) + 1) * (1 - alpha))) - 1
         if k >= len(d):
             logger.warning("%d held-out frames cannot bound a %.0f%% false-alarm rate (needs >= %d): threshold is "
@@ -73,7 +77,7 @@ def register[D: type[Detector]](cls: D) -> D:
 
 def load_detector(path: Path) -> Detector:
     """The detector saved in `path`, of whatever kind it is (folders written before kinds: Mahalanobis)."""
-    from . import mahalanobis, policy_features, policy_scores  # noqa: F401  the built-in kinds register on import
+    from . import learned_risk, mahalanobis, policy_features, policy_scores  # noqa: F401  the kinds register
 
     path = Path(path)
     if not (path / META).exists():

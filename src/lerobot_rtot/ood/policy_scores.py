@@ -35,6 +35,7 @@ import torch
 
 from ..lerobot_internals import denoiser, watch_plans
 from .detector import META, Detector, register
+from .learned_risk import LearnedRiskDetector
 from .policy_features import FEATURE_DETECTORS
 
 OUTPUTS = ("denoising_loss", "chunk_spread")  # what a scorer computes from one set of chunks
@@ -201,8 +202,9 @@ class PlanLossDetector(PolicyScoreDetector):
 
 POLICY_DETECTORS: dict[str, type[PolicyScoreDetector]] = {
     c.kind: c for c in (DenoisingLossDetector, ChunkSpreadDetector, PlanLossDetector)}
-# every score that reads the policy: its own failure scores, and the distance in its U-Net's features
-SCORES = (*POLICY_DETECTORS, *FEATURE_DETECTORS)
+# every score that reads the policy: its own failure scores, the distance in its U-Net's features, and the risk
+# learned from its own rollouts
+SCORES = (*POLICY_DETECTORS, *FEATURE_DETECTORS, LearnedRiskDetector.kind)
 # the frames a score is calibrated on (`ood.analysis.fit_detectors`): the held-out training episodes', or the
 # frames where the policy plans in every training episode
 CALIBRATIONS = ("held_out", "plans")
