@@ -643,8 +643,26 @@ def test_takeovers_the_detector_asks_for_where_the_operator_judges_nothing(smoke
     assert lineage["inputs"]["policy"] == log["train_pi_I_2"]["policy"]
     with pytest.raises(ValueError, match="--round_detector"):
         ExperimentConfig(round_detector="loss")
-    with pytest.raises(ValueError, match="has not played yet; pick a score that needs none"):
-        ExperimentConfig(round_detector="learned_risk")  # fitted on rollouts the driver has not played
+    with pytest.raises(ValueError, match="give it at least 4 rollouts"):
+        ExperimentConfig(round_detector="learned_risk", risk_rollouts=3)  # judged out of fold: 2 of each outcome
+
+
+@pytest.mark.slow
+def test_a_learned_risk_that_asks_is_fitted_on_the_drivers_rollouts_on_trials_of_its_own(smoke):
+    """--round_detector=learned_risk: the driver plays --risk_rollouts trials alone first (a stage), on train
+    trials that neither the round (10 000 on) nor the evaluations play; a driver that fails them all has no risk
+    to learn, and the run says so and what to raise before the round starts."""
+    out, args, _ = smoke
+    config = draccus.parse(ExperimentConfig, config_path=str(ROOT / "configs/experiment/smoke.yaml"),
+                           args=[*args[1:], "--rounds=[a]", "--round_detector=learned_risk", "--risk_rollouts=4",
+                                 "--operator={own_judgement: false}", f"--output_dir={out / 'risk'}",
+                                 f"--reuse={out / 'run'}"])
+    with pytest.raises(RuntimeError, match=r"no learned risk for π_I\^2 from its 4 rollouts alone .*raise "
+                                           r"--risk_rollouts"):
+        run_protocol(config)
+    log = json.loads((out / "risk" / "stages.json").read_text())
+    assert log["risk_a"]["seeds"] == list(range(15_000, 15_004)) and not any(log["risk_a"]["successes"])
+    assert "detector_a" not in log and log.get("round_a", {}).get("reused", True)  # no round played anew
 
 
 @pytest.mark.slow

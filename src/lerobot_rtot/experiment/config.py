@@ -11,7 +11,6 @@ from lerobot.teleoperators.config import TeleoperatorConfig
 
 from ..choices import check_choice, check_choices
 from ..ood.estimators import ESTIMATORS
-from ..ood.learned_risk import LearnedRiskDetector
 from ..ood.policy_scores import CALIBRATIONS
 from ..ood.policy_scores import SCORES as POLICY_SCORES
 from ..sim.catalog import TASK_FACTS
@@ -75,10 +74,13 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
     takeover_share_per: str = "union"
     round_init: str = "scratch"  # π_IT^r from a fresh initialization, or from its round's driver's weights (driver)
     # a detector that asks the rounds' operator to take over (rtot-record --ood_request_takeover): an estimator
-    # (mcd, oas, ...) or a policy score (denoising_loss, chunk_spread), fitted for each round's driver on its
-    # training data (null: nobody asks). With --operator='{own_judgement: false}' its requests are the only
-    # takeovers; {own_judgement: false, random_requests_per_s: R} with no detector is the control at random
+    # (mcd, oas, ...) or a policy score (denoising_loss, chunk_spread, plan_loss, unet_mid), fitted for each
+    # round's driver on its training data, or learned_risk, fitted on the driver's rollouts alone on
+    # --risk_rollouts trials of the rounds' split that neither the round nor the evaluations play (null: nobody
+    # asks). With --operator='{own_judgement: false}' its requests are the only takeovers;
+    # {own_judgement: false, random_requests_per_s: R} with no detector is the control at random
     round_detector: str | None = None
+    risk_rollouts: int = 50
     # the frames a policy score that asks is calibrated on: the held-out training episodes' (held_out), or the
     # frames where the policy plans in every training episode (plans), where it is taken live
     round_detector_calibration: str = "held_out"
@@ -126,10 +128,9 @@ class ExperimentConfig(WorldOptions, ObservationOptions):
                              "context frames' too)")
         check_choices("--estimators", self.estimators, ESTIMATORS, at_least_one=True)
         check_choices("--policy_scores", self.policy_scores, POLICY_SCORES)
-        if self.round_detector == LearnedRiskDetector.kind:
-            raise ValueError("--round_detector=learned_risk: a learned risk is fitted on the rollouts its policy "
-                             "drove, with their outcomes, which a round's driver has not played yet; pick a "
-                             "score that needs none (plan_loss, an estimator)")
+        if self.risk_rollouts < 4:
+            raise ValueError(f"--risk_rollouts={self.risk_rollouts}: a learned risk is judged out of fold on at "
+                             "least 2 failed and 2 successful trials; give it at least 4 rollouts (default 50)")
         if self.round_detector is not None:
             check_choice("--round_detector", self.round_detector, [*ESTIMATORS, *POLICY_SCORES])
         check_choice("--round_detector_calibration", self.round_detector_calibration, CALIBRATIONS)

@@ -20,8 +20,10 @@ from lerobot.configs.dataset import DatasetRecordConfig
 
 from ..atomic import write_json, write_text
 from ..datasets import DatasetRef, push_local, subset
-from ..ood.analysis import HELD_OUT, ModelSpec, RolloutSpec, run_algorithm1, save_detector
+from ..ood.analysis import HELD_OUT, ModelSpec, RolloutSpec, learned_risk, run_algorithm1, save_detector
+from ..ood.learned_risk import LearnedRiskDetector
 from ..policy.checkpoint import policy_config
+from ..policy.embeddings import PolicyEmbedder
 from ..recording.demos import record_expert_demos, record_policy_rollouts
 from ..robots.rtot_sim import RtotSimConfig
 from ..shipped import config_file
@@ -35,6 +37,7 @@ from .stages import Stages, away_from
 logger = logging.getLogger(__name__)
 SPLITS = ("paper", "extended")
 ROUND_TRIALS = 10_000  # round r draws its rollouts from train trials r·10 000 on: none of D_I's configurations
+RISK_TRIALS = ROUND_TRIALS // 2  # and a learned risk for its driver from r·10 000 + 5 000 on: none of the round's
 
 
 Evals = dict[tuple[str, str], dict[str, Any]]  # evaluation stage results by (policy name, split)
@@ -141,17 +144,42 @@ class Protocol:
                 **away_from({"overtime_s": c.takeover_overtime_s, "keep_unfinished": c.keep_unfinished_takeovers},
                             {"overtime_s": 0.0, "keep_unfinished": True})}
 
-    def round_detector(self, r: str, driver: TrainedPolicy) -> dict[str, Any]:
-        """The detector that asks round `r`'s operator to take over, fitted for its driver on the driver's training
-        data (one stage): its folder under rounds/detector_<r>/."""
+    def round_detector(self, r: str, driver: TrainedPolicy, robot: RtotSimConfig) -> dict[str, Any]:
+        """The detector that asks round `r`'s operator to take over (one stage), its folder under
+        rounds/detector_<r>/: fitted for its driver on the driver's training data, or (learned_risk) on the driver's
+        rollouts alone on trials of the rounds' split that neither this round (`robot`'s) nor the evaluations play:
+        learned on the round's own trials, replayed with the same noise until the first press, it would know their
+        outcomes."""
         c, out = self.cfg, self.cfg.output_dir / "rounds" / f"detector_{r}"
         spec = ModelSpec(driver.name, str(driver.path), driver.dataset.repo_id, str(driver.dataset.path))
-        return self.stages.run(f"detector_{r}", {"policy": driver.key, "detector": c.round_detector,
-                                                 "alpha": c.ood_alpha, "ridge": c.ood_ridge, "held_out": HELD_OUT,
-                                                 **away_from({"calibration": c.round_detector_calibration},
-                                                             {"calibration": "held_out"})},
-                               lambda resume: {"path": str(save_detector(spec, c.round_detector, out, c.ood_alpha,
-                                                                         c.ood_ridge, c.round_detector_calibration))})
+        inputs = {"policy": driver.key, "detector": c.round_detector, "alpha": c.ood_alpha, "ridge": c.ood_ridge,
+                  "held_out": HELD_OUT, **away_from({"calibration": c.round_detector_calibration},
+                                                    {"calibration": "held_out"})}
+        if c.round_detector != LearnedRiskDetector.kind:
+            return self.stages.run(f"detector_{r}", inputs, lambda resume: {"path": str(save_detector(
+                spec, c.round_detector, out, c.ood_alpha, c.ood_ridge, c.round_detector_calibration))})
+        alone = self.driver_alone(f"risk_{r}", driver, replace(robot, first_trial=robot.first_trial + RISK_TRIALS,
+                                                                trials=None), c.risk_rollouts)
+        rollouts = RolloutSpec(alone["repo_id"], alone["root"], f"risk_{r}", driver.name)
+
+        def fit(resume: bool) -> dict[str, Any]:
+            try:
+                det, _ = learned_risk(spec, PolicyEmbedder.load(driver.path), [rollouts], c.ood_alpha)
+            except ValueError as err:
+                raise RuntimeError(f"round {r}: no learned risk for {driver.label} from its {c.risk_rollouts} "
+                                   f"rollouts alone ({err}); raise --risk_rollouts") from err
+            return {"path": str(det.save(out))}
+
+        return self.stages.run(f"detector_{r}", {**inputs, "rollouts": alone["key"]}, fit)
+
+    def driver_alone(self, name: str, driver: TrainedPolicy, robot: RtotSimConfig, n: int) -> dict[str, Any]:
+        """`driver` alone on `robot`'s first `n` trials, batched as the run's evaluations are (one stage)."""
+        c = self.cfg
+        return self.stages.run(name, {"policy": driver.key, "first_trial": robot.first_trial, "n": n,
+                                      "noise_seed": c.seed, "batch": c.eval_batch_size},
+                               lambda resume: record_evaluation(driver.path, replace(robot, id=name),
+                                                                self.hub_ref(name), n, c.eval_batch_size,
+                                                                c.eval_device, c.seed))
 
     def failing_trials(self, r: str, driver: TrainedPolicy, robot: RtotSimConfig) -> list[int]:
         """The trials of round `r`'s candidates its driver fails alone (one stage: an evaluation of the driver on
@@ -159,12 +187,7 @@ class Protocol:
         batch size 1 (`--eval_batch_size=1`, about 8× slower); batched, each candidate met other noise, so a
         failing trial is one the driver fails with some draws of it."""
         c = self.cfg
-        alone = self.stages.run(f"alone_{r}", {"policy": driver.key, "first_trial": robot.first_trial,
-                                               "n": c.takeover_rollouts, "noise_seed": c.seed,
-                                               "batch": c.eval_batch_size},
-                                lambda resume: record_evaluation(
-                                    driver.path, replace(robot, id=f"alone_{r}"), self.hub_ref(f"alone_{r}"),
-                                    c.takeover_rollouts, c.eval_batch_size, c.eval_device, c.seed))
+        alone = self.driver_alone(f"alone_{r}", driver, robot, c.takeover_rollouts)
         failing = [robot.first_trial + i for i, ok in enumerate(alone["successes"]) if not ok]
         logger.info("round %s: %s fails %d of %d trials alone; the round plays those", r, driver.label,
                     len(failing), c.takeover_rollouts)
@@ -203,7 +226,7 @@ class Protocol:
         trials = self.failing_trials(r, driver, robot) if c.round_trials == "failing" else None
         robot = replace(robot, trials=trials)
         rollouts = len(trials) if trials is not None else c.takeover_rollouts
-        detector = self.round_detector(r, driver) if c.round_detector is not None else None
+        detector = self.round_detector(r, driver, robot) if c.round_detector is not None else None
 
         def run(resume: bool) -> dict[str, Any]:
             if not resume:  # a round left by other inputs: start it over (run_round resumes its own steps)

@@ -3,8 +3,8 @@ data), distances of every rollout frame under every policy, violin and per-trial
 
     rtot-ood --config_path=ood.yaml      # models: [{name, policy, repo_id, root}], rollouts: [{repo_id, root}]
     rtot-ood --config_path=ood.yaml --estimators='[mcd, oas]' --output_dir=outputs/ood   # figures: the first
-    rtot-ood --config_path=ood.yaml --policy_scores='[denoising_loss, chunk_spread]'  # the policy's own, on the
-        # rollouts that name it as their `policy`
+    rtot-ood --config_path=ood.yaml --policy_scores='[denoising_loss, chunk_spread, unet_mid, learned_risk]'
+        # the scores that read the policy, on the rollouts that name it as their `policy`
 """
 
 import logging
@@ -27,8 +27,10 @@ class OodConfig:
     models: list[ModelSpec] = field(default_factory=list)  # [{name, policy, repo_id, root}]: a detector each
     rollouts: list[RolloutSpec] = field(default_factory=list)  # [{repo_id, root, name?}]: frames to score
     estimators: list[str] = field(default_factory=lambda: ["mcd"])  # mcd | sklearn_mcd | empirical | oas | ledoit_wolf
-    # the policy's own scores (denoising_loss | chunk_spread | plan_loss): each rollout under the model it names as
-    # `policy`, where it plans; each scored frame costs a few of its plans (plan_loss one, live the policy's own)
+    # the scores that read the policy, each on the rollouts that name it as their `policy`: its own failure scores
+    # (denoising_loss | chunk_spread | plan_loss), where it plans, each scored frame a few of its plans (plan_loss
+    # one, live the policy's own); unet_mid, the distance in its U-Net's features, every frame; learned_risk,
+    # learned from those rollouts' outcomes and judged out of fold
     policy_scores: list[str] = field(default_factory=list)
     alpha: float = 0.05  # the calibrated threshold's false-alarm rate on in-distribution frames
     ridge: float = 0.0  # added to the covariance diagonal (for fewer frames than dimensions)
