@@ -67,6 +67,36 @@ class Detector(ABC):
                              "for this policy?")
 
 
+class PolicyBoundDetector(Detector):
+    """A detector that scores with the policy itself (its U-Net), which `bind` hands it: a saved one names the
+    policy it was fitted for (`policy_path`), holds no weights, and scores once bound again."""
+
+    policy_path: str
+    embedding_dim: int
+
+    @property
+    def dim(self) -> int:
+        return self.embedding_dim
+
+    @property
+    @abstractmethod
+    def bound(self) -> bool:
+        """Whether `bind` has given it its policy."""
+
+    @abstractmethod
+    def score_rows(self, x: np.ndarray) -> np.ndarray:
+        """The score of each row of `x` (2-D, float32), with its policy."""
+
+    def distance(self, x: np.ndarray) -> np.ndarray | float:
+        if not self.bound:
+            raise RuntimeError(f"a {self.kind} detector scores with its policy ({self.policy_path}): bind it first "
+                               "(PolicyRunner.attach_detector does)")
+        x = np.asarray(x, np.float32)
+        self.check_dim(x)
+        d = self.score_rows(np.atleast_2d(x))
+        return float(d[0]) if x.ndim == 1 else d
+
+
 DETECTORS: dict[str, type[Detector]] = {}
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from ..lerobot_internals import denoiser, mid_block_features
-from .detector import META, Detector, register
+from .detector import META, PolicyBoundDetector, register
 from .mahalanobis import MahalanobisDetector
 
 FEATURES = "features"  # the subfolder the fitted model of the features is saved in
@@ -50,7 +50,7 @@ def unet_mid_features(policy: Any, cond: np.ndarray, seed: int = 0, batch_size: 
 
 @register
 @dataclass
-class UnetMidDetector(Detector):
+class UnetMidDetector(PolicyBoundDetector):
     kind: ClassVar[str] = "unet_mid"
     policy_path: str  # the policy it was fitted for
     embedding_dim: int
@@ -69,21 +69,15 @@ class UnetMidDetector(Detector):
         det.bind(policy)
         return det
 
-    @property
-    def dim(self) -> int:
-        return self.embedding_dim
-
     def bind(self, policy: Any) -> None:
         self._policy = policy
 
-    def distance(self, x: np.ndarray) -> np.ndarray | float:
-        if self._policy is None:
-            raise RuntimeError(f"a {self.kind} detector reads its policy's U-Net ({self.policy_path}): bind it "
-                               "first (PolicyRunner.attach_detector does)")
-        x = np.asarray(x, np.float32)
-        self.check_dim(x)
-        d = self.model.distance(unet_mid_features(self._policy, np.atleast_2d(x), self.seed))
-        return float(d[0]) if x.ndim == 1 else d
+    @property
+    def bound(self) -> bool:
+        return self._policy is not None
+
+    def score_rows(self, x: np.ndarray) -> np.ndarray:
+        return self.model.distance(unet_mid_features(self._policy, x, self.seed))
 
     def save(self, path: Path) -> Path:
         path = Path(path)

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from ..lerobot_internals import denoiser, watch_plans
-from .detector import META, Detector, register
+from .detector import META, PolicyBoundDetector, register
 from .learned_risk import LearnedRiskDetector
 from .policy_features import FEATURE_DETECTORS
 
@@ -121,7 +121,7 @@ def shared_scorer(policy: Any, samples: int, noise_levels: tuple[float, ...], se
 
 
 @dataclass
-class PolicyScoreDetector(Detector):
+class PolicyScoreDetector(PolicyBoundDetector):
     """One of the policy's own scores as a detector (`kind`: which; `reads`: the scorer's output it is);
     `bind` it to its policy before scoring."""
 
@@ -144,21 +144,15 @@ class PolicyScoreDetector(Detector):
         det.bind(policy)
         return det
 
-    @property
-    def dim(self) -> int:
-        return self.embedding_dim
-
     def bind(self, policy: Any) -> None:
         self._scorer = shared_scorer(policy, self.samples, tuple(self.noise_levels), self.seed)
 
-    def distance(self, x: np.ndarray) -> np.ndarray | float:
-        if self._scorer is None:
-            raise RuntimeError(f"a {self.kind} detector scores with its policy ({self.policy_path}): bind it first "
-                               "(PolicyRunner.attach_detector does)")
-        x = np.asarray(x, np.float32)
-        self.check_dim(x)
-        d = self._scorer.score_array(np.atleast_2d(x))[self.reads]
-        return float(d[0]) if x.ndim == 1 else d
+    @property
+    def bound(self) -> bool:
+        return self._scorer is not None
+
+    def score_rows(self, x: np.ndarray) -> np.ndarray:
+        return self._scorer.score_array(x)[self.reads]
 
     def save(self, path: Path) -> Path:
         path = Path(path)
