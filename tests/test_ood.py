@@ -31,6 +31,7 @@ from lerobot_rtot.ood.policy_scores import (
 )
 from lerobot_rtot.policy.embeddings import LiveEmbedding, PolicyEmbedder, embed_dataset_under
 from lerobot_rtot.policy.runner import PolicyRunner
+from lerobot_rtot.takeover.ood_alert import OodAlert
 from lerobot_rtot.training.presets import train_policy
 from synthetic import CAM, make
 
@@ -425,7 +426,7 @@ def test_the_distance_in_the_policys_unet_features_flags_conditionings_off_its_d
     assert loaded.distance(fresh[0]) == pytest.approx(det.distance(fresh[:1])[0], rel=1e-5)
 
 
-def test_a_learned_risk_is_judged_out_of_fold_and_learns_only_what_precedes_failure(tmp_path):
+def test_a_learned_risk_is_judged_out_of_fold_and_learns_only_what_precedes_failure(tmp_path, caplog):
     """Frames labelled with their trial's outcome: where a feature of the frame tells the outcome the out-of-fold
     risk ranks failed trials above successful ones, where none does it cannot, however well it fits in sample;
     each trial weighs one (a long failed trial does not swamp the successes)."""
@@ -446,6 +447,8 @@ def test_a_learned_risk_is_judged_out_of_fold_and_learns_only_what_precedes_fail
     back = load_detector(det.save(tmp_path / "risk"))
     np.testing.assert_allclose(back.distance(x[:5]), det.distance(x[:5]))
     assert back.threshold == det.threshold and isinstance(back.distance(x[0]), float)
+    OodAlert(det.threshold, meaning=det.alarm).update(1.0, 2.0)  # its alert says what a crossing means here
+    assert "over" in caplog.text and "the trial looks like those the policy failed" in caplog.text
     with pytest.raises(ValueError, match="at least 2 failed and 2 successful"):
         cross_fitted(x[trials < 3], failed[trials < 3], trials[trials < 3])
     with pytest.raises(ValueError, match="all succeeded"):

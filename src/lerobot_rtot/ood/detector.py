@@ -24,6 +24,7 @@ class Detector(ABC):
     threshold: float  # score above which a frame counts as out of distribution
     info: dict[str, Any]  # provenance: policy, dataset, n, calibration
     stride: int = 1  # frames between scores: a score that runs the policy is taken only where the policy plans
+    alarm: ClassVar[str] = "the policy is off its training data"  # what a score over its threshold says
 
     @property
     @abstractmethod

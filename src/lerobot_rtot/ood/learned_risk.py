@@ -39,6 +39,7 @@ def _trial_weights(trials: np.ndarray) -> np.ndarray:
 @dataclass
 class LearnedRiskDetector(Detector):
     kind: ClassVar[str] = "learned_risk"
+    alarm: ClassVar[str] = "the trial looks like those the policy failed"
     location: np.ndarray  # the standardization of the conditioning
     scale: np.ndarray
     coef: np.ndarray

@@ -200,7 +200,7 @@ def _record_session(cfg: RtotRecordConfig, robot: Robot, teleop: Teleoperator, f
     alert = None
     if policy is not None and policy.detector is not None:
         alert = OodAlert(policy.detector.threshold, teleop.request_takeover if cfg.ood_request_takeover else None,
-                         AlertSound(cfg.ood_sound))
+                         AlertSound(cfg.ood_sound), policy.detector.alarm)
     say = announcer(cfg.play_sounds)
     writer = dataset_writer(cfg.dataset, robot, features, takeover=cfg.takeover, resume=ref.path.exists())
     meta = {"source": "takeover" if cfg.takeover else "teleop", "round": cfg.round_name,

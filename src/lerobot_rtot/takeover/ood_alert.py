@@ -16,10 +16,11 @@ logger = logging.getLogger(__name__)
 
 class OodAlert:
     def __init__(self, threshold: float, request_takeover: Callable[[str], None] | None = None,
-                 sound: AlertSound | None = None) -> None:
+                 sound: AlertSound | None = None, meaning: str = "the policy is off its training data") -> None:
         if not math.isfinite(threshold):
             logger.warning("the OOD detector has no finite threshold (calibrate it on more held-out frames): no alerts")
         self.threshold, self.request_takeover, self.sound = threshold, request_takeover, sound or AlertSound()
+        self.meaning = meaning  # what a crossing says (the detector's `alarm`)
         self.active, self.count = False, 0
 
     def update(self, distance: float, t: float) -> bool:
@@ -28,8 +29,7 @@ class OodAlert:
         if over and not self.active:
             self.count += 1
             # %.3g: a Mahalanobis distance reads in tens, a denoising loss in hundredths
-            logger.warning("OOD: score %.3g over %.3g at %.1f s — the policy is off its training data",
-                           distance, self.threshold, t)
+            logger.warning("OOD: score %.3g over %.3g at %.1f s — %s", distance, self.threshold, t, self.meaning)
             self.sound.play()
             if self.request_takeover is not None:
                 self.request_takeover(f"ood score {distance:.3g}")
