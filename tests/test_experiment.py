@@ -662,7 +662,7 @@ def test_a_learned_risk_that_asks_is_fitted_on_the_drivers_rollouts_on_trials_of
         run_protocol(config)
     log = json.loads((out / "risk" / "stages.json").read_text())
     assert log["risk_a"]["seeds"] == list(range(15_000, 15_004)) and not any(log["risk_a"]["successes"])
-    assert "detector_a" not in log and log.get("round_a", {}).get("reused", True)  # no round played anew
+    assert "seconds" not in log["detector_a"] and not log.get("round_a", {}).get("started")  # stopped before the round
 
 
 @pytest.mark.slow
