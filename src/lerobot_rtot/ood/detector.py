@@ -10,6 +10,7 @@ import json
 import logging
 import math
 from abc import ABC, abstractmethod
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -66,6 +67,28 @@ class Detector(ABC):
         if x.shape[-1] != self.dim:
             raise ValueError(f"embeddings of {x.shape[-1]} values for a detector fitted on {self.dim}: was it fitted "
                              "for this policy?")
+
+
+class ArrayDetector(Detector):
+    """A dataclass detector saved as its array fields (`arrays`, in detector.npz) and its other fields (in
+    detector.json, beside its `kind`)."""
+
+    arrays: ClassVar[tuple[str, ...]]
+
+    def save(self, path: Path) -> Path:
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        np.savez(path / "detector.npz", **{k: getattr(self, k) for k in self.arrays})
+        meta = {k: v for k, v in asdict(self).items() if k not in self.arrays}
+        (path / META).write_text(json.dumps({"kind": self.kind, **meta}, indent=2, default=str))
+        return path
+
+    @classmethod
+    def load(cls, path: Path) -> ArrayDetector:
+        arrays = np.load(Path(path) / "detector.npz")
+        meta = json.loads((Path(path) / META).read_text())
+        meta.pop("kind", None)
+        return cls(**{k: arrays[k] for k in cls.arrays}, **meta)
 
 
 class PolicyBoundDetector(Detector):

@@ -12,9 +12,7 @@ the threshold lets `alpha` of the frames of successful trials over it, out of fo
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -22,9 +20,8 @@ from scipy.special import expit
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GroupKFold
 
-from .detector import META, Detector, register
+from .detector import ArrayDetector, register
 
-ARRAYS = ("location", "scale", "coef")
 PENALTY = 10.0  # the L2 penalty on standardized inputs (scikit-learn's alpha = 1/C): a few dozen trials per fit
 FOLDS = 5
 
@@ -37,9 +34,10 @@ def _trial_weights(trials: np.ndarray) -> np.ndarray:
 
 @register
 @dataclass
-class LearnedRiskDetector(Detector):
+class LearnedRiskDetector(ArrayDetector):
     kind: ClassVar[str] = "learned_risk"
     alarm: ClassVar[str] = "the trial looks like those the policy failed"
+    arrays: ClassVar[tuple[str, ...]] = ("location", "scale", "coef")
     location: np.ndarray  # the standardization of the conditioning
     scale: np.ndarray
     coef: np.ndarray
@@ -71,21 +69,6 @@ class LearnedRiskDetector(Detector):
         self.check_dim(x)
         p = expit(((x - self.location) / self.scale) @ self.coef + self.intercept)
         return float(p) if x.ndim == 1 else p
-
-    def save(self, path: Path) -> Path:
-        path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        np.savez(path / "detector.npz", **{k: getattr(self, k) for k in ARRAYS})
-        meta = {k: v for k, v in asdict(self).items() if k not in ARRAYS}
-        (path / META).write_text(json.dumps({"kind": self.kind, **meta}, indent=2, default=str))
-        return path
-
-    @classmethod
-    def load(cls, path: Path) -> LearnedRiskDetector:
-        arrays = np.load(Path(path) / "detector.npz")
-        meta = json.loads((Path(path) / META).read_text())
-        meta.pop("kind", None)
-        return cls(**{k: arrays[k] for k in ARRAYS}, **meta)
 
 
 def cross_fitted(x: np.ndarray, failed: np.ndarray, trials: np.ndarray, alpha: float = 0.05,

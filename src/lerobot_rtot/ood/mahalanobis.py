@@ -6,22 +6,21 @@ Scoring whitens once: with Σ = L Lᵀ, d(x) = ‖L⁻¹(x − μ)‖, one matri
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
 from scipy import linalg
 
-from .detector import META, Detector, register
+from .detector import ArrayDetector, register
 from .estimators import fit_location_covariance
 
 
 @register
 @dataclass
-class MahalanobisDetector(Detector):
+class MahalanobisDetector(ArrayDetector):
     kind: ClassVar[str] = "mahalanobis"
+    arrays: ClassVar[tuple[str, ...]] = ("location", "whitener")
     location: np.ndarray
     whitener: np.ndarray  # L⁻¹, lower triangular
     estimator: str
@@ -58,19 +57,3 @@ class MahalanobisDetector(Detector):
             return float(np.sqrt(np.dot(y, y)))
         y = (x - self._location32) @ self._whitener32.T
         return np.sqrt(np.einsum("ij,ij->i", y, y).astype(np.float64))
-
-    def save(self, path: Path) -> Path:
-        path = Path(path)
-        path.mkdir(parents=True, exist_ok=True)
-        np.savez(path / "detector.npz", location=self.location, whitener=self.whitener)
-        meta = {k: v for k, v in asdict(self).items() if k not in ("location", "whitener")}  # fields only
-        (path / META).write_text(json.dumps({"kind": self.kind, **meta}, indent=2, default=str))
-        return path
-
-    @classmethod
-    def load(cls, path: Path) -> MahalanobisDetector:
-        path = Path(path)
-        arrays = np.load(path / "detector.npz")
-        meta = json.loads((path / META).read_text())
-        meta.pop("kind", None)
-        return cls(arrays["location"], arrays["whitener"], **meta)
