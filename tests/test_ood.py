@@ -125,7 +125,7 @@ def test_embeddings_are_the_vector_the_policy_conditions_on(tiny_policy):
     np.testing.assert_allclose(seen[-1].numpy(), x, rtol=1e-5, atol=1e-5)
     # live: after the policy acts on an observation, the vector it planned from or would plan from now, with
     # each observation through the image encoder once (at a plan, none: the plan encoded its history itself)
-    live, plans, images = LiveEmbedding(emb), [], []
+    live, plans, images = LiveEmbedding(emb.policy), [], []
     watch_plans(emb.policy, lambda cond, _chunk: plans.append(cond))
     encoders = emb.policy.diffusion.rgb_encoder  # one per camera (a ModuleList) or one shared
     for encoder in encoders if isinstance(encoders, torch.nn.ModuleList) else [encoders]:

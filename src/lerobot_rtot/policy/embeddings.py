@@ -74,19 +74,16 @@ class LiveEmbedding:
     (`watch_plans`), each block with the queue's step it was computed from. At 96 px that halves the
     image-encoder passes of a two-step history between plans and skips them at plans."""
 
-    def __init__(self, embedder: PolicyEmbedder) -> None:
-        self.policy = embedder.policy
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy  # a LeRobot diffusion policy
         self._blocks: list[tuple[torch.Tensor, torch.Tensor]] = []  # (a step's state in the queue, its features)
-        watch_plans(self.policy, self._seen)
-
-    def _states(self) -> list[torch.Tensor]:
-        return list(observation_queues(self.policy)[OBS_STATE])
+        watch_plans(policy, self._seen)
 
     def _seen(self, cond: torch.Tensor, _chunk: Any) -> None:
         """A plan's conditioning, kept for the steps of the queue it was computed from: only the policy's own
         (one row per robot, each step's block opening with that step's state; a score's draws of several
         chunks per row are not)."""
-        states = self._states()
+        states = list(observation_queues(self.policy)[OBS_STATE])
         if not states or cond.shape[0] != len(states[-1]):
             return
         blocks = cond.view(len(cond), len(states), -1).unbind(1)

@@ -17,7 +17,7 @@ from lerobot.policies.utils import make_robot_action, prepare_observation_for_in
 from ..ood.detector import Detector
 from ..threads import loop_threads
 from .checkpoint import load_policy, policy_config
-from .embeddings import LiveEmbedding, PolicyEmbedder
+from .embeddings import LiveEmbedding
 
 
 def check_policy_features(cfg: PreTrainedConfig, ds_features: dict[str, dict]) -> None:
@@ -81,7 +81,7 @@ class PolicyRunner:
     def attach_detector(self, detector: Detector) -> None:
         """Score the observations the policy acts on (its own embedding, the paper's signal): every one, or every
         `detector.stride`-th since `reset` (a score that runs the policy, where it plans), holding it between."""
-        self._embedding = LiveEmbedding(PolicyEmbedder(self.policy, self.pre))
+        self._embedding = LiveEmbedding(self.policy)
         detector.bind(self.policy)
         self.detector = detector
 
